@@ -286,12 +286,12 @@
       <mass value="0.03"/>
       <inertia ixx="2.34e-05" ixy="0" ixz="0" iyy="1.768e-05" iyz="0" izz="5.8e-06"/>
     </inertial>
-    <visual name="sole_plate">
+    <visual name="l_sole_plate_visual">
       <origin xyz="0.01 0 0" rpy="0 0 0"/>
       <geometry><box size="0.004 0.048 0.084"/></geometry>
       <material name="aluminium"/>
     </visual>
-    <collision name="sole_plate">
+    <collision name="l_sole_plate">
       <origin xyz="0.01 0 0" rpy="0 0 0"/>
       <geometry><box size="0.004 0.048 0.084"/></geometry>
     </collision>
@@ -302,12 +302,12 @@
       <mass value="0.03"/>
       <inertia ixx="2.34e-05" ixy="0" ixz="0" iyy="1.768e-05" iyz="0" izz="5.8e-06"/>
     </inertial>
-    <visual name="sole_plate">
+    <visual name="r_sole_plate_visual">
       <origin xyz="0.01 0 0" rpy="0 0 0"/>
       <geometry><box size="0.004 0.048 0.084"/></geometry>
       <material name="aluminium"/>
     </visual>
-    <collision name="sole_plate">
+    <collision name="r_sole_plate">
       <origin xyz="0.01 0 0" rpy="0 0 0"/>
       <geometry><box size="0.004 0.048 0.084"/></geometry>
     </collision>
@@ -321,14 +321,14 @@
     <child link="neck"/>
     <origin xyz="0 0 0.08" rpy="0 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-1.57079632679" upper="1.57079632679" effort="0.65704555" velocity="6.36172512352"/>
+    <limit lower="-1.57079632679" upper="1.57079632679" effort="0.7256921" velocity="6.36172512352"/>
   </joint>
   <joint name="head_pitch" type="revolute">
     <parent link="neck"/>
     <child link="head"/>
     <origin xyz="0 0 0" rpy="1.57079632679 -1.57079632679 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-0.523598775598" upper="1.0471975512" effort="0.65704555" velocity="6.36172512352"/>
+    <limit lower="-0.523598775598" upper="1.0471975512" effort="0.7256921" velocity="6.36172512352"/>
   </joint>
   <joint name="camera_fixed" type="fixed">
     <parent link="head"/>
@@ -340,42 +340,42 @@
     <child link="l_shoulder"/>
     <origin xyz="0 0.073 0.0655" rpy="-1.57079632679 1.57079632679 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-1.65806278939" upper="1.65806278939" effort="0.65704555" velocity="6.36172512352"/>
+    <limit lower="-1.65806278939" upper="1.65806278939" effort="0.7256921" velocity="6.36172512352"/>
   </joint>
   <joint name="r_shoulder_pitch" type="revolute">
     <parent link="torso"/>
     <child link="r_shoulder"/>
     <origin xyz="0 -0.073 0.0655" rpy="-1.57079632679 1.57079632679 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-1.65806278939" upper="1.65806278939" effort="0.65704555" velocity="6.36172512352"/>
+    <limit lower="-1.65806278939" upper="1.65806278939" effort="0.7256921" velocity="6.36172512352"/>
   </joint>
   <joint name="l_shoulder_roll" type="revolute">
     <parent link="l_shoulder"/>
     <child link="l_upper_arm"/>
     <origin xyz="0 0 0" rpy="1.57079632679 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-0.261799387799" upper="1.65806278939" effort="0.65704555" velocity="6.36172512352"/>
+    <limit lower="-0.261799387799" upper="1.65806278939" effort="0.7256921" velocity="6.36172512352"/>
   </joint>
   <joint name="r_shoulder_roll" type="revolute">
     <parent link="r_shoulder"/>
     <child link="r_upper_arm"/>
     <origin xyz="0 0 0" rpy="1.57079632679 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-1.65806278939" upper="0.261799387799" effort="0.65704555" velocity="6.36172512352"/>
+    <limit lower="-1.65806278939" upper="0.261799387799" effort="0.7256921" velocity="6.36172512352"/>
   </joint>
   <joint name="l_elbow" type="revolute">
     <parent link="l_upper_arm"/>
     <child link="l_forearm"/>
     <origin xyz="0.048 0 0" rpy="0 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-1.65806278939" upper="1.65806278939" effort="0.65704555" velocity="6.36172512352"/>
+    <limit lower="-1.65806278939" upper="1.65806278939" effort="0.7256921" velocity="6.36172512352"/>
   </joint>
   <joint name="r_elbow" type="revolute">
     <parent link="r_upper_arm"/>
     <child link="r_forearm"/>
     <origin xyz="0.048 0 0" rpy="0 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-1.65806278939" upper="1.65806278939" effort="0.65704555" velocity="6.36172512352"/>
+    <limit lower="-1.65806278939" upper="1.65806278939" effort="0.7256921" velocity="6.36172512352"/>
   </joint>
   <joint name="l_hand_fixed" type="fixed">
     <parent link="l_forearm"/>
@@ -392,70 +392,70 @@
     <child link="l_hip"/>
     <origin xyz="0 0.028 0" rpy="0 1.57079632679 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-0.523598775598" upper="1.0471975512" effort="0.65704555" velocity="6.36172512352"/>
+    <limit lower="-0.523598775598" upper="1.0471975512" effort="0.7256921" velocity="6.36172512352"/>
   </joint>
   <joint name="r_hip_roll" type="revolute">
     <parent link="torso"/>
     <child link="r_hip"/>
     <origin xyz="0 -0.028 0" rpy="0 1.57079632679 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-1.0471975512" upper="0.523598775598" effort="0.65704555" velocity="6.36172512352"/>
+    <limit lower="-1.0471975512" upper="0.523598775598" effort="0.7256921" velocity="6.36172512352"/>
   </joint>
   <joint name="l_hip_pitch" type="revolute">
     <parent link="l_hip"/>
     <child link="l_thigh"/>
     <origin xyz="0.04 0 0" rpy="-1.57079632679 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-2.09439510239" upper="0.959931088597" effort="0.65704555" velocity="6.36172512352"/>
+    <limit lower="-2.09439510239" upper="0.959931088597" effort="0.7256921" velocity="6.36172512352"/>
   </joint>
   <joint name="r_hip_pitch" type="revolute">
     <parent link="r_hip"/>
     <child link="r_thigh"/>
     <origin xyz="0.04 0 0" rpy="-1.57079632679 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-2.09439510239" upper="0.959931088597" effort="0.65704555" velocity="6.36172512352"/>
+    <limit lower="-2.09439510239" upper="0.959931088597" effort="0.7256921" velocity="6.36172512352"/>
   </joint>
   <joint name="l_knee" type="revolute">
     <parent link="l_thigh"/>
     <child link="l_shank"/>
     <origin xyz="0.0584 0 0" rpy="0 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="0" upper="2.61799387799" effort="0.65704555" velocity="6.36172512352"/>
+    <limit lower="0" upper="2.61799387799" effort="0.7256921" velocity="6.36172512352"/>
   </joint>
   <joint name="r_knee" type="revolute">
     <parent link="r_thigh"/>
     <child link="r_shank"/>
     <origin xyz="0.0584 0 0" rpy="0 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="0" upper="2.61799387799" effort="0.65704555" velocity="6.36172512352"/>
+    <limit lower="0" upper="2.61799387799" effort="0.7256921" velocity="6.36172512352"/>
   </joint>
   <joint name="l_ankle_pitch" type="revolute">
     <parent link="l_shank"/>
     <child link="l_ankle"/>
     <origin xyz="0.048 0 0" rpy="0 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-1.74532925199" upper="0.959931088597" effort="0.65704555" velocity="6.36172512352"/>
+    <limit lower="-1.74532925199" upper="0.959931088597" effort="0.7256921" velocity="6.36172512352"/>
   </joint>
   <joint name="r_ankle_pitch" type="revolute">
     <parent link="r_shank"/>
     <child link="r_ankle"/>
     <origin xyz="0.048 0 0" rpy="0 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-1.74532925199" upper="0.959931088597" effort="0.65704555" velocity="6.36172512352"/>
+    <limit lower="-1.74532925199" upper="0.959931088597" effort="0.7256921" velocity="6.36172512352"/>
   </joint>
   <joint name="l_ankle_roll" type="revolute">
     <parent link="l_ankle"/>
     <child link="l_foot"/>
     <origin xyz="0.04 0 0" rpy="1.57079632679 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-0.610865238198" upper="0.610865238198" effort="0.65704555" velocity="6.36172512352"/>
+    <limit lower="-0.610865238198" upper="0.610865238198" effort="0.7256921" velocity="6.36172512352"/>
   </joint>
   <joint name="r_ankle_roll" type="revolute">
     <parent link="r_ankle"/>
     <child link="r_foot"/>
     <origin xyz="0.04 0 0" rpy="1.57079632679 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-0.610865238198" upper="0.610865238198" effort="0.65704555" velocity="6.36172512352"/>
+    <limit lower="-0.610865238198" upper="0.610865238198" effort="0.7256921" velocity="6.36172512352"/>
   </joint>
   <joint name="l_sole_fixed" type="fixed">
     <parent link="l_foot"/>

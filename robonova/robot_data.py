@@ -7,29 +7,77 @@ from functools import lru_cache
 from math import radians
 
 from . import _toml
+from .errors import ConfigError
 
 DEFAULT_PATH = _toml.data_path("robot.toml")
 
 
+KGCM = 9.80665 / 100.0  # N·m per kg·cm
+
+
 @dataclass(frozen=True)
 class Servo:
+    """The servo model (``[servo]`` of robot.toml): pulse range, the torque-speed line, the
+    position servo's stiffness. Figures given at the two ends of ``voltage_range`` are linear
+    in between; methods take a supply voltage (default: ``voltage``) and return SI units.
+    """
+
     range_deg: float
-    max_speed_deg_s: float
-    holding_torque_kgcm: float
     pulse_center_us: int
     us_per_deg: float
     pulse_min_us: int
     pulse_max_us: int
+    voltage: float  # V
+    voltage_range: tuple[float, float]  # V
+    stall_torque_kgcm: tuple[float, float]
+    holding_torque_kgcm: tuple[float, float]
+    no_load_speed_deg_s: tuple[float, float]
+    gear_ratio: float
+    position_gain: float  # N·m/rad
+    position_gain_range: tuple[float, float]
+    rotor_inertia: float  # kg·m²
+    friction_loss: float  # N·m
+
+    def _at(self, ends, voltage=None) -> float:
+        v = self.voltage if voltage is None else float(voltage)
+        lo, hi = self.voltage_range
+        s = 0.0 if hi == lo else (v - lo) / (hi - lo)
+        return float(ends[0] + s * (ends[1] - ends[0]))
+
+    def stall_torque(self, voltage=None) -> float:
+        """N·m at rest and full drive."""
+        return self._at(self.stall_torque_kgcm, voltage) * KGCM
+
+    def holding_torque(self, voltage=None) -> float:
+        """N·m"""
+        return self._at(self.holding_torque_kgcm, voltage) * KGCM
+
+    def no_load_speed(self, voltage=None) -> float:
+        """rad/s: where the available torque falls to zero."""
+        return radians(self._at(self.no_load_speed_deg_s, voltage))
 
     @property
     def max_speed(self) -> float:
-        """rad/s"""
-        return radians(self.max_speed_deg_s)
+        """rad/s at the nominal voltage: the URDF's velocity limit."""
+        return self.no_load_speed()
+
+    def back_emf_damping(self, voltage=None) -> float:
+        """N·m·s/rad: the slope of the torque-speed line, stall torque / no-load speed."""
+        return self.stall_torque(voltage) / self.no_load_speed(voltage)
+
+    def available_torque(self, speed, torque_sign=1.0, voltage=None):
+        """N·m the servo can give at joint speed ``speed`` (rad/s) in the direction
+        ``torque_sign``: stall × (1 - speed·sign / no-load speed), the torque-speed line
+        (more than the stall torque when braking, as a DC motor's back-EMF gives)."""
+        import numpy as np
+
+        w0 = self.no_load_speed(voltage)
+        return self.stall_torque(voltage) * (1.0 - np.asarray(speed) * np.sign(torque_sign) / w0)
 
     @property
-    def holding_torque(self) -> float:
-        """N·m"""
-        return self.holding_torque_kgcm * 9.80665 / 100.0
+    def armature(self) -> float:
+        """kg·m²: the rotor's inertia seen at the joint (rotor inertia × gear ratio²)."""
+        return self.rotor_inertia * self.gear_ratio**2
 
 
 @dataclass(frozen=True)
@@ -77,10 +125,17 @@ def _load(path: str) -> RobotData:
     raw = _toml.load(path)
     _toml.check_keys(path, raw, {"servo", "foot", "mechanical_deg", "shapes"})
     s = raw.get("servo", {})
-    values = {k: _toml.number(path, s, k, "servo") for k in Servo.__dataclass_fields__}
+    _toml.check_keys(path, s, Servo.__dataclass_fields__, "servo")
+    values = {}
+    for k, f in Servo.__dataclass_fields__.items():
+        if "tuple" in str(f.type):
+            values[k] = _toml.vector(path, s, k, 2, "servo")
+        else:
+            values[k] = _toml.number(path, s, k, "servo")
     for k in ("pulse_center_us", "pulse_min_us", "pulse_max_us"):
         values[k] = int(values[k])
     servo = Servo(**values)
+    _check_servo(path, servo)
     f = raw.get("foot", {})
     _toml.check_keys(path, f, Foot.__dataclass_fields__, "foot")
     foot = Foot(*(_toml.number(path, f, k, "foot") for k in Foot.__dataclass_fields__))
@@ -105,3 +160,21 @@ def _load(path: str) -> RobotData:
         for name, b in sh.items()
     }
     return RobotData(servo, foot, mech, limb_width, shapes, path)
+
+
+def _check_servo(path, s: Servo) -> None:
+    lo, hi = s.voltage_range
+    if not 0 < lo <= hi:
+        raise ConfigError(f"{path}: servo.voltage_range must be two voltages > 0, low first, not {s.voltage_range}")
+    if not lo <= s.voltage <= hi:
+        raise ConfigError(f"{path}: servo.voltage = {s.voltage} V is outside voltage_range {s.voltage_range}")
+    for name in ("stall_torque_kgcm", "holding_torque_kgcm", "no_load_speed_deg_s", "position_gain_range"):
+        if min(getattr(s, name)) <= 0:
+            raise ConfigError(f"{path}: servo.{name} must be > 0, not {getattr(s, name)}")
+    g_lo, g_hi = s.position_gain_range
+    if not g_lo <= s.position_gain <= g_hi:
+        raise ConfigError(f"{path}: servo.position_gain = {s.position_gain} N·m/rad is outside "
+                          f"position_gain_range {s.position_gain_range}")
+    for name in ("gear_ratio", "rotor_inertia", "friction_loss", "us_per_deg"):
+        if getattr(s, name) < 0 or (name in ("gear_ratio", "us_per_deg") and getattr(s, name) == 0):
+            raise ConfigError(f"{path}: servo.{name} must be > 0, not {getattr(s, name)}")

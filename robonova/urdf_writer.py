@@ -48,7 +48,8 @@ def _origin(T: np.ndarray) -> str:
 def _box(size, center, rpy=(0.0, 0.0, 0.0), kinds=("visual", "collision"), name=None) -> list[str]:
     out = []
     for kind in kinds:
-        nm = f' name="{name}"' if name else ""
+        # unique names (MuJoCo refuses duplicates): the collision box is the name itself
+        nm = "" if not name else f' name="{name}"' if kind == "collision" else f' name="{name}_{kind}"'
         out += [f"    <{kind}{nm}>",
                 f'      <origin xyz="{_vec(center)}" rpy="{_vec(rpy)}"/>',
                 f'      <geometry><box size="{_vec(size)}"/></geometry>']
@@ -84,7 +85,7 @@ def _link_geometry(link: str, children: list[np.ndarray], data: robot_data.Robot
         T = kk.joint_transform(kk.rows("leg", "left")[-1])  # foot -> sole, no joint
         center = T[:3, :3] @ center_in_sole + T[:3, 3]
         size = np.abs(T[:3, :3]) @ np.array([f.length, f.width, f.thickness])
-        return _box(size, center, name="sole_plate")
+        return _box(size, center, name=f"{link[:1]}_sole_plate")
     segs = [v for v in children if np.linalg.norm(v) > 1e-9]
     if not segs:
         w = data.limb_width
@@ -129,7 +130,7 @@ def urdf_string(masses_path=None, data_path=None, calibration=None) -> str:
                       f'    <parent link="{r.parent}"/>', f'    <child link="{r.frame}"/>',
                       f"    {_origin(T)}", '    <axis xyz="0 0 1"/>',
                       f'    <limit lower="{_num(lo)}" upper="{_num(hi)}" '
-                      f'effort="{_num(data.servo.holding_torque)}" velocity="{_num(data.servo.max_speed)}"/>',
+                      f'effort="{_num(data.servo.stall_torque())}" velocity="{_num(data.servo.max_speed)}"/>',
                       "  </joint>"]
         else:
             lines += [f'  <joint name="{r.frame}_fixed" type="fixed">',

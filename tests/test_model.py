@@ -167,7 +167,7 @@ def test_mass_model_is_sourced_and_near_published_total():
 
 def test_limits_velocity_effort(robot):
     assert robot.velocity_limit == pytest.approx(np.full(18, np.radians(364.5)))
-    assert robot.effort_limit == pytest.approx(np.full(18, 6.7 * 9.80665 / 100))
+    assert robot.effort_limit == pytest.approx(np.full(18, 7.4 * 9.80665 / 100))
     lim = robot.limits()
     assert lim["l_knee"][0] == pytest.approx(0.0) and lim["r_knee"][0] == pytest.approx(0.0)
     assert np.all(robot.lower < robot.upper)
