@@ -13,9 +13,9 @@ import time
 import numpy as np
 
 import robonova
-from planners import params, plan
+from robonova.planners import params, plan
 from robonova import margins
-from robonova.evaluate import evaluate
+from robonova.summary import evaluate
 
 
 def rate(fn, n, reps=3):

@@ -15,7 +15,7 @@ import pinocchio as pin
 
 import robonova
 from robonova import ik
-from robonova.model import JOINT_NAMES
+from robonova.joints import NAMES as JOINT_NAMES
 
 
 def dls_ik(robot, frame_id, target_T, q0, idx, tol=1e-10, damping=1e-6, max_iter=200):

@@ -13,7 +13,7 @@ from __future__ import annotations
 import time
 
 import robonova
-from planners import optimize, params, plan
+from robonova.planners import optimize, params, plan
 
 
 def main():
@@ -35,7 +35,7 @@ def main():
         print(f"{steps:2d} steps: cold {cold:6.2f} s ({r.iterations} it., IPOPT {r.solve_time:.2f} s) | "
               f"warm {warm * 1000:6.0f} ms ({w.iterations} it.) | warm, step +10 % {warm2 * 1000:6.0f} ms "
               f"({w2.iterations} it.)  [times include the Pinocchio verification]")
-    before = plan.plan(thesis.replace(steps=4), robot).meta["summary"]["min_zmp_margin"]["value"]
+    before = plan.plan(thesis.replace(steps=4), robot).summary.min_zmp_margin.value
     after = optimize.Optimizer(robot).solve(thesis.replace(steps=4)).verified["zmp_margin"]
     print(f"thesis-2016, 4 steps: min ZMP margin {before * 1000:+.1f} mm before, {after * 1000:+.1f} mm after (verified)")
     p = thesis.replace(steps=6)

@@ -9,7 +9,7 @@ from __future__ import annotations
 import time
 
 import robonova
-from planners import params, plan
+from robonova.planners import params, plan
 
 
 def main():

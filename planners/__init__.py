@@ -1,6 +1,8 @@
-"""planners: gait generation for the Robonova-I (imports ``robonova``, never the reverse).
+"""robonova.planners: gait generation and optimisation (installed from the repository's
+``planners/`` as ``robonova.planners``; it uses the robot layers below it, never the reverse).
 
-``planners.params`` the gait parameters and presets, ``planners.spline`` the thesis's
-cubic segment, ``planners.walk`` the parametrized walk's task trajectories,
-``planners.plan`` task trajectories -> joints -> gait table.
+``params`` the gait parameters and presets, ``spline`` the thesis's cubic segment, ``walk``
+the parametrized walk's task trajectories, ``reach`` the legs' geometric bounds, ``plan`` task
+trajectories -> joints -> gait table, ``casadi_model`` and ``optimize`` the CasADi/IPOPT
+refinement (docs/gait.md, docs/optimizer.md).
 """

@@ -18,16 +18,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from robonova import ik, kk
-from robonova.backend import casadi_backend
-from robonova.margins import limb_joint_names
-from robonova.model import GRAVITY, JOINT_NAMES
-
+from .. import joints
+from ..kinematics import fk, ik
+from ..kinematics.backend import casadi
+from ..model import GRAVITY, kk
 from . import walk
-from .ops import CASADI
 
+JOINT_NAMES = joints.NAMES
 #: the legs' joint names, hip roll first (the IK's order)
-LEG = {side: limb_joint_names(f"{side}_leg") for side in ("left", "right")}
+LEG = {side: list(joints.limb_joints(f"{side}_leg")) for side in joints.SIDES}
 
 
 def point_masses(robot_ff):
@@ -73,12 +72,12 @@ def sample_model(robot_ff, rest=None) -> SampleModel:
         q.update(dict(zip(LEG[side], ik.leg_ik_expr(side, px, py, pz))))
         c6.append(ik.leg_knee_cosine_expr(side, px, py, pz))
     q_legs = ca.vertcat(*[q[j] for j in LEG["left"] + LEG["right"]])
-    B = casadi_backend()
+    B = casadi()
     # each leg's chain once (symbolic); the held head and arms numerically
     leg_frames = {}
     for side, p in (("left", "l"), ("right", "r")):
         rows = kk.chain_rows(f"{p}_foot")
-        for row, T in zip(rows, kk.chain_transforms(f"{p}_foot", q, backend=B)):
+        for row, T in zip(rows, fk.chain_transforms(f"{p}_foot", q, backend=B)):
             leg_frames[row.frame] = T
     rel, masses = [], []
     for frame, mass, com in point_masses(robot_ff):
@@ -121,7 +120,7 @@ class SymbolicParams:
         self.__dict__.update(symbols)
 
 
-def task_at(p, kind, sig, support_x, tau, ops=CASADI):
+def task_at(p, kind, sig, support_x, tau, ops=None):
     """World task of one instant of a segment: [(base, l_sole, r_sole) for d = 0, 1, 2].
 
     ``kind`` (START/FULL/END) and ``sig`` (+1: left support) may be symbols: one graph then
@@ -129,6 +128,7 @@ def task_at(p, kind, sig, support_x, tau, ops=CASADI):
     """
     import casadi as ca
 
+    ops = ops or casadi()
     S = ca.vertcat(support_x, sig * p.hip_half_width, 0)
     out = []
     for d in (0, 1, 2):

@@ -29,8 +29,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from robonova.errors import PlanningError
-from robonova.evaluate import BUS_COMMANDS_PER_S
+from ..errors import OptimizationError
+from ..summary import Evaluation, bus_capacity
 
 from . import plan as planner
 from . import walk
@@ -46,12 +46,6 @@ POINTS = (3, 10, 3)
 EDGE = 1e-3  # fraction of a phase kept away from its ends (accelerations jump there)
 SPEED_SHARE = 0.95  # of the servo's top speed
 VERIFY_BUFFER = 0.0005  # m of ZMP margin kept in hand for the verification
-
-
-class OptimizationError(PlanningError):
-    """The solver failed, the request is infeasible, or verification failed."""
-
-    exit_code = 1
 
 
 @dataclass(frozen=True)
@@ -80,6 +74,7 @@ class Result:
     model_zmp_margin: float
     active: list = field(default_factory=list)
     verified: dict = field(default_factory=dict)
+    evaluation: Evaluation | None = None  # the final table's, from which ``verified`` comes
 
     def meta(self) -> dict:
         return {"objective": self.objective, "status": self.status, "iterations": self.iterations,
@@ -297,15 +292,13 @@ class Optimizer:
         self._last[id(prob)] = found
         params = p0.replace(**{n: found[n] for n in prob["names"]}, sample_period=self._period(p0, found))
         active = self._active(prob, value, found, p0) if ok else []
-        table = planner.plan(params, self.robot, preset=None)
-        summary = table.meta["summary"]
-        verified = {"zmp_margin": summary["min_zmp_margin"]["value"],
-                    "joint_limit_margin": summary["min_joint_limit_margin"]["value"],
-                    "singular_margin": summary["min_singular_margin"]["value"],
-                    "peak_joint_speed": summary["peak_joint_speed"]["value"],
-                    "bus_fits": summary["bus"]["fits"]}
+        table, evaluation = planner.plan_evaluated(params, self.robot, preset=None)
+        s = table.summary
+        verified = {"zmp_margin": s.min_zmp_margin.value, "joint_limit_margin": s.min_joint_limit_margin.value,
+                    "singular_margin": s.min_singular_margin.value, "peak_joint_speed": s.peak_joint_speed.value,
+                    "bus_fits": s.bus.fits}
         result = Result(table, params, p0, objective, status, ok, iterations, solve_time, found["_margin"], active,
-                        verified)
+                        verified, evaluation)
         table.meta.update(planner="optimized", optimizer=result.meta())
         if not keep_best:
             self._check_verified(result, zmp_margin)
@@ -331,7 +324,7 @@ class Optimizer:
         """The user's sample period if the bus carries it, else the shortest whole fraction of
         the step that it does (10 leg servos a sample)."""
         tp = found.get("step_time", p0.step_time)
-        shortest = 10 / BUS_COMMANDS_PER_S  # the ten leg servos move every sample
+        shortest = 10 / bus_capacity()  # the ten leg servos move every sample
         n = round(tp / p0.sample_period)
         if abs(n * p0.sample_period - tp) < 1e-9 and p0.sample_period >= shortest:
             return p0.sample_period

@@ -6,10 +6,10 @@ import math
 from dataclasses import MISSING, asdict, dataclass, fields, replace
 from pathlib import Path
 
-from robonova import _toml
-from robonova.errors import ConfigError, ParameterError
+from .. import datafile
+from ..errors import ConfigError, ParameterError
 
-PRESET_DIR = Path(__file__).resolve().parent / "presets"
+PRESET_DIR = datafile.data_path("presets")
 
 
 @dataclass(frozen=True)
@@ -125,7 +125,7 @@ def presets() -> dict[str, Path]:
 
 
 def _from_table(path, table: dict, base: dict) -> GaitParams:
-    _toml.check_keys(path, table, NAMES + ("description",))
+    datafile.check_keys(path, table, NAMES + ("description",))
     merged = {**base, **{k: v for k, v in table.items() if k != "description"}}
     missing = [n for n in REQUIRED if n not in merged]
     if missing:
@@ -137,13 +137,13 @@ def load_preset(name: str) -> GaitParams:
     table = presets()
     if name not in table:
         raise ConfigError(f"unknown preset {name!r}; shipped presets: {', '.join(table)}")
-    return _from_table(table[name], _toml.load(table[name]), {})
+    return _from_table(table[name], datafile.load(table[name]), {})
 
 
 def preset_description(name: str) -> str:
-    return str(_toml.load(presets()[name]).get("description", ""))
+    return str(datafile.load(presets()[name]).get("description", ""))
 
 
 def load_config(path, base: GaitParams) -> GaitParams:
     """A user's gait file: any parameter names, overriding ``base``."""
-    return _from_table(path, _toml.load(path), base.as_dict())
+    return _from_table(path, datafile.load(path), base.as_dict())

@@ -4,36 +4,34 @@ from __future__ import annotations
 
 import numpy as np
 
-import robonova
-from robonova import ik
-from robonova.dynamics import com_and_zmp
-from robonova.errors import PlanningError, Unreachable
-from robonova.evaluate import evaluate as evaluate_table
-from robonova.gait_table import GaitTable
-from robonova.margins import limb_joint_names
-from robonova.model import JOINT_NAMES
-
+from .. import joints
+from ..dynamics.zmp import com_and_zmp
+from ..errors import OutOfReach, Unreachable
+from ..kinematics import ik
+from ..model import Robot, load
+from ..summary import Evaluation, evaluate, summarize
+from ..table import GaitTable
 from . import walk
 from .params import GaitParams
 
 #: time step (s) of the central differences that give joint rates and accelerations
 DIFF_STEP = 1e-4
-LEG_COLUMNS = {side: [JOINT_NAMES.index(j) for j in limb_joint_names(f"{side}_leg")] for side in ("left", "right")}
 
 
 def joints_from_task(task: walk.TaskSamples, rest=None) -> np.ndarray:
     """(N, 18) joint values: legs from the analytic IK, the other joints at ``rest`` (zeros)."""
-    q = np.zeros((len(task.t), 18)) if rest is None else np.tile(rest, (len(task.t), 1))
-    for side in ("left", "right"):
-        sole_in_torso = task.l_sole - task.base if side == "left" else task.r_sole - task.base
+    n = len(task.t)
+    q = np.zeros((n, joints.COUNT)) if rest is None else np.tile(rest, (n, 1))
+    for side in joints.SIDES:
+        sole_in_torso = (task.l_sole if side == "left" else task.r_sole) - task.base
         try:
-            q[:, LEG_COLUMNS[side]] = ik.leg_ik(side, sole_in_torso)
+            q[:, joints.LEG_COLUMNS[side]] = ik.leg_ik(side, sole_in_torso)
         except Unreachable as e:
             i = e.index or 0
-            raise PlanningError(
+            raise OutOfReach(
                 f"{side} leg out of reach at t = {task.t[i]:.3f} s by {e.excess * 1000:.1f} mm "
                 f"(sole {np.round(sole_in_torso[i], 4).tolist()} m from the torso); lower body_height "
-                "or step_length") from e
+                "or step_length", side=side, t=float(task.t[i]), excess=e.excess) from e
     return q
 
 
@@ -54,24 +52,26 @@ def joint_motion(p: GaitParams, t: np.ndarray, h: float = DIFF_STEP):
     return tasks[1], qs[1], dq, ddq, db, ddb
 
 
-def build_table(robot_ff, t, task, q, dq, ddq, db, ddb, meta) -> GaitTable:
+def build_table(robot_ff: Robot, t, task, q, dq, ddq, db, ddb, meta) -> GaitTable:
     com, zmp = com_and_zmp(robot_ff, task.base, db, ddb, q, dq, ddq)
     return GaitTable(t=t, phase=task.phase, base=task.base, l_sole=task.l_sole, r_sole=task.r_sole,
                      com=com, zmp=zmp, joints=q, meta=meta)
 
 
-def plan(p: GaitParams, robot_ff=None, preset: str | None = None) -> GaitTable:
-    """Plan the parametrized walk of ``p``: a gait table with its summary in ``meta``."""
-    robot_ff = robot_ff or robonova.load(free_flyer=True)
+def plan_evaluated(p: GaitParams, robot_ff: Robot | None = None,
+                   preset: str | None = None) -> tuple[GaitTable, Evaluation]:
+    """Plan the parametrized walk of ``p``: the gait table (with its summary) and the
+    evaluation the summary was made from (evaluated once)."""
+    robot_ff = robot_ff or load(free_flyer=True)
     t = walk.sample_times(p)
     task, q, dq, ddq, db, ddb = joint_motion(p, t)
     meta = {"planner": "parametric", "preset": preset, "parameters": p.as_dict(),
             "urdf_sha256": robot_ff.hash}
     table = build_table(robot_ff, t, task, q, dq, ddq, db, ddb, meta)
-    return with_summary(robot_ff, table, p)
+    ev = evaluate(robot_ff, table)
+    return table.with_summary(summarize(ev, table.duration, p.distance, p.steps)), ev
 
 
-def with_summary(robot, table: GaitTable, p: GaitParams) -> GaitTable:
-    summary = {"duration": table.duration, "distance": p.distance,
-               "steps": p.steps, **evaluate_table(robot, table).summary()}
-    return table.with_meta(summary=summary)
+def plan(p: GaitParams, robot_ff: Robot | None = None, preset: str | None = None) -> GaitTable:
+    """Plan the parametrized walk of ``p``: a gait table with its ``summary``."""
+    return plan_evaluated(p, robot_ff, preset)[0]

@@ -17,8 +17,8 @@ from __future__ import annotations
 
 import math
 
-from robonova.errors import ParameterError
-from robonova.kk import LENGTHS as L
+from ..errors import ParameterError
+from ..model.kk import LENGTHS as L
 
 REACH = L["l8"] + L["l9"]
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .ops import NUMPY
+from ..kinematics.backend import NUMPY
 
 
 def isc(t, T, x0, xf, v0=0.0, vf=0.0, derivative: int = 0, ops=NUMPY):
@@ -15,7 +15,7 @@ def isc(t, T, x0, xf, v0=0.0, vf=0.0, derivative: int = 0, ops=NUMPY):
     ``t`` is clamped to [0, T]: before the segment the value is x0, after it xf (the
     thesis's piecewise definitions hold the end values). ``derivative`` 0, 1 or 2 gives the
     position, velocity or acceleration (0 outside the segment for a zero-speed cubic).
-    ``ops`` evaluates the same formula on CasADi symbols (``planners.ops.CASADI``).
+    ``ops`` evaluates the same formula on CasADi symbols (``robonova.kinematics.backend.casadi()``).
     """
     if ops is NUMPY:
         t = np.asarray(t, dtype=float)

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .ops import NUMPY
+from ..kinematics.backend import NUMPY
 from .spline import isc
 
 START, FULL, END = 0, 1, 2

@@ -1,22 +1,52 @@
 """robonova: the Hitec Robonova-I as software.
 
-One K-K table (``robonova.kk``) -> ``models/robonova.urdf`` -> Pinocchio (``robonova.load``);
-analytic IK (``robonova.ik``); margins (``robonova.margins``); the gait table format
-(``robonova.gait_table``); the servo bus (``robonova.servo``). SI units throughout.
+One K-K table (``robonova.model.kk``) -> ``models/robonova.urdf`` -> Pinocchio
+(``robonova.load``); the analytic IK (``robonova.ik``); margins (``robonova.margins``); the
+parametrized walk and its optimiser (``robonova.planners``); the gait table
+(``robonova.table``) and what it is worth (``robonova.summary``); the servo bus
+(``robonova.servo``). SI units throughout. docs/ tells the model, the gait, the optimiser,
+the file formats and the servo protocol.
 """
 
-from .errors import (  # noqa: F401
+from . import joints
+from .errors import (
     ConfigError,
     InvalidInput,
     LimitError,
     ModelError,
+    OptimizationError,
+    OutOfReach,
     ParameterError,
     PlanningError,
     RobonovaError,
     TableError,
     Unreachable,
 )
-from . import ik  # noqa: F401,E402
-from .model import JOINT_NAMES, URDF_PATH, Robot, load  # noqa: F401
+from .kinematics import ik, margins
+from .model import URDF_PATH, Robot, load
 
-__version__ = "0.1.0"
+#: the 18 joints in the order of every joint array (``robonova.joints.NAMES``)
+JOINT_NAMES = joints.NAMES
+
+__version__ = "0.2.0"
+
+__all__ = [
+    "ConfigError",
+    "InvalidInput",
+    "JOINT_NAMES",
+    "LimitError",
+    "ModelError",
+    "OptimizationError",
+    "OutOfReach",
+    "ParameterError",
+    "PlanningError",
+    "Robot",
+    "RobonovaError",
+    "TableError",
+    "URDF_PATH",
+    "Unreachable",
+    "ik",
+    "joints",
+    "load",
+    "margins",
+]

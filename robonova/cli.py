@@ -1,28 +1,40 @@
 """The ``robonova`` command: argparse subcommands, ``main(argv=None)`` for tests.
 
-Each subcommand lives in ``robonova/commands/``; it registers its parser and returns an
-exit code. Errors a user can cause (``RobonovaError``) print one line and exit non-zero.
+Each subcommand is one module of ``robonova/commands/``: it registers its parser and returns
+an exit code. Errors a user can cause (``RobonovaError``) print one line and exit non-zero.
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
+from importlib import import_module
 
 from .errors import RobonovaError
 
-COMMAND_MODULES = ("model", "plan", "check", "preview", "servo")
+#: one module per command, in the order ``robonova --help`` lists them
+COMMANDS = ("info", "urdf", "plan", "presets", "plot", "check", "sweep", "preview", "servos", "send", "pose",
+            "emulate")
+
+
+def version() -> str:
+    """The installed package's version, from its metadata."""
+    from importlib.metadata import PackageNotFoundError, version as dist_version
+
+    try:
+        return dist_version("robonova")
+    except PackageNotFoundError:  # pragma: no cover - run from a source tree, not installed
+        return "(not installed)"
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from importlib import import_module
-
     parser = argparse.ArgumentParser(
         prog="robonova",
         description="Plan, check, preview and send walks for the Hitec Robonova-I.",
     )
+    parser.add_argument("--version", action="version", version=f"robonova {version()}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
-    for name in COMMAND_MODULES:
+    for name in COMMANDS:
         import_module(f"robonova.commands.{name}").register(sub)
     return parser
 

@@ -1,8 +1,21 @@
-"""Exception tree of robonova: every error a user can cause is a ``RobonovaError``.
+"""The exception tree of robonova, in one place: every error a user can cause is a
+``RobonovaError``.
 
-Each exception carries the offending values as attributes and says in its message
-what was found and, where there is one, how to fix it. The CLI prints the message
-on one line and exits non-zero; it never shows a traceback for these.
+Each exception carries the offending values as attributes and says in its message what was
+found and, where there is one, how to fix it. The CLI prints the message on one line and
+exits with the exception's ``exit_code`` (2: unusable input; 1: the thing asked for failed);
+it never shows a traceback for these.
+
+    RobonovaError
+    ├── InvalidInput, ConfigError, ParameterError, TableError, LimitError, ModelError
+    ├── Unreachable                     a limb target out of reach (the IK)
+    ├── PulseRangeError                 a joint value the servo cannot take (the calibration)
+    ├── PlanningError                   a plan could not be made
+    │   ├── OutOfReach                  ... because a leg cannot reach a planned sole pose
+    │   └── OptimizationError           ... because the solver or its verification failed
+    ├── ProtocolError, BudgetError      the servo bus's frames and rates
+    ├── BusError                        the bus failed: PortError, NoAnswer, BusTimeout, BadEcho
+    └── PreviewError                    the viewer could not be started or written
 """
 
 from __future__ import annotations
@@ -83,6 +96,20 @@ class PlanningError(RobonovaError):
     """A plan could not be made (a pose out of reach mid-plan, a failed solve)."""
 
 
+class OutOfReach(PlanningError):
+    """A planned sole pose is out of a leg's reach. Attributes: side, t (s), excess (m)."""
+
+    def __init__(self, message, side=None, t=None, excess=None):
+        self.side, self.t, self.excess = side, t, excess
+        super().__init__(message)
+
+
+class OptimizationError(PlanningError):
+    """The solver failed, the request is infeasible, or verification failed."""
+
+    exit_code = 1
+
+
 class LimitError(RobonovaError, ValueError):
     """A joint value is outside its limits where the caller requires it inside."""
 
@@ -92,3 +119,61 @@ class LimitError(RobonovaError, ValueError):
             f"{joint} = {value:.4f} rad{when} is outside its limits "
             f"[{lower:.4f}, {upper:.4f}] rad"
         )
+
+
+class PulseRangeError(RobonovaError, ValueError):
+    """A joint value maps to a pulse outside the servo's range."""
+
+    def __init__(self, joint, servo_id, value, pulse, lo, hi, when=""):
+        self.joint, self.servo_id, self.value, self.pulse = joint, servo_id, value, pulse
+        super().__init__(
+            f"{joint} (servo {servo_id}) = {value:.4f} rad{when} needs a {pulse:.0f} µs pulse, "
+            f"outside the servo's {lo}..{hi} µs: check the table or the calibration's zero_deg"
+        )
+
+
+class ProtocolError(RobonovaError, ValueError):
+    """A frame or an answer is not valid HMI protocol."""
+
+
+class BudgetError(RobonovaError, ValueError):
+    """A frame rate the bus cannot carry. Attributes: rate, max_rate (frames/s)."""
+
+    def __init__(self, rate, max_rate, commands, commands_per_s):
+        self.rate, self.max_rate = rate, max_rate
+        super().__init__(f"{rate:.2f} frames/s of {commands} commands each need {rate * commands:.0f} commands/s; "
+                         f"the 19200-baud bus carries {commands_per_s:.1f}: at most {max_rate:.2f} frames/s")
+
+
+class BusError(RobonovaError):
+    """The bus failed. Attributes: port, servo (id or None), t (walk time, s, or None)."""
+
+    exit_code = 1
+
+    def __init__(self, port, message, servo=None, t=None):
+        self.port, self.servo, self.t = port, servo, t
+        who = "" if servo is None else f" servo {servo}"
+        when = "" if t is None else f" at t = {t:.3f} s"
+        super().__init__(f"{port}{who}{when}: {message}")
+
+
+class PortError(BusError):
+    """The port cannot be opened (missing, busy, permission)."""
+
+    exit_code = 2
+
+
+class NoAnswer(BusError):
+    """The addressed servo left its answer slots empty."""
+
+
+class BusTimeout(BusError):
+    """Nothing (or not enough) came back in time."""
+
+
+class BadEcho(BusError):
+    """What came back is not the frame sent (damaged checksum, garbage)."""
+
+
+class PreviewError(RobonovaError):
+    """The viewer could not be started or written."""

@@ -6,10 +6,11 @@ import json
 import numpy as np
 import pytest
 
-from planners import params, plan, sweep
-from robonova import gait_table
+from robonova.evaluation import sweep
+from robonova.planners import params, plan
+from robonova import table as gait_table
 from robonova.cli import main
-from robonova.model import JOINT_NAMES
+from robonova.joints import NAMES as JOINT_NAMES
 
 
 @pytest.fixture(scope="module")

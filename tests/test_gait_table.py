@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 import robonova
-from planners import params, plan
-from robonova import gait_table
+from robonova.planners import params, plan
+from robonova import table as gait_table
 
 
 @pytest.fixture(scope="module")
@@ -25,7 +25,7 @@ def test_round_trip(written, table, robot):
     np.testing.assert_allclose(back.joints, table.joints, atol=1e-11)
     np.testing.assert_allclose(back.zmp, table.zmp, atol=1e-9)
     assert list(back.phase) == list(table.phase)
-    assert back.meta["summary"]["min_zmp_margin"] == pytest.approx(table.meta["summary"]["min_zmp_margin"])
+    assert back.summary == table.summary  # the typed summary survives its JSON form exactly
 
 
 def _edit(path, line, col, value):

@@ -6,7 +6,7 @@ import pytest
 
 import robonova
 from robonova import ik
-from robonova.model import JOINT_NAMES
+from robonova.joints import NAMES as JOINT_NAMES
 
 SIDES = [("left", "l"), ("right", "r")]
 

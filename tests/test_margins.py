@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from robonova import ik, margins
-from robonova.model import JOINT_NAMES
+from robonova.joints import NAMES as JOINT_NAMES
 
 
 def q_of(**joints):
@@ -83,7 +83,7 @@ def test_joint_limit_margin(robot):
 
 
 def test_zmp_margin_fast_path_equals_brute_force_hull(rng):
-    from robonova.support import hull_margin, support_points, zmp_margin
+    from robonova.dynamics.support import hull_margin, support_points, zmp_margin
 
     rect = np.array([[-0.042, -0.024], [0.042, -0.024], [0.042, 0.024], [-0.042, 0.024]])
     n = 400
@@ -107,7 +107,7 @@ def test_zmp_margin_fast_path_equals_brute_force_hull(rng):
 def test_convex_hull_against_scipy(rng):
     from scipy.spatial import ConvexHull
 
-    from robonova.support import convex_hull
+    from robonova.dynamics.support import convex_hull
 
     for _ in range(50):
         pts = rng.uniform(-1, 1, (8, 2))

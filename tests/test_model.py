@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 import robonova
-from robonova import kk, masses
-from robonova.model import JOINT_NAMES
+from robonova.model import kk, masses
+from robonova.joints import NAMES as JOINT_NAMES
 
 L = kk.LENGTHS
 FLIP = np.array([[0, 0, -1], [0, 1, 0], [1, 0, 0.0]])  # frame 10 -> sole (z up)

@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 import robonova
-from planners import casadi_model as cm
-from planners import optimize, params, walk
-from planners.ops import CASADI
+from robonova.planners import casadi_model as cm
+from robonova.planners import optimize, params, walk
+from robonova.kinematics.backend import casadi
 from robonova import ik
 from robonova.cli import main
 
@@ -45,8 +45,8 @@ def test_instant_model_rates_and_zmp_against_pinocchio(robot_ff):
     """Along the walk, away from phase knots: joint rates as the planner's differences; the
     point-mass ZMP within 3 mm of Pinocchio's full centroidal ZMP (the solver leaves out the
     links' own rotational inertia), and equal to it for the translational part."""
-    from planners import plan
-    from robonova.dynamics import com_and_zmp
+    from robonova.planners import plan
+    from robonova.dynamics.zmp import com_and_zmp
 
     p = THESIS.replace(steps=1)
     F = cm.sample_model(robot_ff).F
@@ -73,7 +73,7 @@ def test_casadi_walk_equals_numpy_walk():
     p = cm.SymbolicParams(THESIS, **sym)
     tau, kind, sig = ca.SX.sym("tau"), ca.SX.sym("kind"), ca.SX.sym("sig")
     for d in (0, 1, 2):
-        body, swing = walk.relative(tau, kind, sig, p, d, CASADI)
+        body, swing = walk.relative(tau, kind, sig, p, d, casadi())
         f = ca.Function("rel", [tau, kind, sig, *sym.values()], [body, swing])
         vals = dict(double_support_time=0.3, weight_shift_time=0.35, body_height=0.165)
         pn = THESIS.replace(**vals)
@@ -159,7 +159,7 @@ def test_cli_optimize_and_its_refusals(tmp_path, capsys, monkeypatch):
 
 def test_support_margins_equal_the_numpy_hull(rng, robot):
     """The solver's polygon constraints give the same signed distance as robonova.support."""
-    from robonova.support import zmp_margin
+    from robonova.dynamics.support import zmp_margin
 
     rect = {s: robot.sole_rectangle(s) for s in ("left", "right")}
     z = ca.SX.sym("z", 2)

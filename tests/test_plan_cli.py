@@ -5,7 +5,7 @@ import json
 import numpy as np
 import pytest
 
-from robonova import gait_table
+from robonova import table as gait_table
 from robonova.cli import main
 
 

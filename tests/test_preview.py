@@ -10,8 +10,8 @@ import pinocchio as pin
 import pytest
 import umsgpack
 
-from planners import params, plan
-from robonova import gait_table, preview
+from robonova.planners import params, plan
+from robonova import preview, table as gait_table
 from robonova.cli import main
 
 

@@ -13,8 +13,9 @@ import time
 import numpy as np
 import pytest
 
-from planners import params, plan
-from robonova import calibration, gait_table
+from robonova.planners import params, plan
+from robonova import table as gait_table
+from robonova.model import calibration
 from robonova.cli import main
 from robonova.servo import protocol as P
 from robonova.servo import sender

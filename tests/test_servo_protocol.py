@@ -5,7 +5,7 @@ import pytest
 from hypothesis import given, strategies as st
 
 import robonova
-from robonova import calibration
+from robonova.model import calibration
 from robonova.servo import protocol as P
 
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import robonova
-from robonova import urdf_writer
+from robonova.model import urdf_writer
 from robonova.cli import main
 
 ROOT = Path(__file__).resolve().parents[1]

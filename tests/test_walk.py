@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 import robonova
-from planners import params, plan, walk
-from planners.spline import isc
+from robonova.planners import params, plan, walk
+from robonova.planners.spline import isc
 
 THESIS = params.load_preset("thesis-2016")
 
@@ -138,7 +138,7 @@ def test_joint_columns_reproduce_sole_columns(robot, thesis_table):
         T = robot.frame_placement(tab.joints, frame)
         np.testing.assert_allclose(T[:, :3, 3], tab.sole(side) - tab.base, atol=1e-6)
         np.testing.assert_allclose(T[:, :3, :3], np.broadcast_to(np.eye(3), T[:, :3, :3].shape), atol=1e-9)
-    assert tab.meta["summary"]["fk_error_m"] < 1e-9
+    assert tab.summary.fk_error_m < 1e-9
 
 
 def test_com_column_is_pinocchio_com(robot_ff, thesis_table):
@@ -147,7 +147,7 @@ def test_com_column_is_pinocchio_com(robot_ff, thesis_table):
 
 
 def test_static_pose_zmp_is_com_projection(robot_ff, rng):
-    from robonova.dynamics import com_and_zmp
+    from robonova.dynamics.zmp import com_and_zmp
 
     q = np.zeros((5, 18))
     q[:, 8:] = rng.uniform(-0.3, 0.3, (5, 10))
@@ -160,7 +160,7 @@ def test_static_pose_zmp_is_com_projection(robot_ff, rng):
 def test_zmp_from_centroidal_dynamics_includes_angular_momentum(robot_ff):
     """Independent check: the ZMP from the table's finite-difference CoM acceleration and
     angular momentum (Pinocchio's dhg) agrees with the planner's to sample accuracy."""
-    from robonova.dynamics import finite_differences, zmp_from_rates
+    from robonova.dynamics.zmp import finite_differences, zmp_from_rates
 
     tab = plan.plan(THESIS.replace(steps=1, sample_period=0.005))
     dq, ddq = finite_differences(tab.t, tab.joints)
@@ -178,8 +178,8 @@ def test_zmp_from_centroidal_dynamics_includes_angular_momentum(robot_ff):
 
 def test_thesis_preset_tips_and_default_does_not():
     """Issue 3 benchmark note: the thesis's walk has a negative ZMP margin; the default not."""
-    thesis = plan.plan(THESIS).meta["summary"]["min_zmp_margin"]["value"]
-    default = plan.plan(params.load_preset("default")).meta["summary"]["min_zmp_margin"]["value"]
+    thesis = plan.plan(THESIS).summary.min_zmp_margin.value
+    default = plan.plan(params.load_preset("default")).summary.min_zmp_margin.value
     assert thesis < 0 < default
 
 

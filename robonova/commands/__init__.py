@@ -1,1 +1,2 @@
-"""Subcommands of the ``robonova`` CLI, one module per family."""
+"""Subcommands of the ``robonova`` CLI, one module per command (``robonova.cli.COMMANDS``);
+``args`` holds the flags several commands share."""

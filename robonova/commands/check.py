@@ -1,31 +1,12 @@
-"""``robonova check`` (judge gait tables) and ``robonova sweep`` (plan and judge a grid)."""
+"""``robonova check``: judge gait tables (margins, ZMP, speed, bus, FK)."""
 
 from __future__ import annotations
 
-import csv
-import io
 import json
 import sys
 
-from robonova.errors import RobonovaError
-
-
-def add_threshold_arguments(p) -> None:
-    from robonova.check import Thresholds
-
-    d = Thresholds()
-    p.add_argument("--min-limit-margin", type=float, default=d.min_limit_margin, metavar="RAD",
-                   help=f"smallest distance to a joint limit (default {d.min_limit_margin} rad)")
-    p.add_argument("--min-singular", type=float, default=d.min_singular, metavar="M_PER_RAD",
-                   help=f"smallest singular value of a moving limb's Jacobian (default {d.min_singular})")
-    p.add_argument("--min-zmp-margin", type=float, default=d.min_zmp_margin, metavar="M",
-                   help=f"smallest distance of the ZMP inside the support polygon (default {d.min_zmp_margin} m)")
-
-
-def thresholds(args):
-    from robonova.check import Thresholds
-
-    return Thresholds(args.min_limit_margin, args.min_singular, args.min_zmp_margin)
+from ..errors import RobonovaError
+from .args import add_threshold_arguments, thresholds
 
 
 def register(sub) -> None:
@@ -36,20 +17,6 @@ def register(sub) -> None:
     p.add_argument("--urdf", help="the URDF the tables were planned with")
     add_threshold_arguments(p)
     p.set_defaults(func=check)
-
-    from robonova.commands.plan import add_gait_arguments
-
-    p = sub.add_parser("sweep", help="plan and check every point of a parameter grid")
-    add_gait_arguments(p)
-    p.add_argument("--param", action="append", required=True, metavar="NAME=START:STOP:COUNT",
-                   help="a grid axis over a gait parameter (repeat for more axes)")
-    p.add_argument("--optimize", action="store_true", help="optimise every point (see `robonova plan --optimize`)")
-    p.add_argument("--jobs", type=int, default=1, help="parallel processes (results identical to --jobs 1)")
-    p.add_argument("--json", action="store_true", help="print {'results': [...]} as JSON")
-    p.add_argument("-o", "--output", help="write the results as CSV (for `robonova plot sweep.csv`)")
-    p.add_argument("--urdf", help="plan for a URDF other than the shipped one")
-    add_threshold_arguments(p)
-    p.set_defaults(func=sweep)
 
 
 def _print_report(r: dict, th, file) -> None:
@@ -72,18 +39,18 @@ def _print_report(r: dict, th, file) -> None:
 
 
 def check(args) -> int:
-    import robonova
-    from robonova import gait_table
-    from robonova.check import SCHEMA, SCHEMA_VERSION, judge
-    from robonova.evaluate import evaluate
+    from .. import table as gait_table
+    from ..evaluation.check import SCHEMA, SCHEMA_VERSION, judge
+    from ..model import load
+    from ..summary import evaluate
 
-    robot = robonova.load(args.urdf)
+    robot = load(args.urdf)
     th = thresholds(args)
     reports, unusable = [], False
     for path in args.tables:
         try:
             table = gait_table.read(path, model_hash=robot.hash)
-            reports.append(judge(evaluate(robot, table), th, file=str(path)))
+            reports.append(judge(evaluate(robot, table), th, file=str(path)).to_json())
         except RobonovaError as e:
             unusable = True
             reports.append({"file": str(path), "ok": False, "error": str(e)})
@@ -99,41 +66,3 @@ def check(args) -> int:
     if unusable:
         return 2
     return 0 if all(r["ok"] for r in reports) else 1
-
-
-def sweep(args) -> int:
-    from planners import sweep as sw
-    from robonova import atomic
-
-    from .plan import gait_params
-
-    base, _ = gait_params(args)
-    axes = [sw.parse_axis(s) for s in args.param]
-    if args.jobs < 1:
-        raise RobonovaError(f"--jobs {args.jobs}: must be >= 1")
-    optimize = {"zmp_margin": args.min_zmp_margin} if args.optimize else None
-    total = len(sw.grid(axes))
-    step = max(1, -(-total // 10))  # about ten progress lines
-
-    def progress(done, n):
-        if n >= 10 and (done % step == 0 or done == n):
-            print(f"sweep: {done}/{n} points", file=sys.stderr, flush=True)
-
-    results = sw.run(base, axes, thresholds(args), optimize=optimize, jobs=args.jobs, urdf=args.urdf,
-                     progress=progress)
-    if args.output:
-        buf = io.StringIO()
-        csv.writer(buf, lineterminator="\n").writerows(sw.csv_rows(results, axes))
-        atomic.write_text(args.output, buf.getvalue())
-        print(f"wrote {args.output}: {total} points", file=sys.stderr)
-    if args.json:
-        json.dump({"schema": "robonova-sweep", "version": 1, "base": base.as_dict(),
-                   "axes": {a.name: list(a.values) for a in axes}, "thresholds": thresholds(args).as_dict(),
-                   "results": results}, sys.stdout, indent=2)
-        print()
-    elif not args.output:
-        w = csv.writer(sys.stdout, lineterminator="\n")
-        w.writerows(sw.csv_rows(results, axes))
-    counts = {s: sum(r["status"] == s for r in results) for s in ("pass", "fail", "error")}
-    print(f"sweep: {counts['pass']} pass, {counts['fail']} fail, {counts['error']} not planned", file=sys.stderr)
-    return 0

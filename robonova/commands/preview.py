@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import sys
 
-from robonova.errors import InvalidInput
+from ..errors import InvalidInput
+from .args import parse_joint_values
 
 
 def register(sub) -> None:
-    from robonova.preview import OVERLAYS
+    from ..preview import OVERLAYS
 
     p = sub.add_parser("preview", help="see a walk or a pose in 3-D: meshcat in the browser, or --html FILE")
     p.add_argument("table", nargs="?", help="a gait table (walk.csv)")
@@ -28,26 +29,26 @@ def parse_pose(items):
     """An 18-joint pose from ``JOINT=RAD`` items (the other joints at 0)."""
     import numpy as np
 
-    from robonova.commands.joint_args import parse_joint_values
-    from robonova.model import JOINT_NAMES
+    from ..joints import NAMES as JOINT_NAMES
 
     values = parse_joint_values(items, "--pose")
     return np.array([values.get(j, 0.0) for j in JOINT_NAMES])
 
 
 def preview(args) -> int:
-    import robonova
-    from robonova import gait_table, preview as pv
+    from .. import preview as pv, table as gait_table
+    from ..joints import NAMES as JOINT_NAMES
+    from ..model import load
 
     if bool(args.table) == bool(args.pose):
         raise InvalidInput("give a gait table or --pose JOINT=RAD, not both nor neither")
-    robot = robonova.load(args.urdf, free_flyer=True)
+    robot = load(args.urdf, free_flyer=True)
     table = gait_table.read(args.table, model_hash=robot.hash) if args.table else None
     pose = parse_pose(args.pose) if args.pose else None
     overlays = tuple(o for o in pv.OVERLAYS if o not in args.hide)
     if pose is not None:
         q_limits = robot.limits()
-        for name, v in zip(robonova.JOINT_NAMES, pose):
+        for name, v in zip(JOINT_NAMES, pose):
             lo, hi = q_limits[name]
             if not lo <= v <= hi:
                 print(f"warning: {name} = {v} rad is outside its limits [{lo:.3f}, {hi:.3f}]", file=sys.stderr)

@@ -11,41 +11,11 @@ from __future__ import annotations
 
 import time
 
-from ..errors import RobonovaError
+from ..errors import BadEcho, BusError, BusTimeout, NoAnswer, PortError  # noqa: F401 (re-exported)
 from . import protocol as P
 
 #: garbage tolerated before an echo before the bus counts as broken
 MAX_GARBAGE = 64
-
-
-class BusError(RobonovaError):
-    """The bus failed. Attributes: port, servo (id or None), t (walk time, s, or None)."""
-
-    exit_code = 1
-
-    def __init__(self, port, message, servo=None, t=None):
-        self.port, self.servo, self.t = port, servo, t
-        who = "" if servo is None else f" servo {servo}"
-        when = "" if t is None else f" at t = {t:.3f} s"
-        super().__init__(f"{port}{who}{when}: {message}")
-
-
-class PortError(BusError):
-    """The port cannot be opened (missing, busy, permission)."""
-
-    exit_code = 2
-
-
-class NoAnswer(BusError):
-    """The addressed servo left its answer slots empty."""
-
-
-class BusTimeout(BusError):
-    """Nothing (or not enough) came back in time."""
-
-
-class BadEcho(BusError):
-    """What came back is not the frame sent (damaged checksum, garbage)."""
 
 
 def open_serial(port: str, timeout: float = 0.02):

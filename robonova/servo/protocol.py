@@ -10,19 +10,18 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from ..errors import RobonovaError
+from ..errors import ProtocolError
+from ..model import robot_data
+
+_BUS = robot_data.load().bus  # the line's figures live in the robot data ([bus] of robot.toml)
 
 HEADER = 0x80
 FRAME_LEN = 7
-BAUD = 19200
-BITS_PER_BYTE = 11  # start + 8 data + 2 stop
-BYTES_PER_S = BAUD / BITS_PER_BYTE
+BAUD = _BUS.baud
+BITS_PER_BYTE = _BUS.bits_per_byte  # start + 8 data + 2 stop
+BYTES_PER_S = _BUS.bytes_per_s
 COMMANDS_PER_S = BYTES_PER_S / FRAME_LEN  # 249.35
 MAX_ID = 0x7F
-
-
-class ProtocolError(RobonovaError, ValueError):
-    """A frame or an answer is not valid HMI protocol."""
 
 
 @dataclass(frozen=True)

@@ -18,25 +18,16 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..calibration import Calibration
-from ..errors import RobonovaError
-from ..gait_table import GaitTable
-from ..model import JOINT_NAMES
+from ..errors import BudgetError, RobonovaError
+from ..joints import NAMES as JOINT_NAMES
+from ..model.calibration import Calibration
+from ..table import GaitTable
 from .protocol import COMMANDS_PER_S, encode
 
 #: share of the bus a rate chosen for the user may fill (the rest: turnaround gaps, jitter)
 DEFAULT_BUS_SHARE = 0.85
 RAMP_SPEED = 0.5  # rad/s, the ramp to the first row
 RAMP_MIN_TIME = 1.0  # s
-
-
-class BudgetError(RobonovaError, ValueError):
-    """A frame rate the bus cannot carry."""
-
-    def __init__(self, rate, max_rate, commands):
-        self.rate, self.max_rate = rate, max_rate
-        super().__init__(f"{rate:.2f} frames/s of {commands} commands each need {rate * commands:.0f} commands/s; "
-                         f"the 19200-baud bus carries {COMMANDS_PER_S:.1f}: at most {max_rate:.2f} frames/s")
 
 
 @dataclass(frozen=True)
@@ -91,7 +82,7 @@ def plan_frames(table: GaitTable, calib: Calibration, rate: float | None = None,
     elif not rate > 0:
         raise RobonovaError(f"--rate must be > 0 frames/s, not {rate}")
     elif rate > max_rate:
-        raise BudgetError(rate, max_rate, per_frame)
+        raise BudgetError(rate, max_rate, per_frame, COMMANDS_PER_S)
     n = int(np.floor(table.duration * rate + 1e-9))
     t = table.t[0] + np.arange(n + 1) / rate
     if t[-1] < table.t[-1] - 1e-9:

@@ -1,0 +1,115 @@
+"""Command-line arguments more than one command shares: the gait parameters, the check
+thresholds, the optimiser's options, ``JOINT=RAD`` assignments and the servo bus."""
+
+from __future__ import annotations
+
+from ..errors import InvalidInput
+
+
+def _flag(name: str) -> str:
+    return "--" + name.replace("_", "-")
+
+
+def add_gait_arguments(p) -> None:
+    """--preset, --config and one flag per gait parameter (overriding both)."""
+    from ..planners.params import NAMES
+
+    p.add_argument("--preset", default=None, help="a shipped preset (see `robonova presets`; default: default)")
+    p.add_argument("--config", help="a TOML file of gait parameters, overriding the preset")
+    g = p.add_argument_group("gait parameters (SI units; override the preset and --config)")
+    for name in NAMES:
+        if name == "steps":
+            g.add_argument(_flag(name), type=int, dest=name, metavar="N")
+        elif name == "first_foot":
+            g.add_argument(_flag(name), choices=("left", "right"), dest=name)
+        else:
+            g.add_argument(_flag(name), type=float, dest=name, metavar="X")
+
+
+def gait_params(args):
+    """The parameters a command line asks for: preset, then --config, then flags."""
+    from ..planners import params
+
+    preset = args.preset or params.DEFAULT_PRESET
+    p = params.load_preset(preset)
+    if args.config:
+        p = params.load_config(args.config, p)
+    overrides = {n: getattr(args, n) for n in params.NAMES if getattr(args, n, None) is not None}
+    return (p.replace(**overrides) if overrides else p), preset
+
+
+def add_threshold_arguments(p) -> None:
+    from ..evaluation.check import Thresholds
+
+    d = Thresholds()
+    p.add_argument("--min-limit-margin", type=float, default=d.min_limit_margin, metavar="RAD",
+                   help=f"smallest distance to a joint limit (default {d.min_limit_margin} rad)")
+    p.add_argument("--min-singular", type=float, default=d.min_singular, metavar="M_PER_RAD",
+                   help=f"smallest singular value of a moving limb's Jacobian (default {d.min_singular})")
+    p.add_argument("--min-zmp-margin", type=float, default=d.min_zmp_margin, metavar="M",
+                   help=f"smallest distance of the ZMP inside the support polygon (default {d.min_zmp_margin} m)")
+
+
+def thresholds(args):
+    from ..evaluation.check import Thresholds
+
+    return Thresholds(args.min_limit_margin, args.min_singular, args.min_zmp_margin)
+
+
+def add_optimize_arguments(p) -> None:
+    g = p.add_argument_group("optimisation (CasADi + IPOPT; the result is verified with Pinocchio)")
+    g.add_argument("--optimize", action="store_true", help="refine the gait parameters under ZMP, limit, speed, bus constraints")
+    g.add_argument("--objective", choices=("margin", "speed", "effort"), default="margin",
+                   help="margin (default): the largest smallest ZMP margin at your step length and time; "
+                        "speed: the fastest walk meeting the margins; effort: the least joint speed")
+    g.add_argument("--zmp-margin", type=float, default=0.005, metavar="M",
+                   help="the ZMP's smallest distance inside the support polygon (default 0.005 m)")
+    g.add_argument("--limit-margin", type=float, default=0.035, metavar="RAD",
+                   help="the joints' smallest distance to their limits (default 0.035 rad)")
+    g.add_argument("--verbose", action="store_true", help="show IPOPT's iterations")
+    g.add_argument("--keep-best", action="store_true", help="write the best point even if the solve or its verification fails")
+
+
+def parse_joint_values(items, flag: str) -> dict[str, float]:
+    """{joint: rad} from ``["l_knee=0.5", ...]``; an unknown joint or a non-number is refused."""
+    from ..joints import NAMES as JOINT_NAMES
+
+    values = {}
+    for item in items:
+        name, sep, value = item.partition("=")
+        if not sep or name not in JOINT_NAMES:
+            raise InvalidInput(f"{flag} {item!r}: expected JOINT=RAD with a joint of {', '.join(JOINT_NAMES)}")
+        try:
+            values[name] = float(value)
+        except ValueError:
+            raise InvalidInput(f"{flag} {item!r}: {value!r} is not a number of radians") from None
+    return values
+
+
+def add_bus_arguments(p, port_required=True) -> None:
+    p.add_argument("--port", required=port_required, help="serial port (e.g. /dev/ttyAMA0) or a pyserial URL")
+    p.add_argument("--calibration", default="default", help="servo map: a shipped name or a TOML file (default: default)")
+    p.add_argument("--no-echo", action="store_true", help="the adapter does not echo what it sends")
+    p.add_argument("--timeout", type=float, default=0.1, help="seconds to wait for an echo/answer (default 0.1)")
+    p.add_argument("--speed-byte", type=int, default=0, metavar="N",
+                   help="the speed byte that the 0xE9 position read also writes (default 0; its scale on the "
+                        "HSR-8498HB is not verified here: keep the value your servos run with)")
+
+
+def parse_ids(text: str) -> list[int]:
+    ids = []
+    for part in text.split(","):
+        a, sep, b = part.partition("-")
+        try:
+            ids += list(range(int(a), int(b) + 1)) if sep else [int(a)]
+        except ValueError:
+            raise InvalidInput(f"--ids {text!r}: expected e.g. 0-31 or 0,5,9") from None
+    if not ids or min(ids) < 0 or max(ids) > 127:
+        raise InvalidInput(f"--ids {text!r}: servo ids are 0..127")
+    return ids
+
+
+def open_bus(args):
+    from ..servo.bus import ServoBus
+
+    return ServoBus.open(args.port, echo=not args.no_echo, timeout=args.timeout)

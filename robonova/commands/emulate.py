@@ -1,0 +1,39 @@
+"""``robonova emulate``: a servo bus emulator on a pseudo-terminal."""
+
+from __future__ import annotations
+
+
+def register(sub) -> None:
+    p = sub.add_parser("emulate", help="a servo bus emulator on a pseudo-terminal; prints its path")
+    p.add_argument("--calibration", default="default", help="emulate the servos of this map (default: default)")
+    p.add_argument("--real-timing", action="store_true", help="pace the bytes as 19200 baud 8N2 does")
+    p.add_argument("--mute", action="append", type=int, default=[], metavar="ID", help="a servo that never answers")
+    p.add_argument("--garbage-every", type=int, default=0, metavar="N", help="noise before every N-th echo")
+    p.add_argument("--corrupt-every", type=int, default=0, metavar="N", help="a bad echo checksum every N-th frame")
+    p.add_argument("--hangup-after", type=int, metavar="N", help="go silent after N frames")
+    p.add_argument("--serve-for", type=float, metavar="S", help="stop after S seconds (default: until Ctrl-C)")
+    p.set_defaults(func=emulate)
+
+
+def emulate(args) -> int:
+    import sys
+    import time
+
+    from ..model import calibration
+    from ..servo.emulator import BusEmulator, Faults
+
+    calib = calibration.load(args.calibration)
+    faults = Faults(mute=frozenset(args.mute), garbage_every=args.garbage_every, corrupt_every=args.corrupt_every,
+                    hangup_after=args.hangup_after)
+    with BusEmulator(ids=sorted(calib.ids.values()), real_timing=args.real_timing, faults=faults) as em:
+        print(em.path, flush=True)
+        print(f"robonova emulate: {len(em.servos)} servos (calibration {calib.name!r}) on {em.path}"
+              f"{', real 19200-baud timing' if args.real_timing else ''}; Ctrl-C to stop", file=sys.stderr, flush=True)
+        t0 = time.monotonic()
+        try:
+            while args.serve_for is None or time.monotonic() - t0 < args.serve_for:
+                time.sleep(0.05)
+        except KeyboardInterrupt:
+            pass
+        print(f"robonova emulate: {em.frames} frames received", file=sys.stderr)
+    return 0

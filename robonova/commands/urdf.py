@@ -1,0 +1,27 @@
+"""``robonova urdf``: write the URDF from the K-K table and the data files."""
+
+from __future__ import annotations
+
+import sys
+
+
+def register(sub) -> None:
+    p = sub.add_parser("urdf", help="write the URDF from the K-K table and the data files")
+    p.add_argument("-o", "--output", help="file to write (default: standard output)")
+    p.add_argument("--masses", help="a mass table (TOML) replacing entries of the shipped one")
+    p.add_argument("--robot-data", help="a robot data file (TOML) instead of the shipped robot.toml")
+    p.add_argument("--calibration", help="servo calibration that sets the joint limits (default: default)")
+    p.set_defaults(func=urdf)
+
+
+def urdf(args) -> int:
+    from .. import atomic
+    from ..model import urdf_writer
+
+    text = urdf_writer.urdf_string(args.masses, args.robot_data, args.calibration)
+    if args.output:
+        atomic.write_text(args.output, text)
+        print(f"wrote {args.output} (sha256 {urdf_writer.urdf_hash(text)[:12]})", file=sys.stderr)
+    else:
+        sys.stdout.write(text)
+    return 0

@@ -1,0 +1,36 @@
+"""What every figure shares: matplotlib without a display, the output formats, atomic saves."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from ..atomic import atomic_open
+from ..errors import InvalidInput
+
+FORMATS = (".png", ".svg", ".pdf")
+
+
+def pyplot():
+    """matplotlib.pyplot on the Agg backend (no display needed)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def check_output(path) -> Path:
+    """``path`` if its extension names a figure format, else an ``InvalidInput``."""
+    path = Path(path)
+    if path.suffix.lower() not in FORMATS:
+        raise InvalidInput(f"{path}: the figure format comes from the extension: {', '.join(FORMATS)}")
+    return path
+
+
+def save(fig, path) -> Path:
+    """Write ``fig`` to ``path`` atomically, in the format its extension names."""
+    path = check_output(path)
+    with atomic_open(path, "wb") as f:
+        fig.savefig(f, format=path.suffix[1:].lower(), dpi=110)
+    return path

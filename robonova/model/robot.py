@@ -1,0 +1,256 @@
+"""The robot as a Pinocchio model: FK, CoM, Jacobians, dynamics, sole rectangles.
+
+``load()`` builds a ``Robot`` from ``models/robonova.urdf`` (installed as the package
+``robonova.models``: ``robonova.URDF_PATH``). Joint values are always given in the contract
+order ``robonova.joints.NAMES`` (the thesis's variables, rad); the ``Robot`` maps them to
+Pinocchio's own order. With ``free_flyer=True`` the torso floats: the base pose comes first.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from importlib import resources
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass, field
+from functools import cached_property
+from pathlib import Path
+
+import numpy as np
+
+from .. import joints
+from ..errors import InvalidInput, ModelError
+from . import kk
+
+URDF_PATH = Path(str(resources.files("robonova.models").joinpath("robonova.urdf")))
+JOINT_NAMES: tuple[str, ...] = joints.NAMES
+SOLE_FRAMES = {"left": "l_sole", "right": "r_sole"}
+GRAVITY = 9.81
+
+
+def _pin():
+    try:
+        import pinocchio as pin
+    except ImportError as e:  # pragma: no cover - a dependency of the package
+        raise ModelError("Pinocchio is missing: pip install pin") from e
+    return pin
+
+
+@dataclass
+class Robot:
+    """A Pinocchio model and data of the Robonova-I, addressed by joint names."""
+
+    model: object
+    data: object
+    urdf_path: Path
+    urdf_text: str
+    free_flyer: bool
+    joint_names: tuple[str, ...] = JOINT_NAMES
+    _qidx: np.ndarray = field(init=False, repr=False)
+    _vidx: np.ndarray = field(init=False, repr=False)
+
+    def __post_init__(self):
+        m = self.model
+        missing = [j for j in self.joint_names if not m.existJointName(j)]
+        if missing:
+            raise ModelError(f"{self.urdf_path}: no joint named {', '.join(missing)}; "
+                             "regenerate it with `robonova urdf`")
+        self._qidx = np.array([m.joints[m.getJointId(j)].idx_q for j in self.joint_names])
+        self._vidx = np.array([m.joints[m.getJointId(j)].idx_v for j in self.joint_names])
+
+    # --- model facts --------------------------------------------------------------------
+
+    @cached_property
+    def hash(self) -> str:
+        """sha256 of the URDF text (recorded in gait tables)."""
+        return hashlib.sha256(self.urdf_text.encode()).hexdigest()
+
+    @property
+    def lower(self) -> np.ndarray:
+        return np.asarray(self.model.lowerPositionLimit)[self._qidx]
+
+    @property
+    def upper(self) -> np.ndarray:
+        return np.asarray(self.model.upperPositionLimit)[self._qidx]
+
+    @property
+    def velocity_limit(self) -> np.ndarray:
+        return np.asarray(self.model.velocityLimit)[self._vidx]
+
+    @property
+    def effort_limit(self) -> np.ndarray:
+        return np.asarray(self.model.effortLimit)[self._vidx]
+
+    @property
+    def mass(self) -> float:
+        return float(sum(I.mass for I in self.model.inertias))
+
+    def limits(self) -> dict[str, tuple[float, float]]:
+        return {j: (float(lo), float(hi)) for j, lo, hi in zip(self.joint_names, self.lower, self.upper)}
+
+    def frame_id(self, frame: str) -> int:
+        if not self.model.existFrame(frame):
+            raise InvalidInput(f"no frame named {frame!r} in {self.urdf_path}")
+        return self.model.getFrameId(frame)
+
+    # --- configurations -----------------------------------------------------------------
+
+    def q(self, joints, base_position=None) -> np.ndarray:
+        """Pinocchio configuration(s) from joint values in contract order, shape (..., 18).
+
+        With a free-flyer, ``base_position`` (..., 3) places the upright torso in the world.
+        """
+        joints = np.asarray(joints, dtype=float)
+        if joints.shape[-1] != len(self.joint_names):
+            raise InvalidInput(f"expected {len(self.joint_names)} joint values, got shape {joints.shape}")
+        q = np.zeros(joints.shape[:-1] + (self.model.nq,))
+        q[..., self._qidx] = joints
+        if self.free_flyer:
+            q[..., 6] = 1.0  # identity quaternion (x, y, z, w)
+            if base_position is not None:
+                q[..., :3] = base_position
+        return q
+
+    def v(self, joint_velocities, base_velocity=None) -> np.ndarray:
+        """Pinocchio velocities (or accelerations) from joint rates; the torso upright."""
+        dq = np.asarray(joint_velocities, dtype=float)
+        v = np.zeros(dq.shape[:-1] + (self.model.nv,))
+        v[..., self._vidx] = dq
+        if self.free_flyer and base_velocity is not None:
+            v[..., :3] = base_velocity  # LOCAL = world axes for an upright torso
+        return v
+
+    def joints_of(self, q) -> np.ndarray:
+        """Joint values in contract order from Pinocchio configuration(s)."""
+        return np.asarray(q)[..., self._qidx]
+
+    # --- kinematics ---------------------------------------------------------------------
+
+    def frame_placement(self, joints, frame: str, base_position=None) -> np.ndarray:
+        """^{world}T_{frame} (4x4; (N, 4, 4) for N configurations). World = torso if fixed."""
+        pin = _pin()
+        fid = self.frame_id(frame)
+        qs = np.atleast_2d(self.q(joints, base_position))
+        out = np.empty((len(qs), 4, 4))
+        for i, q in enumerate(qs):
+            pin.framesForwardKinematics(self.model, self.data, q)
+            out[i] = self.data.oMf[fid].homogeneous
+        return out[0] if np.ndim(joints) == 1 else out
+
+    def com(self, joints, base_position=None) -> np.ndarray:
+        """Centre of mass (m, world or torso frame), shape (3,) or (N, 3)."""
+        pin = _pin()
+        qs = np.atleast_2d(self.q(joints, base_position))
+        out = np.array([pin.centerOfMass(self.model, self.data, q) for q in qs])
+        m0, c0 = self._root_inertia()
+        if m0:  # a fixed torso: Pinocchio leaves the root link's own mass out of the CoM
+            rest = self.mass - m0
+            out = (rest * out + m0 * c0) / self.mass
+        return out[0] if np.ndim(joints) == 1 else out
+
+    def com_jacobian(self, joints) -> np.ndarray:
+        """d com / d q_joints (3 x 18), contract order."""
+        pin = _pin()
+        J = np.asarray(pin.jacobianCenterOfMass(self.model, self.data, self.q(joints)))[:, self._vidx]
+        m0, _ = self._root_inertia()
+        return J * (self.mass - m0) / self.mass
+
+    def _root_inertia(self):
+        """(mass, CoM) of the fixed root link (the torso of a fixed-base model), else (0, 0)."""
+        if self.free_flyer:
+            return 0.0, np.zeros(3)
+        I0 = self.model.inertias[0]
+        return float(I0.mass), np.asarray(I0.lever)
+
+    def frame_jacobian(self, joints, frame: str) -> np.ndarray:
+        """6 x 18 geometric Jacobian of ``frame`` (LOCAL_WORLD_ALIGNED: linear rows first)."""
+        pin = _pin()
+        q = self.q(joints)
+        fid = self.frame_id(frame)
+        J = pin.computeFrameJacobian(self.model, self.data, q, fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+        return np.asarray(J)[:, self._vidx]
+
+    # --- dynamics -----------------------------------------------------------------------
+
+    def centroidal_rate(self, joints, dq, ddq, base_position, base_velocity, base_acceleration):
+        """CoM (N, 3) and the rate of centroidal momentum (N, 6: linear, angular about the CoM).
+
+        Needs a free-flyer robot. Inputs are sample arrays (N, ...) of an upright torso.
+        """
+        if not self.free_flyer:
+            raise ModelError("centroidal dynamics need a free-flyer robot: load(free_flyer=True)")
+        pin = _pin()
+        q = np.atleast_2d(self.q(joints, base_position))
+        v = np.atleast_2d(self.v(dq, base_velocity))
+        a = np.atleast_2d(self.v(ddq, base_acceleration))
+        com = np.empty((len(q), 3))
+        dh = np.empty((len(q), 6))
+        for i in range(len(q)):
+            pin.computeCentroidalMomentumTimeVariation(self.model, self.data, q[i], v[i], a[i])
+            com[i] = self.data.com[0]
+            dh[i] = self.data.dhg.vector
+        return com, dh
+
+    # --- feet ---------------------------------------------------------------------------
+
+    def sole_rectangle(self, side: str) -> np.ndarray:
+        """Corners (4, 2) of the foot's support rectangle in its sole frame (x fwd, y left), m.
+
+        Read from the URDF: the bottom face of the foot link's box collision geometry,
+        which must lie in the sole plane.
+        """
+        return self._sole_rectangles[side].copy()
+
+    @cached_property
+    def _sole_rectangles(self) -> dict:
+        return _sole_rectangles(self.urdf_text, str(self.urdf_path))
+
+
+def _sole_rectangles(urdf_text: str, where: str) -> dict[str, np.ndarray]:
+    root = ET.fromstring(urdf_text)
+    out = {}
+    for side, p in (("left", "l"), ("right", "r")):
+        link = root.find(f"link[@name='{p}_foot']")
+        box = None if link is None else link.find("collision/geometry/box")
+        if box is None:
+            raise ModelError(f"{where}: link {p}_foot has no box collision geometry (the sole plate)")
+        origin = link.find("collision/origin")
+        xyz = np.array([float(v) for v in origin.get("xyz", "0 0 0").split()])
+        rpy = [float(v) for v in origin.get("rpy", "0 0 0").split()]
+        if any(abs(a) > 1e-12 for a in rpy):
+            raise ModelError(f"{where}: {p}_foot's sole plate box must not be rotated (rpy = {rpy})")
+        size = np.array([float(v) for v in box.get("size").split()])
+        T_foot_sole = kk.joint_transform(kk.rows("leg", side)[-1])
+        corners = []
+        for sx in (1, -1):
+            for sy in (1, -1):
+                for sz in (1, -1):
+                    c_foot = xyz + 0.5 * size * np.array([sx, sy, sz])
+                    c_sole = T_foot_sole[:3, :3].T @ (c_foot - T_foot_sole[:3, 3])
+                    corners.append(c_sole)
+        corners = np.array(corners)
+        bottom = corners[np.abs(corners[:, 2]) < 1e-9]
+        if len(bottom) != 4:
+            raise ModelError(f"{where}: the bottom face of {p}_foot's sole plate is not in the sole plane "
+                             f"(lowest corner at z = {corners[:, 2].min():.4f} m in {p}_sole)")
+        # counter-clockwise
+        ang = np.arctan2(bottom[:, 1] - bottom[:, 1].mean(), bottom[:, 0] - bottom[:, 0].mean())
+        out[side] = bottom[np.argsort(ang), :2]
+    return out
+
+
+def load(urdf_path=None, free_flyer: bool = False) -> Robot:
+    """The Robonova-I model from ``urdf_path`` (default: the shipped URDF)."""
+    pin = _pin()
+    path = Path(urdf_path or URDF_PATH)
+    try:
+        text = path.read_text()
+    except OSError as e:
+        raise ModelError(f"{path}: cannot read the URDF ({e.strerror})") from e
+    try:
+        if free_flyer:
+            model = pin.buildModelFromXML(text, pin.JointModelFreeFlyer())
+        else:
+            model = pin.buildModelFromXML(text)
+    except (RuntimeError, ValueError) as e:
+        raise ModelError(f"{path}: Pinocchio cannot read it ({e})") from e
+    return Robot(model, model.createData(), path, text, free_flyer)

@@ -1,0 +1,198 @@
+"""``robot.toml``: servo ratings, foot plate, mechanical joint ranges, visual shapes."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+from math import radians
+
+from .. import datafile, joints
+from ..errors import ConfigError
+
+DEFAULT_PATH = datafile.data_path("robot.toml")
+
+
+KGCM = 9.80665 / 100.0  # N·m per kg·cm
+
+
+@dataclass(frozen=True)
+class Servo:
+    """The servo model (``[servo]`` of robot.toml): pulse range, the torque-speed line, the
+    position servo's stiffness. Figures given at the two ends of ``voltage_range`` are linear
+    in between; methods take a supply voltage (default: ``voltage``) and return SI units.
+    """
+
+    range_deg: float
+    pulse_center_us: int
+    us_per_deg: float
+    pulse_min_us: int
+    pulse_max_us: int
+    voltage: float  # V
+    voltage_range: tuple[float, float]  # V
+    stall_torque_kgcm: tuple[float, float]
+    holding_torque_kgcm: tuple[float, float]
+    no_load_speed_deg_s: tuple[float, float]
+    gear_ratio: float
+    position_gain: float  # N·m/rad
+    position_gain_range: tuple[float, float]
+    rotor_inertia: float  # kg·m²
+    friction_loss: float  # N·m
+
+    def _at(self, ends, voltage=None) -> float:
+        v = self.voltage if voltage is None else float(voltage)
+        lo, hi = self.voltage_range
+        s = 0.0 if hi == lo else (v - lo) / (hi - lo)
+        return float(ends[0] + s * (ends[1] - ends[0]))
+
+    def stall_torque(self, voltage=None) -> float:
+        """N·m at rest and full drive."""
+        return self._at(self.stall_torque_kgcm, voltage) * KGCM
+
+    def holding_torque(self, voltage=None) -> float:
+        """N·m"""
+        return self._at(self.holding_torque_kgcm, voltage) * KGCM
+
+    def no_load_speed(self, voltage=None) -> float:
+        """rad/s: where the available torque falls to zero."""
+        return radians(self._at(self.no_load_speed_deg_s, voltage))
+
+    @property
+    def max_speed(self) -> float:
+        """rad/s at the nominal voltage: the URDF's velocity limit."""
+        return self.no_load_speed()
+
+    def back_emf_damping(self, voltage=None) -> float:
+        """N·m·s/rad: the slope of the torque-speed line, stall torque / no-load speed."""
+        return self.stall_torque(voltage) / self.no_load_speed(voltage)
+
+    def available_torque(self, speed, torque_sign=1.0, voltage=None):
+        """N·m the servo can give at joint speed ``speed`` (rad/s) in the direction
+        ``torque_sign``: stall × (1 - speed·sign / no-load speed), the torque-speed line
+        (more than the stall torque when braking, as a DC motor's back-EMF gives)."""
+        import numpy as np
+
+        w0 = self.no_load_speed(voltage)
+        return self.stall_torque(voltage) * (1.0 - np.asarray(speed) * np.sign(torque_sign) / w0)
+
+    @property
+    def armature(self) -> float:
+        """kg·m²: the rotor's inertia seen at the joint (rotor inertia × gear ratio²)."""
+        return self.rotor_inertia * self.gear_ratio**2
+
+
+@dataclass(frozen=True)
+class Bus:
+    """The servo bus's line (``[bus]`` of robot.toml)."""
+
+    baud: int
+    bits_per_byte: int
+    frame_bytes: int
+
+    @property
+    def bytes_per_s(self) -> float:
+        return self.baud / self.bits_per_byte
+
+    @property
+    def commands_per_s(self) -> float:
+        """Seven-byte commands the line carries per second (249.35 at 19200 baud 8N2)."""
+        return self.bytes_per_s / self.frame_bytes
+
+
+@dataclass(frozen=True)
+class Foot:
+    """Sole plate, m: its bottom face is the support rectangle."""
+
+    length: float
+    width: float
+    thickness: float
+    forward_offset: float
+    outward_offset: float
+
+
+@dataclass(frozen=True)
+class Box:
+    size: tuple[float, float, float]
+    center: tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class RobotData:
+    servo: Servo
+    bus: Bus
+    foot: Foot
+    mechanical: dict  # joint name -> (lower, upper) rad, both sides resolved
+    limb_width: float
+    shapes: dict  # link name -> Box
+    source: str
+
+    def __hash__(self):
+        return hash(self.source)
+
+
+def load(path=None) -> RobotData:
+    return _load(str(path or DEFAULT_PATH))
+
+
+@lru_cache(maxsize=8)
+def _load(path: str) -> RobotData:
+    raw = datafile.load(path)
+    datafile.check_keys(path, raw, {"servo", "bus", "foot", "mechanical_deg", "shapes"})
+    s = raw.get("servo", {})
+    datafile.check_keys(path, s, Servo.__dataclass_fields__, "servo")
+    values = {}
+    for k, f in Servo.__dataclass_fields__.items():
+        if "tuple" in str(f.type):
+            values[k] = datafile.vector(path, s, k, 2, "servo")
+        else:
+            values[k] = datafile.number(path, s, k, "servo")
+    for k in ("pulse_center_us", "pulse_min_us", "pulse_max_us"):
+        values[k] = int(values[k])
+    servo = Servo(**values)
+    _check_servo(path, servo)
+    b = raw.get("bus", {})
+    datafile.check_keys(path, b, Bus.__dataclass_fields__, "bus")
+    bus = Bus(*(int(datafile.number(path, b, k, "bus")) for k in Bus.__dataclass_fields__))
+    if min(bus.baud, bus.bits_per_byte, bus.frame_bytes) <= 0:
+        raise ConfigError(f"{path}: bus.baud, bits_per_byte and frame_bytes must be > 0, not {bus}")
+    f = raw.get("foot", {})
+    datafile.check_keys(path, f, Foot.__dataclass_fields__, "foot")
+    foot = Foot(*(datafile.number(path, f, k, "foot") for k in Foot.__dataclass_fields__))
+    m = dict(raw.get("mechanical_deg", {}))
+    mirrored = set(m.pop("mirrored", []))
+    kinds = joints.HEAD + joints.ARM + joints.LEG
+    datafile.check_keys(path, m, kinds, "mechanical_deg")
+    mech = {}
+    for kind in kinds:
+        lo, hi = (radians(v) for v in datafile.vector(path, m, kind, 2, "mechanical_deg"))
+        if kind.startswith("head"):
+            mech[kind] = (lo, hi)
+        else:
+            mech["l_" + kind] = (lo, hi)
+            mech["r_" + kind] = (-hi, -lo) if kind in mirrored else (lo, hi)
+    sh = dict(raw.get("shapes", {}))
+    limb_width = datafile.number(path, sh, "limb_width", "shapes")
+    sh.pop("limb_width")
+    shapes = {
+        name: Box(datafile.vector(path, b, "size", 3, f"shapes.{name}"),
+                  datafile.vector(path, b, "center", 3, f"shapes.{name}"))
+        for name, b in sh.items()
+    }
+    return RobotData(servo, bus, foot, mech, limb_width, shapes, path)
+
+
+def _check_servo(path, s: Servo) -> None:
+    lo, hi = s.voltage_range
+    if not 0 < lo <= hi:
+        raise ConfigError(f"{path}: servo.voltage_range must be two voltages > 0, low first, not {s.voltage_range}")
+    if not lo <= s.voltage <= hi:
+        raise ConfigError(f"{path}: servo.voltage = {s.voltage} V is outside voltage_range {s.voltage_range}")
+    for name in ("stall_torque_kgcm", "holding_torque_kgcm", "no_load_speed_deg_s", "position_gain_range"):
+        if min(getattr(s, name)) <= 0:
+            raise ConfigError(f"{path}: servo.{name} must be > 0, not {getattr(s, name)}")
+    g_lo, g_hi = s.position_gain_range
+    if not g_lo <= s.position_gain <= g_hi:
+        raise ConfigError(f"{path}: servo.position_gain = {s.position_gain} N·m/rad is outside "
+                          f"position_gain_range {s.position_gain_range}")
+    for name in ("gear_ratio", "rotor_inertia", "friction_loss", "us_per_deg"):
+        if getattr(s, name) < 0 or (name in ("gear_ratio", "us_per_deg") and getattr(s, name) == 0):
+            raise ConfigError(f"{path}: servo.{name} must be > 0, not {getattr(s, name)}")

@@ -1,0 +1,47 @@
+"""3-D preview of a gait table or a pose with meshcat: live in the browser, or one HTML file.
+
+``html()`` needs no server, no network, no display: the scene is recorded in-process
+(``SceneRecorder``) and written with meshcat's own viewer script inlined. ``live()`` serves it
+with meshcat's server and prints the URL.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+from ..table import GaitTable
+from .recorder import SceneRecorder
+from .scene import OVERLAYS, ROBOT_NODE, Preview
+
+__all__ = ["OVERLAYS", "ROBOT_NODE", "Preview", "SceneRecorder", "html", "live"]
+
+
+def html(table: GaitTable | None, path, robot_ff, pose=None, overlays=OVERLAYS, speed=1.0, loop=True) -> Path:
+    """Write one self-contained HTML page (no network, no server) of a table or a pose."""
+    from ..atomic import write_text
+
+    rec = SceneRecorder()
+    p = Preview(robot_ff, window=rec, overlays=overlays)
+    if table is not None:
+        p.animate(table, speed=speed, loop=loop)
+    else:
+        p.show_pose(pose)
+    write_text(path, rec.html(title=f"robonova: {Path(path).stem}"))
+    return Path(path)
+
+
+def live(table: GaitTable | None, robot_ff, pose=None, overlays=OVERLAYS, speed=1.0, loop=True,
+         serve_for: float | None = None, out=print) -> str:
+    """Serve the scene with meshcat's server; print the URL; keep serving until Ctrl-C or
+    ``serve_for`` seconds (no browser needed: nothing waits for one)."""
+    p = Preview(robot_ff, overlays=overlays)
+    if table is not None:
+        p.animate(table, speed=speed, loop=loop)
+    else:
+        p.show_pose(pose)
+    out(f"robonova preview: open {p.url} (Ctrl-C to stop)")
+    t0 = time.monotonic()
+    while serve_for is None or time.monotonic() - t0 < serve_for:
+        time.sleep(0.1 if serve_for is None else min(0.1, max(0.0, serve_for)))
+    return p.url

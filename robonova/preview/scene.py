@@ -1,0 +1,143 @@
+"""The robot and its overlays in a meshcat scene: a live viewer or a ``SceneRecorder``.
+
+The robot is ``models/robonova.urdf`` through Pinocchio's ``MeshcatVisualizer``, placed by
+the table's base and joint columns (world frame) at the table's real time. Overlays live
+under ``/overlays/<name>`` so each can be switched off in the viewer's controls (or left
+out with ``overlays=``): ``com`` (the CoM and its ground projection), ``zmp``, ``support``
+(the current support polygon), ``footprints`` (every sole rectangle of the walk) and
+``trails`` (the soles' paths).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import PreviewError
+from ..table import GaitTable
+from .recorder import meshcat_modules
+
+OVERLAYS = ("com", "zmp", "support", "footprints", "trails")
+ROBOT_NODE = "robonova"
+
+
+class Preview:
+    """The robot and its overlays in a meshcat scene (a live viewer or a ``SceneRecorder``)."""
+
+    def __init__(self, robot_ff, window=None, overlays=OVERLAYS):
+        import pinocchio as pin
+        from pinocchio.visualize import MeshcatVisualizer
+
+        meshcat, self.g, self.tf, _ = meshcat_modules()
+        unknown = set(overlays) - set(OVERLAYS)
+        if unknown:
+            raise PreviewError(f"unknown overlay {sorted(unknown)[0]!r}; overlays: {', '.join(OVERLAYS)}")
+        self.overlays = tuple(overlays)
+        self.robot = robot_ff
+        try:
+            self.vis = meshcat.Visualizer(window=window) if window is not None else meshcat.Visualizer()
+        except Exception as e:  # zmq/tornado failures of the live server
+            raise PreviewError(f"cannot start the meshcat server: {e}") from e
+        visual = pin.buildGeomFromUrdf(robot_ff.model, str(robot_ff.urdf_path), pin.GeometryType.VISUAL)
+        collision = pin.buildGeomFromUrdf(robot_ff.model, str(robot_ff.urdf_path), pin.GeometryType.COLLISION)
+        self.viz = MeshcatVisualizer(robot_ff.model, collision, visual)
+        self.viz.initViewer(viewer=self.vis)
+        self.viz.loadViewerModel(rootNodeName=ROBOT_NODE, visual_color=[0.72, 0.74, 0.78, 1.0])
+        self.vis["/Grid"].set_property("visible", True)
+        # a 30 cm robot: look from the front right, about 0.7 m away (meshcat's camera
+        # group is y-up: world (x, y, z) is (x, z, -y) there)
+        self.vis["/Cameras/default/rotated/<object>"].set_property("position", [0.45, 0.3, 0.45])
+
+    @property
+    def url(self) -> str | None:
+        return getattr(self.vis.window, "web_url", None)
+
+    # --- overlays -------------------------------------------------------------------------
+
+    def _line(self, path, points, color, loop=True, width=2):
+        g = self.g
+        geom = g.PointsGeometry(np.asarray(points, dtype=np.float32).T)
+        mat = g.LineBasicMaterial(color=color, linewidth=width)
+        self.vis[path].set_object(g.LineLoop(geom, mat) if loop else g.Line(geom, mat))
+
+    def _marker(self, path, radius, color):
+        self.vis[path].set_object(self.g.Sphere(radius), self.g.MeshLambertMaterial(color=color))
+
+    def add_static_overlays(self, table: GaitTable):
+        z = 0.001  # just above the ground
+        if "footprints" in self.overlays:
+            rects = self.robot.sole_rectangle("left"), self.robot.sole_rectangle("right")
+            seen = set()
+            for side, rect, sole in (("left", rects[0], table.l_sole), ("right", rects[1], table.r_sole)):
+                on_ground = sole[:, 2] == 0
+                for k, xy in enumerate(np.unique(np.round(sole[on_ground, :2], 6), axis=0)):
+                    if (side, *xy) in seen:
+                        continue
+                    seen.add((side, *xy))
+                    pts = np.column_stack([rect + xy, np.full(4, z)])
+                    self._line(f"/overlays/footprints/{side}_{k}", pts, 0x2E7D32)
+        if "trails" in self.overlays:
+            for side, sole, color in (("left", table.l_sole, 0xE65100), ("right", table.r_sole, 0x1565C0)):
+                self._line(f"/overlays/trails/{side}", sole + [0, 0, z], color, loop=False)
+
+    def _support_polygons(self, table):
+        """Distinct support polygons (hull vertices) and, per sample, which one is current."""
+        from ..dynamics.support import distinct_polygons
+
+        hulls, _, index = distinct_polygons(table.phase, table.l_sole[:, :2], table.r_sole[:, :2],
+                                            self.robot.sole_rectangle("left"), self.robot.sole_rectangle("right"))
+        return hulls, index
+
+    # --- content --------------------------------------------------------------------------
+
+    def show_pose(self, joints, base=None):
+        """A static pose; the torso placed so that the lower sole rests on the ground."""
+        joints = np.asarray(joints, dtype=float)
+        if base is None:
+            soles = [self.robot.frame_placement(joints, f, [0, 0, 0])[2, 3] for f in ("l_sole", "r_sole")]
+            base = np.array([0.0, 0.0, -min(soles)])
+        self.viz.display(self.robot.q(joints, base))
+        if "com" in self.overlays:
+            com = self.robot.com(joints, base)
+            self._marker("/overlays/com/point", 0.006, 0xD32F2F)
+            self._marker("/overlays/com/ground", 0.004, 0xD32F2F)
+            self.vis["/overlays/com/point"].set_transform(self.tf.translation_matrix(com))
+            self.vis["/overlays/com/ground"].set_transform(self.tf.translation_matrix([com[0], com[1], 0.001]))
+
+    def animate(self, table: GaitTable, speed: float = 1.0, loop: bool = True):
+        """Load the whole table as a meshcat animation: one frame per sample, real time."""
+        from meshcat.animation import Animation
+
+        if not speed > 0:
+            raise PreviewError(f"speed must be > 0, not {speed}")
+        fps = speed / table.sample_period
+        anim = Animation(default_framerate=fps)
+        self.add_static_overlays(table)
+        show = set(self.overlays)
+        if "com" in show:
+            self._marker("/overlays/com/point", 0.006, 0xD32F2F)
+            self._marker("/overlays/com/ground", 0.004, 0xD32F2F)
+        if "zmp" in show:
+            self._marker("/overlays/zmp/point", 0.005, 0x6A1B9A)
+        hulls, current = self._support_polygons(table) if "support" in show else ([], None)
+        for k, h in enumerate(hulls):
+            self._line(f"/overlays/support/polygon_{k}", np.column_stack([h, np.full(len(h), 0.002)]), 0xF9A825, width=3)
+        viewer = self.viz.viewer
+        try:
+            for i in range(len(table)):
+                with anim.at_frame(self.vis, i) as frame:
+                    self.viz.viewer = frame  # Pinocchio writes its placements into the frame
+                    self.viz.display(self.robot.q(table.joints[i], table.base[i]))
+                    c, zmp = table.com[i], table.zmp[i]
+                    if "com" in show:
+                        frame["/overlays/com/point"].set_transform(self.tf.translation_matrix(c))
+                        frame["/overlays/com/ground"].set_transform(self.tf.translation_matrix([c[0], c[1], 0.001]))
+                    if "zmp" in show:
+                        frame["/overlays/zmp/point"].set_transform(self.tf.translation_matrix([zmp[0], zmp[1], 0.001]))
+                    if current is not None and (i == 0 or current[i] != current[i - 1]):
+                        for k in range(len(hulls)):
+                            frame[f"/overlays/support/polygon_{k}"].set_property("visible", "boolean", bool(k == current[i]))
+        finally:
+            self.viz.viewer = viewer
+        self.viz.display(self.robot.q(table.joints[0], table.base[0]))
+        self.vis.set_animation(anim, play=True, repetitions=1_000_000 if loop else 1)
+        return anim

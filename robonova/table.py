@@ -1,0 +1,193 @@
+"""The gait table: the contract between planner, checker, preview, optimiser and servo sender.
+
+``walk.csv`` holds one row per sample at a uniform sample period::
+
+    t, phase, base_x, base_y, base_z, l_sole_x, l_sole_y, l_sole_z, r_sole_x, r_sole_y,
+    r_sole_z, com_x, com_y, com_z, zmp_x, zmp_y, <the 18 joints, robonova.joints.NAMES order>
+
+SI units: s, m (world frame: z up, soles on the ground at z = 0), rad. ``phase`` is
+``double`` or the foot that alone carries the robot (``left``/``right``). ``walk.json``
+beside it holds the format name and version, the parameters, the URDF's sha256, the
+sample period and a summary (``robonova.summary.Summary``). ``write`` is atomic; ``read``
+validates and names the file, line and column of the first problem. docs/schemas.md.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .atomic import write_text
+from .errors import TableError
+from .joints import NAMES as JOINT_NAMES
+from .summary import Summary
+
+FORMAT = "robonova-gait-table"
+VERSION = 1
+PHASES = ("double", "left", "right")
+XYZ = ("x", "y", "z")
+TASK_COLUMNS = (
+    ["base_" + a for a in XYZ] + ["l_sole_" + a for a in XYZ] + ["r_sole_" + a for a in XYZ]
+    + ["com_" + a for a in XYZ] + ["zmp_x", "zmp_y"]
+)
+COLUMNS = ("t", "phase", *TASK_COLUMNS, *JOINT_NAMES)
+
+
+@dataclass
+class GaitTable:
+    t: np.ndarray  # (N,) s
+    phase: np.ndarray  # (N,) str
+    base: np.ndarray  # (N, 3) m, torso origin in the world
+    l_sole: np.ndarray  # (N, 3)
+    r_sole: np.ndarray  # (N, 3)
+    com: np.ndarray  # (N, 3)
+    zmp: np.ndarray  # (N, 2)
+    joints: np.ndarray  # (N, 18) rad, JOINT_NAMES order
+    meta: dict[str, Any] = field(default_factory=dict)
+    summary: Summary | None = None  # what the table is worth (the sidecar's "summary")
+
+    def __len__(self) -> int:
+        return len(self.t)
+
+    @property
+    def sample_period(self) -> float:
+        return float(self.t[1] - self.t[0])
+
+    @property
+    def duration(self) -> float:
+        return float(self.t[-1] - self.t[0])
+
+    def joint(self, name: str) -> np.ndarray:
+        return self.joints[:, JOINT_NAMES.index(name)]
+
+    def sole(self, side: str) -> np.ndarray:
+        return self.l_sole if side == "left" else self.r_sole
+
+    def with_meta(self, **items) -> "GaitTable":
+        return replace(self, meta={**self.meta, **items})
+
+    def with_summary(self, summary: Summary) -> "GaitTable":
+        return replace(self, summary=summary)
+
+    def to_csv(self) -> str:
+        buf = io.StringIO()
+        w = csv.writer(buf, lineterminator="\n")
+        w.writerow(COLUMNS)
+        task = np.column_stack([self.base, self.l_sole, self.r_sole, self.com, self.zmp])
+        for i in range(len(self.t)):
+            w.writerow([f"{self.t[i]:.9f}", self.phase[i]] + [f"{v:.10g}" for v in task[i]]
+                       + [f"{v:.12g}" for v in self.joints[i]])
+        return buf.getvalue()
+
+
+def sidecar(path) -> Path:
+    return Path(path).with_suffix(".json")
+
+
+def write(table: GaitTable, path) -> tuple[Path, Path]:
+    """Write ``path`` (CSV) and its ``.json`` sidecar, each atomically."""
+    path = Path(path)
+    meta = {"format": FORMAT, "version": VERSION, "columns": list(COLUMNS),
+            "sample_period": table.sample_period, **table.meta}
+    if table.summary is not None:
+        meta["summary"] = table.summary.to_json()
+    write_text(path, table.to_csv())
+    write_text(sidecar(path), json.dumps(meta, indent=2, sort_keys=False, default=_json_default) + "\n")
+    return path, sidecar(path)
+
+
+def _json_default(o):
+    if isinstance(o, np.generic):
+        return o.item()
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    raise TypeError(f"not JSON: {type(o)}")
+
+
+def read(path, model_hash: str | None = None, require_meta: bool = True) -> GaitTable:
+    """Read and validate a gait table.
+
+    Checks the header (every column, in order), that every cell is a finite number (phase:
+    double/left/right), that time increases at a uniform step, and, with ``model_hash``,
+    that the table was planned for that URDF. Raises ``TableError`` naming file, line, column.
+    """
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError as e:
+        raise TableError(path, "no such file") from e
+    except (OSError, UnicodeDecodeError) as e:
+        raise TableError(path, f"cannot read it ({e})") from e
+    rows = list(csv.reader(io.StringIO(text)))
+    if not rows:
+        raise TableError(path, "empty file", line=1)
+    header = rows[0]
+    missing = [c for c in COLUMNS if c not in header]
+    if missing:
+        which = "joint" if set(missing) & set(JOINT_NAMES) else "column"
+        raise TableError(path, f"missing {which}{'s' if len(missing) > 1 else ''} {', '.join(missing)} "
+                         f"(is it a gait table of this robot?)", line=1)
+    if tuple(header) != COLUMNS:
+        raise TableError(path, f"unexpected columns {[c for c in header if c not in COLUMNS]} or order", line=1)
+    body = rows[1:]
+    if len(body) < 2:
+        raise TableError(path, "a gait table needs at least two samples", line=len(rows) + 1)
+    n = len(body)
+    values = np.empty((n, len(COLUMNS) - 1))
+    phase = np.empty(n, dtype=object)
+    for i, row in enumerate(body):
+        line = i + 2
+        if len(row) != len(COLUMNS):
+            raise TableError(path, f"{len(row)} cells, expected {len(COLUMNS)}", line=line)
+        if row[1] not in PHASES:
+            raise TableError(path, f"phase {row[1]!r} is not one of {', '.join(PHASES)}", line=line, column="phase")
+        phase[i] = row[1]
+        for j, cell in enumerate(row):
+            if j == 1:
+                continue
+            k = j if j == 0 else j - 1
+            try:
+                v = float(cell)
+            except ValueError:
+                raise TableError(path, f"{cell!r} is not a number", line=line, column=COLUMNS[j]) from None
+            if not np.isfinite(v):
+                raise TableError(path, f"{cell!r} is not a finite number", line=line, column=COLUMNS[j])
+            values[i, k] = v
+    t = values[:, 0]
+    dt = np.diff(t)
+    if np.any(dt <= 0):
+        i = int(np.argmax(dt <= 0))
+        raise TableError(path, f"time does not increase ({t[i]} then {t[i + 1]})", line=i + 3, column="t")
+    bad = np.abs(dt - dt[0]) > 1e-6 * max(dt[0], 1e-3)
+    if np.any(bad):
+        i = int(np.argmax(bad))
+        raise TableError(path, f"time step {dt[i]:.6g} s differs from the table's {dt[0]:.6g} s "
+                         "(the sample period must be uniform)", line=i + 3, column="t")
+    meta = {}
+    side = sidecar(path)
+    if side.exists():
+        try:
+            meta = json.loads(side.read_text(encoding="utf-8"))
+        except (OSError, ValueError) as e:
+            raise TableError(side, f"not valid JSON ({e})") from e
+        if meta.get("format") != FORMAT:
+            raise TableError(side, f"format {meta.get('format')!r} is not {FORMAT!r}")
+        if meta.get("version") != VERSION:
+            raise TableError(side, f"version {meta.get('version')!r} is not {VERSION} (re-plan it)")
+    elif require_meta:
+        raise TableError(side, f"missing: a gait table's metadata lies beside it ({side.name})")
+    if model_hash is not None and meta and meta.get("urdf_sha256") != model_hash:
+        raise TableError(side, f"planned for another model (URDF sha256 {str(meta.get('urdf_sha256'))[:12]}…, "
+                         f"this one is {model_hash[:12]}…): re-plan it, or pass the URDF it was planned with")
+    summary = None
+    if "summary" in meta:
+        summary = Summary.from_json(meta.pop("summary"), f"{side}: summary")
+    v = values[:, 1:]
+    return GaitTable(t=t, phase=phase.astype(str), base=v[:, 0:3], l_sole=v[:, 3:6], r_sole=v[:, 6:9],
+                     com=v[:, 9:12], zmp=v[:, 12:14], joints=v[:, 14:], meta=meta, summary=summary)
