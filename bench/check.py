@@ -13,8 +13,8 @@ import time
 import numpy as np
 
 import robonova
-from robonova.planners import params, plan
 from robonova import margins
+from robonova.planners import params, plan
 from robonova.summary import evaluate
 
 

@@ -15,6 +15,7 @@ robot, is in. Every result is re-verified with Pinocchio's full centroidal dynam
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -54,7 +55,7 @@ class SampleModel:
     xd, xdd their time derivatives; base, base_dd the torso origin and its acceleration.
     """
 
-    F: object
+    F: Any  # casadi.Function
     mass: float
 
 
@@ -75,21 +76,21 @@ def sample_model(robot_ff, rest=None) -> SampleModel:
     B = casadi()
     # each leg's chain once (symbolic); the held head and arms numerically
     leg_frames = {}
-    for side, p in (("left", "l"), ("right", "r")):
+    for p in ("l", "r"):
         rows = kk.chain_rows(f"{p}_foot")
         for row, T in zip(rows, fk.chain_transforms(f"{p}_foot", q, backend=B)):
             leg_frames[row.frame] = T
     rel, masses = [], []
     for frame, mass, com in point_masses(robot_ff):
         if frame == "torso":
-            p = ca.DM(com)
+            c_rel = ca.DM(com)
         elif frame in leg_frames:
             T = leg_frames[frame]
-            p = T[:3, :3] @ ca.DM(com) + T[:3, 3]
+            c_rel = T[:3, :3] @ ca.DM(com) + T[:3, 3]
         else:
-            T = kk.fk(frame, q_rest)
-            p = ca.DM(T[:3, :3] @ com + T[:3, 3])
-        rel.append(p)
+            T_rest = kk.fk(frame, q_rest)
+            c_rel = ca.DM(T_rest[:3, :3] @ com + T_rest[:3, 3])
+        rel.append(c_rel)
         masses.append(mass)
     P = ca.horzcat(*rel)  # (3, n) link CoMs relative to the torso origin
     Pv = ca.reshape(P, -1, 1)
@@ -114,6 +115,9 @@ def sample_model(robot_ff, rest=None) -> SampleModel:
 
 class SymbolicParams:
     """Gait parameters where some are CasADi symbols (duck-typed like GaitParams)."""
+
+    step_time: Any
+    double_support_time: Any
 
     def __init__(self, base, **symbols):
         self.__dict__.update(base.as_dict())

@@ -31,7 +31,6 @@ import numpy as np
 
 from ..errors import OptimizationError
 from ..summary import Evaluation, bus_capacity
-
 from . import plan as planner
 from . import walk
 from .casadi_model import LEG, SampleModel, SymbolicParams, sample_model, support_margins, task_at
@@ -72,9 +71,9 @@ class Result:
     iterations: int
     solve_time: float
     model_zmp_margin: float
+    evaluation: Evaluation  # the final table's, from which ``verified`` comes
     active: list = field(default_factory=list)
     verified: dict = field(default_factory=dict)
-    evaluation: Evaluation | None = None  # the final table's, from which ``verified`` comes
 
     def meta(self) -> dict:
         return {"objective": self.objective, "status": self.status, "iterations": self.iterations,
@@ -102,8 +101,8 @@ class Optimizer:
         self.limit_margin = limit_margin
         self.bounds = bounds
         self.model: SampleModel = sample_model(robot_ff)
-        self._problems = {}
-        self._last = {}
+        self._problems: dict[tuple, dict] = {}
+        self._last: dict[int, dict] = {}
         rl, rr = robot_ff.sole_rectangle("left"), robot_ff.sole_rectangle("right")
         self.rect = {"left": rl, "right": rr}
 
@@ -138,7 +137,7 @@ class Optimizer:
                 C.append([kind_k, sig_k, *phase_coef[ph], frac_k])
                 where.append((ph, support))
         n = len(where)
-        C = ca.DM(np.array(C).T)
+        C_dm = ca.DM(np.array(C).T)
         task_map = one.map(n)
         # constraints from the per-instant outputs
         zmp_s, q_s, qd_s, c6_s = ca.SX.sym("zmp", 2, n), ca.SX.sym("q", 10, n), ca.SX.sym("qd", 10, n), ca.SX.sym("c6", 2, n)
@@ -162,7 +161,7 @@ class Optimizer:
         # the instants are independent: evaluated on up to 4 threads (same results as serial)
         mapped = self.model.F.map(n, "thread", max(1, min(4, os.cpu_count() or 1)))
         th_mx, fx_mx = ca.MX.sym("theta", th_in.shape[0]), ca.MX.sym("fixed", fx_in.shape[0])
-        x, xd, xdd, b, bdd, ls, rs = task_map(ca.repmat(th_mx, 1, n), ca.repmat(fx_mx, 1, n), C)
+        x, xd, xdd, b, bdd, ls, rs = task_map(ca.repmat(th_mx, 1, n), ca.repmat(fx_mx, 1, n), C_dm)
         zmp, _, q, qd, c6 = mapped(x, xd, xdd, b, bdd)
         out = cons(zmp, q, qd, c6, ls, rs, fx_mx)
         G = ca.Function("walk", [th_mx, fx_mx], list(out), ["theta", "fixed"],
@@ -294,11 +293,12 @@ class Optimizer:
         active = self._active(prob, value, found, p0) if ok else []
         table, evaluation = planner.plan_evaluated(params, self.robot, preset=None)
         s = table.summary
+        assert s is not None  # plan_evaluated always summarises (an invariant, not an input check)
         verified = {"zmp_margin": s.min_zmp_margin.value, "joint_limit_margin": s.min_joint_limit_margin.value,
                     "singular_margin": s.min_singular_margin.value, "peak_joint_speed": s.peak_joint_speed.value,
                     "bus_fits": s.bus.fits}
-        result = Result(table, params, p0, objective, status, ok, iterations, solve_time, found["_margin"], active,
-                        verified, evaluation)
+        result = Result(table, params, p0, objective, status, ok, iterations, solve_time, found["_margin"], evaluation,
+                        active, verified)
         table.meta.update(planner="optimized", optimizer=result.meta())
         if not keep_best:
             self._check_verified(result, zmp_margin)

@@ -52,7 +52,7 @@ class GaitParams:
     def __post_init__(self):
         validate(self)
 
-    def replace(self, **changes) -> "GaitParams":
+    def replace(self, **changes) -> GaitParams:
         return replace(self, **changes)
 
     def as_dict(self) -> dict:
@@ -114,7 +114,7 @@ def validate(p: GaitParams) -> None:
         if isinstance(w, bool) or not isinstance(w, (int, float)) or not 0 < w <= p.step_time / 2:
             raise ParameterError("weight_shift_time", w, f"in (0, step_time / 2 = {p.step_time / 2}] s (or unset)")
     if p.foot_separation > 2 * p.hip_half_width + 0.1:
-        raise ParameterError("foot_separation", p.foot_separation, f"<= 2 hip_half_width + 0.1 m")
+        raise ParameterError("foot_separation", p.foot_separation, "<= 2 hip_half_width + 0.1 m")
     from .reach import check_reach  # geometric bounds of the legs
 
     check_reach(p)

@@ -19,7 +19,8 @@ COMMANDS = ("info", "urdf", "plan", "presets", "plot", "check", "sweep", "previe
 
 def version() -> str:
     """The installed package's version, from its metadata."""
-    from importlib.metadata import PackageNotFoundError, version as dist_version
+    from importlib.metadata import PackageNotFoundError
+    from importlib.metadata import version as dist_version
 
     try:
         return dist_version("robonova")

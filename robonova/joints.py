@@ -7,7 +7,7 @@ left leg, right leg). Everything else imports the names from here (docs/model.md
 
 from __future__ import annotations
 
-from typing import Sequence
+from collections.abc import Sequence
 
 #: the head's joints, θ1h and θ2h
 HEAD: tuple[str, ...] = ("head_yaw", "head_pitch")

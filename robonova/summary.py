@@ -61,7 +61,7 @@ class Evaluation:
         """Commands per second to send every moving joint at every sample."""
         return self.moving_joints / self.sample_period
 
-    def bus(self) -> "BusFit":
+    def bus(self) -> BusFit:
         """Whether the table's sample rate fits the bus (every moving servo, every sample)."""
         return BusFit(self.bus_rate_needed, self.bus_capacity, self.moving_joints, self.sample_period,
                       bool(self.bus_rate_needed <= self.bus_capacity))
@@ -130,7 +130,7 @@ class Summary:
         return out
 
     @classmethod
-    def from_json(cls, d: Any, where: str = "summary") -> "Summary":
+    def from_json(cls, d: Any, where: str = "summary") -> Summary:
         """The summary of a sidecar; ``TableError`` names the first field that is not as written."""
         return _from_json(cls, d, where)
 
@@ -187,7 +187,7 @@ def _argmin(x):
     return i, float(x[i])
 
 
-def sole_fk_error(table: "GaitTable") -> float:
+def sole_fk_error(table: GaitTable) -> float:
     """Largest distance (m) between the joint columns' FK and the sole columns (rel. to base)."""
     err = 0.0
     q = {j: table.joints[:, i] for i, j in enumerate(joints.NAMES)}
@@ -198,7 +198,7 @@ def sole_fk_error(table: "GaitTable") -> float:
     return err
 
 
-def evaluate(robot: Robot, table: "GaitTable", bus_commands_per_s: float | None = None) -> Evaluation:
+def evaluate(robot: Robot, table: GaitTable, bus_commands_per_s: float | None = None) -> Evaluation:
     """Every figure of ``table`` for ``robot``; the bus capacity defaults to the robot data's."""
     rects = robot.sole_rectangle("left"), robot.sole_rectangle("right")
     zm = zmp_margin(table.zmp, table.phase, table.l_sole[:, :2], table.r_sole[:, :2], *rects)

@@ -69,10 +69,10 @@ class GaitTable:
     def sole(self, side: str) -> np.ndarray:
         return self.l_sole if side == "left" else self.r_sole
 
-    def with_meta(self, **items) -> "GaitTable":
+    def with_meta(self, **items) -> GaitTable:
         return replace(self, meta={**self.meta, **items})
 
-    def with_summary(self, summary: Summary) -> "GaitTable":
+    def with_summary(self, summary: Summary) -> GaitTable:
         return replace(self, summary=summary)
 
     def to_csv(self) -> str:
@@ -188,6 +188,6 @@ def read(path, model_hash: str | None = None, require_meta: bool = True) -> Gait
     summary = None
     if "summary" in meta:
         summary = Summary.from_json(meta.pop("summary"), f"{side}: summary")
-    v = values[:, 1:]
-    return GaitTable(t=t, phase=phase.astype(str), base=v[:, 0:3], l_sole=v[:, 3:6], r_sole=v[:, 6:9],
-                     com=v[:, 9:12], zmp=v[:, 12:14], joints=v[:, 14:], meta=meta, summary=summary)
+    cells = values[:, 1:]
+    return GaitTable(t=t, phase=phase.astype(str), base=cells[:, 0:3], l_sole=cells[:, 3:6], r_sole=cells[:, 6:9],
+                     com=cells[:, 9:12], zmp=cells[:, 12:14], joints=cells[:, 14:], meta=meta, summary=summary)

@@ -3,14 +3,13 @@
 import csv
 import json
 
-import numpy as np
 import pytest
 
-from robonova.evaluation import sweep
-from robonova.planners import params, plan
 from robonova import table as gait_table
 from robonova.cli import main
+from robonova.evaluation import sweep
 from robonova.joints import NAMES as JOINT_NAMES
+from robonova.planners import params, plan
 
 
 @pytest.fixture(scope="module")

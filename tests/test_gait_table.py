@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 import robonova
-from robonova.planners import params, plan
 from robonova import table as gait_table
+from robonova.planners import params, plan
 
 
 @pytest.fixture(scope="module")

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 import robonova
-from robonova.model import kk, masses
 from robonova.joints import NAMES as JOINT_NAMES
+from robonova.model import kk, masses
 
 L = kk.LENGTHS
 FLIP = np.array([[0, 0, -1], [0, 1, 0], [1, 0, 0.0]])  # frame 10 -> sole (z up)
@@ -92,13 +92,19 @@ def test_closed_forms_eq_2_7_and_2_8_against_pinocchio(robot, rng, side, s):
 def _elementary_product(rows, q):
     """An independent K-K product: Rz(β) Tz(b) Rx(α) Tx(d) Rz(θ) Tz(r) as six 4x4 matrices."""
     def Rz(a):
-        T = np.eye(4); T[:2, :2] = [[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]]; return T
+        T = np.eye(4)
+        T[:2, :2] = [[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]]
+        return T
 
     def Rx(a):
-        T = np.eye(4); T[1:3, 1:3] = [[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]]; return T
+        T = np.eye(4)
+        T[1:3, 1:3] = [[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]]
+        return T
 
     def Tr(axis, v):
-        T = np.eye(4); T[axis, 3] = v; return T
+        T = np.eye(4)
+        T[axis, 3] = v
+        return T
 
     T = np.eye(4)
     for r in rows:
@@ -106,7 +112,8 @@ def _elementary_product(rows, q):
         T = T @ Rz(r.beta) @ Tr(2, r.b) @ Rx(r.alpha) @ Tr(0, r.d) @ Rz(theta) @ Tr(2, r.r)
         if r.post_ry:
             c, sn = np.cos(r.post_ry), np.sin(r.post_ry)
-            Ry = np.eye(4); Ry[:3, :3] = [[c, 0, sn], [0, 1, 0], [-sn, 0, c]]
+            Ry = np.eye(4)
+            Ry[:3, :3] = [[c, 0, sn], [0, 1, 0], [-sn, 0, c]]
             T = T @ Ry
     return T
 
@@ -134,7 +141,8 @@ def test_frame_jacobian_against_finite_differences(robot, rng, frame):
     T0 = robot.frame_placement(q, frame)
     h = 1e-6
     for i in range(18):
-        dq = np.zeros(18); dq[i] = h
+        dq = np.zeros(18)
+        dq[i] = h
         Tp, Tm = robot.frame_placement(q + dq, frame), robot.frame_placement(q - dq, frame)
         np.testing.assert_allclose(J[:3, i], (Tp[:3, 3] - Tm[:3, 3]) / (2 * h), atol=1e-8)
         dR = (Tp[:3, :3] - Tm[:3, :3]) / (2 * h) @ T0[:3, :3].T  # skew(ω)
@@ -154,7 +162,8 @@ def test_com_is_mass_weighted_sum_and_jacobian(robot, rng):
     J = robot.com_jacobian(q)
     h = 1e-6
     for i in range(18):
-        dq = np.zeros(18); dq[i] = h
+        dq = np.zeros(18)
+        dq[i] = h
         np.testing.assert_allclose(J[:, i], (robot.com(q + dq) - robot.com(q - dq)) / (2 * h), atol=1e-9)
 
 

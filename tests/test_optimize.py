@@ -6,12 +6,11 @@ import casadi as ca
 import numpy as np
 import pytest
 
-import robonova
-from robonova.planners import casadi_model as cm
-from robonova.planners import optimize, params, walk
-from robonova.kinematics.backend import casadi
 from robonova import ik
 from robonova.cli import main
+from robonova.kinematics.backend import casadi
+from robonova.planners import casadi_model as cm
+from robonova.planners import optimize, params, walk
 
 THESIS = params.load_preset("thesis-2016").replace(steps=4)
 
@@ -45,8 +44,8 @@ def test_instant_model_rates_and_zmp_against_pinocchio(robot_ff):
     """Along the walk, away from phase knots: joint rates as the planner's differences; the
     point-mass ZMP within 3 mm of Pinocchio's full centroidal ZMP (the solver leaves out the
     links' own rotational inertia), and equal to it for the translational part."""
-    from robonova.planners import plan
     from robonova.dynamics.zmp import com_and_zmp
+    from robonova.planners import plan
 
     p = THESIS.replace(steps=1)
     F = cm.sample_model(robot_ff).F

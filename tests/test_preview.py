@@ -10,9 +10,10 @@ import pinocchio as pin
 import pytest
 import umsgpack
 
-from robonova.planners import params, plan
-from robonova import preview, table as gait_table
+from robonova import preview
+from robonova import table as gait_table
 from robonova.cli import main
+from robonova.planners import params, plan
 
 
 @pytest.fixture(scope="module")

@@ -13,10 +13,10 @@ import time
 import numpy as np
 import pytest
 
-from robonova.planners import params, plan
 from robonova import table as gait_table
-from robonova.model import calibration
 from robonova.cli import main
+from robonova.model import calibration
+from robonova.planners import params, plan
 from robonova.servo import protocol as P
 from robonova.servo import sender
 from robonova.servo.bus import BadEcho, BusError, BusTimeout, NoAnswer, PortError, ServoBus

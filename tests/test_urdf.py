@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 import robonova
-from robonova.model import urdf_writer
 from robonova.cli import main
+from robonova.model import urdf_writer
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -36,7 +36,8 @@ def parse_pose(items):
 
 
 def preview(args) -> int:
-    from .. import preview as pv, table as gait_table
+    from .. import preview as pv
+    from .. import table as gait_table
     from ..joints import NAMES as JOINT_NAMES
     from ..model import load
 

@@ -15,7 +15,8 @@ def register(sub) -> None:
     p.add_argument("--dry-run", action="store_true", help="print the frames (time, id, hex) instead of sending")
     p.add_argument("--rate", type=float, help="frames per second (default: the table's, within the bus budget)")
     p.add_argument("--record", metavar="CSV", help="read positions back while walking; write desired vs measured")
-    p.add_argument("--read-per-frame", type=int, metavar="N", help="with --record: servos read back per frame, in turn (default 1)")
+    p.add_argument("--read-per-frame", type=int, metavar="N",
+                   help="with --record: servos read back per frame, in turn (default 1)")
     p.add_argument("--release-on-exit", action="store_true", help="release the servos at the end (default: hold)")
     p.add_argument("--no-ramp", action="store_true",
                    help="skip reading back and ramping to the first row: only if the robot already stands there")

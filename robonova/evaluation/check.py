@@ -157,8 +157,8 @@ def judge(ev: Evaluation, th: Thresholds, file: str = "") -> Report:
         fail("zmp", "zmp", ev.t[i], zmp.min_margin, th.min_zmp_margin,
              f"the ZMP is {abs(zmp.min_margin) * 1000:.1f} mm {where} the support polygon's edge at t = {ev.t[i]:.3f} s "
              f"(threshold {th.min_zmp_margin * 1000:.1f} mm inside)")
-    k, jj = np.unravel_index(np.argmax(ev.joint_speed), ev.joint_speed.shape)
-    speed = SpeedReport(float(ev.joint_speed[k, jj]), J.NAMES[jj], float(ev.t[k]), ev.speed_limit)
+    ks, js = np.unravel_index(np.argmax(ev.joint_speed), ev.joint_speed.shape)
+    speed = SpeedReport(float(ev.joint_speed[ks, js]), J.NAMES[int(js)], float(ev.t[ks]), ev.speed_limit)
     bus = ev.bus()
     if not bus.fits:
         period = ev.moving_joints / ev.bus_capacity

@@ -13,14 +13,18 @@ import multiprocessing
 import sys
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..errors import InvalidInput, OptimizationError, OutOfReach, ParameterError, RobonovaError
-from ..model import load
+from ..model import Robot, load
 from ..planners import plan as planner
 from ..planners.params import NAMES, GaitParams
 from .check import Thresholds, judge
+
+if TYPE_CHECKING:
+    from ..planners.optimize import Optimizer
 
 RESULT_COLUMNS = ("point", "status", "zmp_margin", "joint_limit_margin", "singular_margin",
                   "peak_joint_speed", "bus_fits", "failed_checks", "reason")
@@ -71,10 +75,10 @@ class Context:
     one optimiser whose CasADi graph is built once; each point is still solved cold, from
     its own parametric walk, so that results do not depend on the order of the points."""
 
-    robot: object
+    robot: Robot
     thresholds: Thresholds
     optimize: dict | None
-    optimizer: object = None
+    optimizer: Optimizer | None = None
 
     @classmethod
     def create(cls, optimize, thresholds, urdf):
@@ -96,6 +100,8 @@ def _init_worker(optimize, thresholds, urdf):
 
 def evaluate_point(base: dict, point: int, values: dict, ctx: Context | None = None) -> dict:
     ctx = ctx or _PROCESS_CONTEXT
+    if ctx is None:
+        raise RuntimeError("evaluate_point outside a sweep: pass ctx")
     robot, thresholds = ctx.robot, ctx.thresholds
     result = {"point": point, "params": values, "status": "error", "reason": None}
     try:
@@ -104,7 +110,7 @@ def evaluate_point(base: dict, point: int, values: dict, ctx: Context | None = N
         return {**result, "reason": f"invalid: {e}"}
     try:
         if ctx.optimizer is not None:
-            ev = ctx.optimizer.solve(p, warm=False, **ctx.optimize).evaluation
+            ev = ctx.optimizer.solve(p, warm=False, **(ctx.optimize or {})).evaluation
         else:
             ev = planner.plan_evaluated(p, robot)[1]
     except OutOfReach as e:
@@ -128,9 +134,10 @@ def _call(args):
     return evaluate_point(*args)
 
 
-def run(base: GaitParams, axes: list[Axis], thresholds: Thresholds = Thresholds(), optimize=None,
+def run(base: GaitParams, axes: list[Axis], thresholds: Thresholds | None = None, optimize=None,
         jobs: int = 1, urdf=None, progress=None) -> list[dict]:
     """One result per grid point, in grid order."""
+    thresholds = thresholds or Thresholds()
     points = grid(axes)
     tasks = [(base.as_dict(), i, v) for i, v in enumerate(points)]
     results = []
@@ -155,7 +162,10 @@ def csv_rows(results: list[dict], axes: list[Axis]):
     yield ["point", *names, *RESULT_COLUMNS[1:]]
     for r in results:
         m = r.get("margins", {})
-        cell = lambda k: "" if k not in m else f"{m[k]:.6g}"  # noqa: E731
+
+        def cell(k, m=m):
+            return "" if k not in m else f"{m[k]:.6g}"
+
         yield [r["point"], *[r["params"][n] for n in names], r["status"], cell("zmp"), cell("joint_limit"),
                cell("singular"), cell("peak_joint_speed"), "" if "bus_fits" not in r else str(r["bus_fits"]).lower(),
                " ".join(sorted({f["check"] for f in r.get("failures", [])})), r["reason"] or ""]

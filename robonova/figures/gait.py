@@ -12,6 +12,7 @@ from ..joints import LEG as LEG_JOINTS
 from ..table import GaitTable
 from .base import check_output, pyplot, save
 
+
 def support_outlines(robot, table: GaitTable):
     """(phase, closed outline (K, 2)) of every distinct footprint and support polygon."""
     hulls, phases, _ = distinct_polygons(table.phase, table.l_sole[:, :2], table.r_sole[:, :2],

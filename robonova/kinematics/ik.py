@@ -212,7 +212,8 @@ def leg_ik_expr(side: str, px, py, pz):
     ``leg_knee_cosine_expr``).
     """
     B = casadi()
-    return leg_from_c6(*leg_formulas(_sign(side), px, py, pz, B), B)
+    t4, r1, r2, c6 = leg_formulas(_sign(side), px, py, pz, B)
+    return leg_from_c6(t4, r1, r2, c6, B)
 
 
 def leg_knee_cosine_expr(side: str, px, py, pz):

@@ -72,15 +72,14 @@ class KKRow:
     r: Len | None
     post_ry: float = 0.0
 
-    def resolve(self, side: str | None) -> "KKRow":
+    def resolve(self, side: str | None) -> ResolvedRow:
         """The row with its prefix and side sign applied (lengths become floats)."""
-        s = SIDE_SIGN.get(side, 1)
-        p = SIDE_PREFIX.get(side, "")
-        fmt = lambda name: None if name is None else name.format(p=p)  # noqa: E731
-        val = lambda x: 0.0 if x is None else x.value(s)  # noqa: E731
+        s = 1 if side is None else SIDE_SIGN[side]
+        p = "" if side is None else SIDE_PREFIX[side]
+        val = lambda x: 0.0 if x is None else x.value(s)
         return ResolvedRow(
-            chain=self.chain, side=side, frame=fmt(self.frame), parent=fmt(self.parent),
-            joint=fmt(self.joint), beta=self.beta, b=val(self.b), alpha=self.alpha,
+            chain=self.chain, side=side, frame=self.frame.format(p=p), parent=self.parent.format(p=p),
+            joint=None if self.joint is None else self.joint.format(p=p), beta=self.beta, b=val(self.b), alpha=self.alpha,
             d=val(self.d), theta0=self.theta0, r=val(self.r), post_ry=self.post_ry,
         )
 
@@ -212,7 +211,9 @@ def joint_names() -> list[str]:
 
 
 def chain_transforms(end_frame: str, q: dict) -> list:
-    """[^{torso}T_j for every row of the chain to ``end_frame``], in order (see ``fk``), in structure-of-arrays form: each transform is
+    """[^{torso}T_j for every row of the chain to ``end_frame``], in order (see ``fk``).
+
+    In structure-of-arrays form: each transform is
     kept as a (3, 4, N) block (N samples contiguous), T_prev @ C_j is 12 weighted sums of
     rows and the joint's Rz(θ) Tz(r) mixes two columns; returned as (N, 4, 4) views."""
     lead = _leading(q)

@@ -23,8 +23,8 @@ _MIRROR = np.diag([1.0, -1.0, 1.0])
 class LinkMass:
     link: str
     mass: float  # kg
-    com: tuple[float, float, float]  # m, link frame
-    box: tuple[float, float, float]  # m, link frame axes
+    com: tuple[float, ...]  # m, link frame (x, y, z)
+    box: tuple[float, ...]  # m, link frame axes (x, y, z)
     source: str
 
     def inertia(self) -> np.ndarray:

@@ -9,11 +9,12 @@ Pinocchio's own order. With ``free_flyer=True`` the torso floats: the base pose 
 from __future__ import annotations
 
 import hashlib
-from importlib import resources
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from functools import cached_property
+from importlib import resources
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -39,8 +40,8 @@ def _pin():
 class Robot:
     """A Pinocchio model and data of the Robonova-I, addressed by joint names."""
 
-    model: object
-    data: object
+    model: Any  # pinocchio.Model
+    data: Any  # pinocchio.Data
     urdf_path: Path
     urdf_text: str
     free_flyer: bool
@@ -211,23 +212,18 @@ def _sole_rectangles(urdf_text: str, where: str) -> dict[str, np.ndarray]:
     for side, p in (("left", "l"), ("right", "r")):
         link = root.find(f"link[@name='{p}_foot']")
         box = None if link is None else link.find("collision/geometry/box")
-        if box is None:
+        if link is None or box is None or box.get("size") is None:
             raise ModelError(f"{where}: link {p}_foot has no box collision geometry (the sole plate)")
         origin = link.find("collision/origin")
-        xyz = np.array([float(v) for v in origin.get("xyz", "0 0 0").split()])
-        rpy = [float(v) for v in origin.get("rpy", "0 0 0").split()]
+        xyz = np.array([float(v) for v in ("0 0 0" if origin is None else origin.get("xyz", "0 0 0")).split()])
+        rpy = [float(v) for v in ("0 0 0" if origin is None else origin.get("rpy", "0 0 0")).split()]
         if any(abs(a) > 1e-12 for a in rpy):
             raise ModelError(f"{where}: {p}_foot's sole plate box must not be rotated (rpy = {rpy})")
-        size = np.array([float(v) for v in box.get("size").split()])
+        size = np.array([float(v) for v in str(box.get("size")).split()])
         T_foot_sole = kk.joint_transform(kk.rows("leg", side)[-1])
-        corners = []
-        for sx in (1, -1):
-            for sy in (1, -1):
-                for sz in (1, -1):
-                    c_foot = xyz + 0.5 * size * np.array([sx, sy, sz])
-                    c_sole = T_foot_sole[:3, :3].T @ (c_foot - T_foot_sole[:3, 3])
-                    corners.append(c_sole)
-        corners = np.array(corners)
+        signs = np.array([(sx, sy, sz) for sx in (1, -1) for sy in (1, -1) for sz in (1, -1)], dtype=float)
+        c_foot = xyz + 0.5 * size * signs
+        corners = (c_foot - T_foot_sole[:3, 3]) @ T_foot_sole[:3, :3]  # in the sole frame
         bottom = corners[np.abs(corners[:, 2]) < 1e-9]
         if len(bottom) != 4:
             raise ModelError(f"{where}: the bottom face of {p}_foot's sole plate is not in the sole plane "

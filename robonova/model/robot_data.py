@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from functools import lru_cache
 from math import radians
+from typing import Any
 
 from .. import datafile, joints
 from ..errors import ConfigError
@@ -111,8 +112,8 @@ class Foot:
 
 @dataclass(frozen=True)
 class Box:
-    size: tuple[float, float, float]
-    center: tuple[float, float, float]
+    size: tuple[float, ...]  # m (x, y, z)
+    center: tuple[float, ...]  # m
 
 
 @dataclass(frozen=True)
@@ -139,7 +140,7 @@ def _load(path: str) -> RobotData:
     datafile.check_keys(path, raw, {"servo", "bus", "foot", "mechanical_deg", "shapes"})
     s = raw.get("servo", {})
     datafile.check_keys(path, s, Servo.__dataclass_fields__, "servo")
-    values = {}
+    values: dict[str, Any] = {}
     for k, f in Servo.__dataclass_fields__.items():
         if "tuple" in str(f.type):
             values[k] = datafile.vector(path, s, k, 2, "servo")

@@ -13,7 +13,8 @@ from math import atan2, hypot, pi
 
 import numpy as np
 
-from . import kk, masses as _masses, robot_data
+from . import kk, robot_data
+from . import masses as _masses
 from .limits import joint_limits
 
 HEADER = (
@@ -105,11 +106,11 @@ def urdf_string(masses_path=None, data_path=None, calibration=None) -> str:
     child_offsets: dict[str, list[np.ndarray]] = {}
     for r in rows:
         T = kk.joint_transform(r, 0.0)
-        child_offsets.setdefault(r.parent, []).append(T[:3, 3] if r.joint else T[:3, 3])
+        child_offsets.setdefault(r.parent, []).append(T[:3, 3])
     # a link's fixed children (hand, sole) count as segments; the camera has no length
     lines = ['<?xml version="1.0"?>', HEADER, '<robot name="robonova">',
              '  <material name="aluminium"><color rgba="0.75 0.76 0.78 1"/></material>']
-    sides = {r.frame: kk.SIDE_SIGN.get(r.side, 1) for r in rows}
+    sides = {r.frame: 1 if r.side is None else kk.SIDE_SIGN[r.side] for r in rows}
     for link in ["torso"] + [r.frame for r in rows]:
         lines.append(f'  <link name="{link}">')
         if link in table:
@@ -118,7 +119,8 @@ def urdf_string(masses_path=None, data_path=None, calibration=None) -> str:
             lines += ["    <inertial>",
                       f'      <origin xyz="{_vec(e.com)}" rpy="0 0 0"/>',
                       f'      <mass value="{_num(e.mass)}"/>',
-                      f'      <inertia ixx="{_num(I[0, 0])}" ixy="0" ixz="0" iyy="{_num(I[1, 1])}" iyz="0" izz="{_num(I[2, 2])}"/>',
+                      f'      <inertia ixx="{_num(I[0, 0])}" ixy="0" ixz="0" iyy="{_num(I[1, 1])}" iyz="0" '
+                      f'izz="{_num(I[2, 2])}"/>',
                       "    </inertial>"]
             lines += _link_geometry(link, child_offsets.get(link, []), data, sides.get(link, 1))
         lines.append("  </link>")

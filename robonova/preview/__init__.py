@@ -32,7 +32,7 @@ def html(table: GaitTable | None, path, robot_ff, pose=None, overlays=OVERLAYS, 
 
 
 def live(table: GaitTable | None, robot_ff, pose=None, overlays=OVERLAYS, speed=1.0, loop=True,
-         serve_for: float | None = None, out=print) -> str:
+         serve_for: float | None = None, out=print) -> str | None:
     """Serve the scene with meshcat's server; print the URL; keep serving until Ctrl-C or
     ``serve_for`` seconds (no browser needed: nothing waits for one)."""
     p = Preview(robot_ff, overlays=overlays)

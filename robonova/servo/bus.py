@@ -52,7 +52,7 @@ class ServoBus:
         self.bytes_sent = 0
 
     @classmethod
-    def open(cls, port: str, echo: bool = True, timeout: float = 0.1) -> "ServoBus":
+    def open(cls, port: str, echo: bool = True, timeout: float = 0.1) -> ServoBus:
         return cls(open_serial(port), port, echo, timeout)
 
     def close(self) -> None:
@@ -102,7 +102,7 @@ class ServoBus:
                     got = bytes(buf[:2])
                     break
             if len(got) < 2:
-                raise BusTimeout(self.port, "no answer within {:.0f} ms".format(self.timeout * 1000), servo, self.t)
+                raise BusTimeout(self.port, f"no answer within {self.timeout * 1000:.0f} ms", servo, self.t)
             return got[0], got[1]
         prefix = bytes(frame[:5])
         last = bytearray()

@@ -27,7 +27,6 @@ from dataclasses import dataclass, field
 
 from .protocol import BY_CODE, BYTES_PER_S, FRAME_LEN, HEADER, MAX_ID, checksum
 
-
 #: the HSR-8498HB's 364.5 °/s, in µs of pulse per second (10 µs a degree)
 SLEW_US_PER_S = 3645.0
 
@@ -83,23 +82,26 @@ class BusEmulator:
         self.faults = faults or Faults()
         self.rng = random.Random(seed)
         self.frames = 0  # complete frames received
-        self.log = []  # (monotonic time, frame bytes as received)
+        self.log: list[tuple[float, bytes]] = []  # (monotonic time, frame bytes as received)
         self._buf = bytearray()
         self._line_free = 0.0
         self._stop = threading.Event()
-        self._thread = None
-        self.master = self.slave = None
-        self.path = None
+        self._thread: threading.Thread | None = None
+        self.master: int | None = None
+        self.slave: int | None = None
+        self.path: str | None = None
 
     # --- lifecycle ------------------------------------------------------------------------
 
     def start(self) -> str:
         self.master, self.slave = os.openpty()
         tty.setraw(self.slave, termios.TCSANOW)
-        self.path = os.ttyname(self.slave)
-        self._thread = threading.Thread(target=self._run, name="robonova-bus-emulator", daemon=True)
-        self._thread.start()
-        return self.path
+        path = os.ttyname(self.slave)
+        self.path = path
+        thread = threading.Thread(target=self._run, name="robonova-bus-emulator", daemon=True)
+        self._thread = thread
+        thread.start()
+        return path
 
     def stop(self) -> None:
         self._stop.set()
@@ -128,15 +130,17 @@ class BusEmulator:
             delay = self._line_free - time.monotonic()
             if delay > 0:
                 time.sleep(delay)
-        os.write(self.master, data)
+        if self.master is not None:
+            os.write(self.master, data)
 
     def _run(self) -> None:
-        while not self._stop.is_set():
+        while not self._stop.is_set() and self.master is not None:
+            master = self.master
             try:
-                ready, _, _ = select.select([self.master], [], [], 0.02)
+                ready, _, _ = select.select([master], [], [], 0.02)
                 if not ready:
                     continue
-                chunk = os.read(self.master, 256)
+                chunk = os.read(master, 256)
             except OSError:
                 return
             self._buf += chunk
@@ -166,7 +170,7 @@ class BusEmulator:
         self.log.append((time.monotonic(), frame))
         f = self.faults
         if f.hangup_after is not None and self.frames > f.hangup_after:
-            if f.hangup == "close":
+            if f.hangup == "close" and self.master is not None:
                 os.close(self.master)
                 self.master = None
                 self._stop.set()

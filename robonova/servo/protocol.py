@@ -93,6 +93,7 @@ def encode(name: str, *args) -> bytes:
                 raise ProtocolError(f"a servo id is 0..127, not {servo_id!r}")
             return frame(servo_id, *split_pulse(pulse))
         code = COMMANDS[name].code
+        assert code is not None  # only "move" has no command byte of its own
         if name == "move_all":
             return frame(code, *split_pulse(*args))
         if name in ("read_eeprom", "read_ram"):

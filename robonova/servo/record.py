@@ -10,11 +10,9 @@ from __future__ import annotations
 import csv
 import io
 
-import numpy as np
-
 from ..atomic import write_text
-from ..model.calibration import Calibration
 from ..errors import TableError
+from ..model.calibration import Calibration
 
 COLUMNS = ("t", "servo_id", "joint", "desired_pulse_us", "measured_pulse_us", "desired_rad", "measured_rad")
 
