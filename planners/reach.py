@@ -1,6 +1,6 @@
 """Geometric bounds of the walk: refuse a body too high or a step too long before planning.
 
-The legs reach from the hip-pitch axis to the ankle-pitch axis at most l8 + l9 (SPEC §4).
+The legs reach from the hip-pitch axis to the ankle-pitch axis at most l8 + l9 (docs/model.md).
 With a flat sole the vertical segments l7, l10 and l11 ride along, so for a sole point at
 (px, ry, h) from a hip (ry sideways) the pitch chain spans
 sqrt(px² + (sqrt(ry² + (h - l11)²) - l7 - l10)²). Two poses bound every walk (chapter 4):

@@ -1,4 +1,4 @@
-"""Margins: vectorised K-K Jacobians vs Pinocchio; SPEC §5's true and false singularities."""
+"""Margins: vectorised K-K Jacobians vs Pinocchio; the true and false singularities of docs/model.md."""
 
 import numpy as np
 import pytest

@@ -1,4 +1,4 @@
-"""The model contract: URDF FK = K-K chains = the thesis's closed forms (SPEC §3)."""
+"""The model contract: URDF FK = K-K chains = the thesis's closed forms (docs/model.md)."""
 
 import numpy as np
 import pytest
@@ -27,7 +27,7 @@ def test_joint_names_are_the_contract():
 
 
 def test_thesis_example_eq_2_38(robot):
-    """SPEC §3: left leg at 10, 20, -30, 40, -10 degrees."""
+    """docs/model.md: left leg at 10, 20, -30, 40, -10 degrees."""
     deg = np.radians([10, 20, -30, 40, -10])
     q = q_of(**{f"l_{j}": v for j, v in zip(robonova.ik.LEG_JOINTS, deg)})
     T = robot.frame_placement(q, "l_sole")
@@ -54,7 +54,7 @@ def _eq_2_7(s, t1, t2, t3):
 
 
 def _eq_2_8(s, t4, t5, t6, t7, t8):
-    """Eq. 2.8 with a_ij read as column i, row j (SPEC §3)."""
+    """Eq. 2.8 with a_ij read as column i, row j (docs/model.md)."""
     c, sn = np.cos, np.sin
     t567 = t5 + t6 + t7
     a = {

@@ -83,7 +83,7 @@ def test_invalid_commands(name, args):
 
 def test_bus_budget_numbers():
     assert P.COMMANDS_PER_S == pytest.approx(249.35, abs=0.01)
-    assert P.COMMANDS_PER_S / 10 == pytest.approx(24.94, abs=0.01)  # SPEC §6: 10 leg servos
+    assert P.COMMANDS_PER_S / 10 == pytest.approx(24.94, abs=0.01)  # docs/servo-protocol.md: 10 leg servos
     assert P.COMMANDS_PER_S / 18 == pytest.approx(13.85, abs=0.01)
 
 

@@ -1,5 +1,8 @@
 """The URDF is generated from the K-K table, and the committed copies are up to date."""
 
+import os
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -12,15 +15,25 @@ from robonova.model import urdf_writer
 ROOT = Path(__file__).resolve().parents[1]
 
 
+REGENERATE = "regenerate it: `robonova urdf -o models/robonova.urdf` (from the repository's top level)"
+
+
 def test_committed_urdf_is_up_to_date():
     fresh = urdf_writer.urdf_string()
     committed = ROOT / "models" / "robonova.urdf"
-    assert committed.read_text() == fresh, "models/robonova.urdf is stale: run `robonova urdf -o models/robonova.urdf`"
-    assert Path(robonova.URDF_PATH).read_text() == fresh, "robonova/data/robonova.urdf is stale"
+    assert committed.read_bytes() == fresh.encode(), f"models/robonova.urdf is stale: {REGENERATE}"
 
 
-def test_urdf_is_deterministic():
-    assert urdf_writer.urdf_string() == urdf_writer.urdf_string()
+def test_the_package_reads_the_one_committed_urdf():
+    assert Path(robonova.URDF_PATH).read_bytes() == (ROOT / "models" / "robonova.urdf").read_bytes()
+    assert not list((ROOT / "robonova").rglob("*.urdf")), "a second URDF inside robonova/"
+
+
+def test_urdf_is_deterministic_across_processes():
+    # a fresh interpreter (no cached inputs, another hash seed) writes the committed bytes
+    out = subprocess.run([sys.executable, "-m", "robonova", "urdf"], capture_output=True, check=True,
+                         env={**os.environ, "PYTHONHASHSEED": "12345"})
+    assert out.stdout == (ROOT / "models" / "robonova.urdf").read_bytes(), f"stale or not deterministic: {REGENERATE}"
 
 
 def test_rpy_round_trip(rng):

@@ -1,4 +1,4 @@
-"""The parametrized walk: the thesis's equations, continuity, feet, ZMP (SPEC §7)."""
+"""The parametrized walk: the thesis's equations, continuity, feet, ZMP (docs/gait.md)."""
 
 import numpy as np
 import pytest

@@ -1,4 +1,4 @@
-"""Analytic inverse kinematics of the arms and legs (Paul's method, SPEC §4).
+"""Analytic inverse kinematics of the arms and legs (Paul's method, docs/model.md).
 
 The formulas are written once over ``robonova.kinematics.backend``: ``leg_ik``/``arm_ik`` evaluate
 them with numpy on any number of targets at once (no Python loop over points) and check
@@ -35,7 +35,7 @@ def _sign(side: str) -> int:
 # --- the formulas, backend-agnostic ------------------------------------------------------
 
 def leg_formulas(s: int, px, py, pz, B: Backend):
-    """θ4..θ8 and the knee's cosine for a flat sole at (px, py, pz) (SPEC §4, B.2.1).
+    """θ4..θ8 and the knee's cosine for a flat sole at (px, py, pz) (docs/model.md, B.2.1).
 
     With the sole flat, Paul's general solution reduces to: θ4 from the roll plane,
     θ8 = -θ4, a planar two-link problem (l8, l9) for θ5, θ6, and θ7 = -θ5 - θ6.
@@ -64,7 +64,7 @@ def leg_from_c6(t4, r1, r2, c6, B: Backend):
 
 
 def arm_formulas(s: int, px, py, pz, B: Backend):
-    """θ1 and cos θ3 of the arm (SPEC §4; l3 where the thesis's eq. 2.13/2.20 print l1)."""
+    """θ1 and cos θ3 of the arm (docs/model.md; l3 where the thesis's eq. 2.13/2.20 print l1)."""
     l2, l3, l4, l5 = _L["l2"], _L["l3"], _L["l4"], _L["l5"]
     t1 = B.atan2(-px, l3 - pz)
     c3 = (px * px + py * py + (pz - l3) ** 2 - 2 * s * l2 * py + l2 * l2 - l4 * l4 - l5 * l5) / (

@@ -1,10 +1,10 @@
 """The robot's Khalil-Kleinfinger (K-K) table: the one source of its geometry.
 
-One joint (SPEC §3, eq. 2.6)::
+One joint (docs/model.md, eq. 2.6)::
 
     ^{j-1}T_j = Rz(beta) Tz(b) Rx(alpha) Tx(d) Rz(theta) Tz(r),   theta = q + theta0
 
-``KK_TABLE`` below is SPEC §3's corrected table, written once. Arm and leg rows use the
+``KK_TABLE`` below is the corrected table of docs/model.md, written once. Arm and leg rows use the
 side sign s (+1 left, -1 right) and the prefix ``{p}`` ("l" or "r"). The URDF
 (``robonova.model.urdf_writer``), the numeric FK here and the CasADi FK
 (``robonova.kinematics.fk``) all come from it. Joint names come from ``robonova.joints``.
@@ -102,7 +102,7 @@ class ResolvedRow:
 
 _D90 = pi / 2
 
-#: SPEC §3, corrected. Columns: beta, b, alpha, d, theta0 (theta = q + theta0), r.
+#: docs/model.md, corrected. Columns: beta, b, alpha, d, theta0 (theta = q + theta0), r.
 KK_TABLE: tuple[KKRow, ...] = (
     # head: θ1h yaw, θ2h pitch; the camera frame is the head's last frame
     KKRow("head", "neck", "torso", _H[0], 0, None, 0, None, 0, Len("l1")),

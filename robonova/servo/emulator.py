@@ -27,6 +27,8 @@ from dataclasses import dataclass, field
 
 from .protocol import BY_CODE, BYTES_PER_S, FRAME_LEN, HEADER, MAX_ID, checksum
 
+SPIN = 0.001  # s: the last part of a byte-timing wait is spun, not slept
+
 #: the HSR-8498HB's 364.5 °/s, in µs of pulse per second (10 µs a degree)
 SLEW_US_PER_S = 3645.0
 
@@ -127,9 +129,13 @@ class BusEmulator:
     def _write(self, data: bytes) -> None:
         if self.real_timing:  # the line is busy len(data) byte times after it was last free
             self._line_free = max(self._line_free, time.monotonic()) + len(data) / BYTES_PER_S
+            # sleep to within a millisecond, then spin: a thread's wake-up is late by ~0.1-1 ms
+            # here, and that, per command, is a tenth of the wire time of a frame
             delay = self._line_free - time.monotonic()
-            if delay > 0:
-                time.sleep(delay)
+            if delay > SPIN:
+                time.sleep(delay - SPIN)
+            while time.monotonic() < self._line_free:
+                pass
         if self.master is not None:
             os.write(self.master, data)
 

@@ -1,4 +1,4 @@
-"""The HMI serial protocol of the HSR-8498HB (SPEC §6, the thesis's Tables 3.5 and 3.6).
+"""The HMI serial protocol of the HSR-8498HB (docs/servo-protocol.md, the thesis's Tables 3.5 and 3.6).
 
 Every command is seven bytes, ``0x80, command, p1, p2, checksum, 0x00, 0x00``, with
 ``checksum = (256 - (0x80 + command + p1 + p2) % 256) % 256`` (eq. 3.2); the host sends the
