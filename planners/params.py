@@ -8,6 +8,8 @@ from pathlib import Path
 
 from .. import datafile
 from ..errors import ConfigError, ParameterError
+from ..table import MAX_SAMPLES
+from .reach import check_reach
 
 PRESET_DIR = datafile.data_path("presets")
 
@@ -73,16 +75,56 @@ class GaitParams:
         return (self.steps + 1) * self.step_length
 
 
+@dataclass(frozen=True)
+class ParamInfo:
+    """What one gait parameter is: for flags' help, validation and the tuner's sliders."""
+
+    name: str
+    symbol: str  # the thesis's symbol ("" when it has none)
+    unit: str  # "m", "s", "" (a count) or "side"
+    meaning: str
+    lo: float | None = None  # the range every walk keeps (a bound on its own; relations below)
+    hi: float | None = None
+    slider: tuple[float, float] | None = None  # the useful range, for sliders
+
+
+#: every parameter, in GaitParams order. Ranges on their own come first in ``validate``; the
+#: relations between parameters (phases, reach) after, so a message names the one at fault.
+INFO: dict[str, ParamInfo] = {i.name: i for i in (
+    ParamInfo("step_length", "L_p", "m", "the swing foot travels from L_p behind to L_p ahead of the support foot",
+              0.0, 0.12, (0.0, 0.08)),
+    ParamInfo("step_time", "t_p", "s", "one step", 0.1, 10.0, (0.3, 2.0)),
+    ParamInfo("double_support_time", "t_ds", "s", "both feet on the ground, half at each end of a step",
+              0.0, 10.0, (0.0, 1.5)),
+    ParamInfo("body_height", "h", "m", "the torso origin's lowest height above the support sole",
+              0.05, 0.2, (0.12, 0.196)),
+    ParamInfo("hip_rise", "h_b", "m", "how much the torso rises at mid-step", 0.0, 0.05, (0.0, 0.02)),
+    ParamInfo("foot_height", "h_p", "m", "the swing sole's highest point above the ground", 0.0, 0.1, (0.0, 0.05)),
+    ParamInfo("foot_separation", "d_p", "m", "lateral distance between the feet at mid-swing", 0.0, 0.3,
+              (0.048, 0.08)),
+    ParamInfo("body_overshoot", "d_b", "m", "how far sideways the torso goes beyond the support foot",
+              -0.05, 0.05, (-0.01, 0.03)),
+    ParamInfo("hip_half_width", "l_c", "m", "half the lateral distance between the feet (the hip offset l6)",
+              0.005, 0.1, (0.02, 0.05)),
+    ParamInfo("sample_period", "", "s", "the gait table's time step (a whole fraction of step_time)",
+              0.001, 2.5, (0.02, 0.1)),
+    ParamInfo("steps", "", "", "full steps between the first and the last half step", 0, 100, (0, 10)),
+    ParamInfo("first_foot", "", "side", "the foot that moves first: left or right"),
+    ParamInfo("weight_shift_time", "t_w", "s",
+              "how long the torso's sideways shift over the support foot takes (unset: t_p / 2, the thesis)",
+              0.0, 5.0, (0.05, 1.0)),
+)}
 FLOAT_FIELDS = tuple(f.name for f in fields(GaitParams) if f.type in ("float", float))  # always set
 DEFAULT_PRESET = "default"
 NAMES = tuple(f.name for f in fields(GaitParams))
 REQUIRED = tuple(f.name for f in fields(GaitParams) if f.default is MISSING)
 
 
-def _positive(p, name):
-    v = getattr(p, name)
-    if not v > 0:
-        raise ParameterError(name, v, "> 0")
+def _in_range(name: str, v) -> None:
+    info = INFO[name]
+    unit = f" {info.unit}" if info.unit in ("m", "s") else ""
+    if info.lo is not None and info.hi is not None and not info.lo <= v <= info.hi:
+        raise ParameterError(name, v, f"in [{info.lo:g}, {info.hi:g}]{unit}")
 
 
 def validate(p: GaitParams) -> None:
@@ -91,15 +133,17 @@ def validate(p: GaitParams) -> None:
         v = getattr(p, name)
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
             raise ParameterError(name, v, "a finite number (SI units)")
-    if isinstance(p.steps, bool) or not isinstance(p.steps, int) or p.steps < 0:
-        raise ParameterError("steps", p.steps, "a whole number >= 0")
+        _in_range(name, v)
+    if isinstance(p.steps, bool) or not isinstance(p.steps, int):
+        raise ParameterError("steps", p.steps, "a whole number")
+    _in_range("steps", p.steps)
     if p.first_foot not in ("left", "right"):
         raise ParameterError("first_foot", p.first_foot, "'left' or 'right'")
-    for name in ("step_time", "sample_period", "body_height", "hip_half_width"):
-        _positive(p, name)
-    for name in ("step_length", "double_support_time", "hip_rise", "foot_height", "foot_separation"):
-        if getattr(p, name) < 0:
-            raise ParameterError(name, getattr(p, name), ">= 0")
+    if p.weight_shift_time is not None:
+        w = p.weight_shift_time
+        if isinstance(w, bool) or not isinstance(w, (int, float)) or not math.isfinite(w):
+            raise ParameterError("weight_shift_time", w, "a finite number of seconds (or unset)")
+    # relations between parameters
     if p.double_support_time >= p.step_time:
         raise ParameterError("double_support_time", p.double_support_time,
                              f"< step_time = {p.step_time} s")
@@ -109,14 +153,16 @@ def validate(p: GaitParams) -> None:
     if abs(n - round(n)) > 1e-9 * n:
         raise ParameterError("sample_period", p.sample_period,
                              f"a whole fraction of step_time = {p.step_time} s (e.g. {p.step_time / max(1, round(n))} s)")
-    if p.weight_shift_time is not None:
-        w = p.weight_shift_time
-        if isinstance(w, bool) or not isinstance(w, (int, float)) or not 0 < w <= p.step_time / 2:
-            raise ParameterError("weight_shift_time", w, f"in (0, step_time / 2 = {p.step_time / 2}] s (or unset)")
+    samples = p.duration / p.sample_period + 1
+    if samples > MAX_SAMPLES:
+        raise ParameterError("sample_period", p.sample_period,
+                             f">= {p.duration / (MAX_SAMPLES - 1):.4g} s: {p.segments} steps of {p.step_time} s would "
+                             f"be {samples:.0f} samples, more than a table holds ({MAX_SAMPLES})")
+    if p.weight_shift_time is not None and not 0 < p.weight_shift_time <= p.step_time / 2:
+        raise ParameterError("weight_shift_time", p.weight_shift_time,
+                             f"in (0, step_time / 2 = {p.step_time / 2}] s (or unset)")
     if p.foot_separation > 2 * p.hip_half_width + 0.1:
         raise ParameterError("foot_separation", p.foot_separation, "<= 2 hip_half_width + 0.1 m")
-    from .reach import check_reach  # geometric bounds of the legs
-
     check_reach(p)
 
 

@@ -8,7 +8,9 @@ sqrt(px² + (sqrt(ry² + (h - l11)²) - l7 - l10)²). Two poses bound every walk
 - mid-step: the torso at its highest (h + h_b) over the support foot, which is l6 + d_b to
   the side of the support hip (the body overshoot) -> an upper bound on body_height;
 - step boundaries: both feet L_p/2 ahead of and behind the torso, at height h -> an upper
-  bound on step_length.
+  bound on step_length;
+- mid-swing: the swing sole at its highest (h_p) below the swing hip, the torso at h + h_b:
+  the swing leg must not fold past its shortest span |l8 - l9| -> an upper bound on foot_height.
 The swing leg is shorter than the support leg at every instant of these splines, so the
 support leg's two poses are the binding ones; ``planners.plan`` still checks every sample.
 """
@@ -39,6 +41,13 @@ def max_half_step(ry: float, h: float) -> float:
     return math.sqrt(max(REACH * REACH - r * r, 0.0))
 
 
+def max_foot_height(ry: float, top: float) -> float:
+    """Highest swing sole (m above the ground) a leg folds to, ``ry`` aside of its hip, with the
+    torso at height ``top``: the hip-pitch-to-ankle-pitch span at least |l8 - l9|."""
+    shortest = L["l7"] + L["l10"] + abs(L["l8"] - L["l9"])
+    return top - L["l11"] - math.sqrt(max(shortest * shortest - ry * ry, 0.0))
+
+
 def check_reach(p) -> None:
     ry_mid = L["l6"] + p.body_overshoot
     top = max_body_top(ry_mid)
@@ -47,6 +56,13 @@ def check_reach(p) -> None:
             "body_height", p.body_height,
             f"< {top - p.hip_rise:.4f} m: with hip_rise {p.hip_rise} m the torso would rise to "
             f"{p.body_height + p.hip_rise:.4f} m, above the {top:.4f} m the straight support leg reaches")
+    ry_swing = abs(L["l6"] - p.body_overshoot - p.foot_separation)
+    highest = max_foot_height(ry_swing, p.body_height + p.hip_rise)
+    if p.foot_height >= highest:
+        raise ParameterError(
+            "foot_height", p.foot_height,
+            f"< {highest:.4f} m at body_height {p.body_height} m and hip_rise {p.hip_rise} m: the swing leg "
+            "cannot fold enough to lift its sole that high under the torso")
     ry_end = abs(p.hip_half_width - L["l6"])
     half = max_half_step(ry_end, p.body_height)
     if p.step_length / 2 >= half:

@@ -10,6 +10,7 @@ it never shows a traceback for these.
     ├── InvalidInput, ConfigError, ParameterError, TableError, LimitError, ModelError
     ├── Unreachable                     a limb target out of reach (the IK)
     ├── PulseRangeError                 a joint value the servo cannot take (the calibration)
+    ├── UnsafeTable                     a table `send` refuses: limits, speed, resampling, balance
     ├── PlanningError                   a plan could not be made
     │   ├── OutOfReach                  ... because a leg cannot reach a planned sole pose
     │   └── OptimizationError           ... because the solver or its verification failed
@@ -119,6 +120,18 @@ class LimitError(RobonovaError, ValueError):
             f"{joint} = {value:.4f} rad{when} is outside its limits "
             f"[{lower:.4f}, {upper:.4f}] rad"
         )
+
+
+class UnsafeTable(RobonovaError, ValueError):
+    """``robonova send`` refuses a table before its first byte (``robonova.servo.gate``).
+
+    Attributes: check ("limit", "speed", "resampling", "balance"), joint (or None), t (s),
+    value and limit (in the check's unit).
+    """
+
+    def __init__(self, check, message, joint=None, t=None, value=None, limit=None):
+        self.check, self.joint, self.t, self.value, self.limit = check, joint, t, value, limit
+        super().__init__(message)
 
 
 class PulseRangeError(RobonovaError, ValueError):

@@ -15,6 +15,7 @@ validates and names the file, line and column of the first problem. docs/schemas
 from __future__ import annotations
 
 import csv
+import hashlib
 import io
 import json
 from dataclasses import dataclass, field, replace
@@ -23,11 +24,13 @@ from typing import Any
 
 import numpy as np
 
-from .atomic import write_text
+from .files import read_text, write_pair
 from .errors import TableError
 from .joints import NAMES as JOINT_NAMES
 from .summary import Summary
 
+#: the most samples a table may hold (an hour at 50 Hz; bounded before anything is allocated)
+MAX_SAMPLES = 200_000
 FORMAT = "robonova-gait-table"
 VERSION = 1
 PHASES = ("double", "left", "right")
@@ -91,15 +94,21 @@ def sidecar(path) -> Path:
 
 
 def write(table: GaitTable, path) -> tuple[Path, Path]:
-    """Write ``path`` (CSV) and its ``.json`` sidecar, each atomically."""
+    """Write ``path`` (CSV) and its ``.json`` sidecar as a pair: each atomically, the sidecar
+    recording the CSV's sha256 (``read`` refuses a pair that does not match)."""
     path = Path(path)
+    text = table.to_csv()
     meta = {"format": FORMAT, "version": VERSION, "columns": list(COLUMNS),
-            "sample_period": table.sample_period, **table.meta}
+            "sample_period": table.sample_period, **table.meta, "csv_sha256": _sha256(text)}
     if table.summary is not None:
         meta["summary"] = table.summary.to_json()
-    write_text(path, table.to_csv())
-    write_text(sidecar(path), json.dumps(meta, indent=2, sort_keys=False, default=_json_default) + "\n")
+    side = json.dumps(meta, indent=2, sort_keys=False, default=_json_default, allow_nan=False) + "\n"
+    write_pair((path, text), (sidecar(path), side))
     return path, sidecar(path)
+
+
+def _sha256(text: str) -> str:
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
 
 def _json_default(o):
@@ -118,13 +127,17 @@ def read(path, model_hash: str | None = None, require_meta: bool = True) -> Gait
     that the table was planned for that URDF. Raises ``TableError`` naming file, line, column.
     """
     path = Path(path)
+    text = read_text(path, error=lambda p, reason: TableError(p, reason))
+    rows = []
+    reader = csv.reader(io.StringIO(text))
     try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError as e:
-        raise TableError(path, "no such file") from e
-    except (OSError, UnicodeDecodeError) as e:
-        raise TableError(path, f"cannot read it ({e})") from e
-    rows = list(csv.reader(io.StringIO(text)))
+        for row in reader:
+            rows.append(row)
+            if len(rows) > MAX_SAMPLES + 1:
+                raise TableError(path, f"more than {MAX_SAMPLES} samples: not a gait table robonova plays",
+                                 line=reader.line_num)
+    except csv.Error as e:
+        raise TableError(path, f"not a CSV table ({e})", line=reader.line_num) from None
     if not rows:
         raise TableError(path, "empty file", line=1)
     header = rows[0]
@@ -169,19 +182,29 @@ def read(path, model_hash: str | None = None, require_meta: bool = True) -> Gait
         i = int(np.argmax(bad))
         raise TableError(path, f"time step {dt[i]:.6g} s differs from the table's {dt[0]:.6g} s "
                          "(the sample period must be uniform)", line=i + 3, column="t")
-    meta = {}
+    meta: dict[str, Any] = {}
     side = sidecar(path)
     if side.exists():
+        side_text = read_text(side, limit=2**20, error=lambda p, reason: TableError(p, reason))
         try:
-            meta = json.loads(side.read_text(encoding="utf-8"))
-        except (OSError, ValueError) as e:
-            raise TableError(side, f"not valid JSON ({e})") from e
+            meta = json.loads(side_text)
+        except ValueError as e:
+            raise TableError(side, f"not valid JSON ({e})") from None
+        if not isinstance(meta, dict):
+            raise TableError(side, f"must be a JSON object, not {type(meta).__name__}")
         if meta.get("format") != FORMAT:
             raise TableError(side, f"format {meta.get('format')!r} is not {FORMAT!r}")
         if meta.get("version") != VERSION:
             raise TableError(side, f"version {meta.get('version')!r} is not {VERSION} (re-plan it)")
     elif require_meta:
         raise TableError(side, f"missing: a gait table's metadata lies beside it ({side.name})")
+    if meta and "csv_sha256" in meta and meta["csv_sha256"] != _sha256(text):
+        raise TableError(path, f"does not match its sidecar {side.name} (the sidecar is of another table, or a "
+                         f"write stopped between the two files): re-plan it, or, if you edited {path.name} on purpose, "
+                         f"delete csv_sha256 from {side.name}")
+    for key, kind in (("parameters", dict), ("urdf_sha256", str), ("planner", str), ("preset", (str, type(None)))):
+        if key in meta and not isinstance(meta[key], kind):
+            raise TableError(side, f"{key} = {meta[key]!r} has the wrong type")
     if model_hash is not None and meta and meta.get("urdf_sha256") != model_hash:
         raise TableError(side, f"planned for another model (URDF sha256 {str(meta.get('urdf_sha256'))[:12]}…, "
                          f"this one is {model_hash[:12]}…): re-plan it, or pass the URDF it was planned with")

@@ -44,14 +44,23 @@ def test_plan_preset_steps_and_config_overrides(in_tmp):
 
 
 @pytest.mark.parametrize("argv,needle", [
-    (["--step-time", "0"], "step_time = 0.0 must be > 0"),
-    (["--step-time", "-1"], "step_time = -1.0 must be > 0"),
+    (["--step-time", "0"], "step_time = 0.0 must be in [0.1, 10] s"),
+    (["--step-time", "-1"], "step_time = -1.0 must be in [0.1, 10] s"),
     (["--double-support-time", "1.0"], "double_support_time = 1.0 must be < step_time = 1.0 s"),
     (["--body-height", "0.2"], "body_height = 0.2 must be < 0.1"),
-    (["--step-length", "0.3"], "step_length = 0.3 must be < 0.14"),
+    (["--step-length", "0.3"], "step_length = 0.3 must be in [0, 0.12] m"),
+    (["--step-length", "0.11"], "left leg out of reach at t = 2.250 s by 2.2 mm"),
     (["--preset", "nope"], "unknown preset 'nope'"),
     (["--sample-period", "0.03"], "sample_period = 0.03 must be a whole fraction of step_time"),
-    (["--steps", "-1"], "steps = -1 must be a whole number >= 0"),
+    (["--steps", "-1"], "steps = -1 must be in [0, 100]"),
+    # each message names the parameter at fault (not another one a later check trips on)
+    (["--body-overshoot", "-1"], "body_overshoot = -1.0 must be in"),
+    (["--hip-half-width", "10"], "hip_half_width = 10.0 must be in"),
+    (["--foot-height", "0.09"], "foot_height = 0.09 must be < 0.07"),
+    (["--step-time", "1e308"], "step_time = 1e+308 must be in"),
+    (["--sample-period", "1e-9"], "sample_period = 1e-09 must be in"),
+    (["--step-time", "10", "--sample-period", "0.002", "--steps", "100"], "sample_period = 0.002 must be >= "),
+    (["--body-height", "nan"], "body_height = nan must be a finite number"),
 ])
 def test_bad_parameters_refused_one_line_exit_2(in_tmp, capsys, argv, needle):
     assert main(["plan", *argv]) == 2

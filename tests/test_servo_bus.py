@@ -28,7 +28,8 @@ IDS = sorted(CALIB.ids.values())
 
 @pytest.fixture(scope="module")
 def short_table():
-    p = params.load_preset("default").replace(steps=0, step_time=0.5, double_support_time=0.3,
+    # a walk that passes send's gate (its ZMP 5.9 mm inside), short: 1.6 s, 33 samples
+    p = params.load_preset("default").replace(steps=0, step_time=0.8, double_support_time=0.48,
                                               step_length=0.02)
     return plan.plan(p)
 
@@ -213,8 +214,9 @@ def test_ramp_starts_where_the_robot_is(short_table, table_file):
 def test_record_desired_vs_measured(short_table, table_file, tmp_path, capsys):
     out = tmp_path / "meas.csv"
     with BusEmulator(ids=IDS, pulses=start_pulses(short_table)) as em:
+        # two reads a frame need 12 commands a frame: the walk is resampled (slower), hence the tolerance
         assert main(["send", str(table_file), "--port", em.path, "--record", str(out), "--no-ramp",
-                     "--read-per-frame", "2"]) == 0
+                     "--read-per-frame", "2", "--resample-tolerance", "3"]) == 0
     frames = len(sender.plan_frames(short_table, CALIB, read=True, reads_per_frame=2).t)
     rows = list(csv.DictReader(out.open()))
     assert set(rows[0]) == {"t", "servo_id", "joint", "desired_pulse_us", "measured_pulse_us", "desired_rad",
@@ -250,7 +252,7 @@ def test_ctrl_c_stops_at_a_frame_boundary_and_exits_130(short_table, table_file,
         frames = list(em.log)
         running = [s.running for s in em.servos.values()]
     assert code == 130
-    assert "stopped at a frame boundary" in capsys.readouterr().err
+    assert "stopped by SIGINT at a frame boundary" in capsys.readouterr().err
     assert frames[-1][1][1] == 0xEF and not any(running)  # released on exit
     moves = [f for _, f in frames if f[1] <= P.MAX_ID]
     assert 18 < len(moves) < 18 + 10 * 20  # some frames, not all

@@ -3,27 +3,91 @@ thresholds, the optimiser's options, ``JOINT=RAD`` assignments and the servo bus
 
 from __future__ import annotations
 
+import argparse
+import math
+import os
+
 from ..errors import InvalidInput
+
+
+def number(lo: float | None = None, hi: float | None = None, *, above: bool = False, integer: bool = False,
+           unit: str = ""):
+    """An argparse ``type``: a finite number (a whole one with ``integer``) in [lo, hi] (or
+    (lo, hi] with ``above``), refused with one line naming the bound."""
+    u = f" {unit}" if unit else ""
+
+    def parse(text: str):
+        try:
+            v = int(text) if integer else float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not a {'whole number' if integer else 'number'}") from None
+        if not math.isfinite(v):
+            raise argparse.ArgumentTypeError(f"{text!r} is not a finite number")
+        if lo is not None and (v <= lo if above else v < lo):
+            raise argparse.ArgumentTypeError(f"must be {'>' if above else '>='} {lo:g}{u}, not {text}")
+        if hi is not None and v > hi:
+            raise argparse.ArgumentTypeError(f"must be <= {hi:g}{u}, not {text}")
+        return v
+
+    parse.__name__ = "whole number" if integer else "number"
+    return parse
+
+
+def cpu_count() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not Linux
+        return os.cpu_count() or 1
+
+
+def add_jobs_argument(p, what: str) -> None:
+    p.add_argument("--jobs", type=number(1, 4096, integer=True), default=1, metavar="N",
+                   help=f"{what} in N processes (default 1; results are identical; at most the CPU count, "
+                        f"{cpu_count()} here, unless --jobs-above-cpus)")
+    p.add_argument("--jobs-above-cpus", action="store_true", help="allow --jobs above the CPU count")
+
+
+def jobs(args) -> int:
+    n = int(args.jobs)
+    if n > cpu_count() and not args.jobs_above_cpus:
+        raise InvalidInput(f"--jobs {n}: this machine has {cpu_count()} CPUs; more processes only cost memory "
+                           "(pass --jobs-above-cpus to insist)")
+    return n
 
 
 def _flag(name: str) -> str:
     return "--" + name.replace("_", "-")
 
 
+def gait_help(name: str, default) -> str:
+    """A gait flag's help: meaning, thesis symbol and unit, the default preset's value, range."""
+    from ..planners.params import INFO
+
+    i = INFO[name]
+    unit = f" {i.unit}" if i.unit in ("m", "s") else ""
+    tag = ", ".join(x for x in (i.symbol, i.unit if i.unit in ("m", "s") else "") if x)
+    value = "t_p / 2" if default is None else f"{default:g}{unit}" if isinstance(default, (int, float)) else default
+    rng = "" if i.lo is None else f"; range {i.lo:g} to {i.hi:g}{unit}"
+    return f"{i.meaning}{f' [{tag}]' if tag else ''}. Default preset: {value}{rng}".replace("%", "%%")
+
+
 def add_gait_arguments(p) -> None:
     """--preset, --config and one flag per gait parameter (overriding both)."""
-    from ..planners.params import NAMES
+    from ..planners.params import DEFAULT_PRESET, INFO, NAMES, load_preset
 
     p.add_argument("--preset", default=None, help="a shipped preset (see `robonova presets`; default: default)")
     p.add_argument("--config", help="a TOML file of gait parameters, overriding the preset")
-    g = p.add_argument_group("gait parameters (SI units; override the preset and --config)")
+    g = p.add_argument_group("gait parameters (SI units; each overrides the preset and --config)")
+    defaults = load_preset(DEFAULT_PRESET).as_dict()
     for name in NAMES:
+        h = gait_help(name, defaults[name])
         if name == "steps":
-            g.add_argument(_flag(name), type=int, dest=name, metavar="N")
+            g.add_argument(_flag(name), type=int, dest=name, metavar="N", help=h)
         elif name == "first_foot":
-            g.add_argument(_flag(name), choices=("left", "right"), dest=name)
+            g.add_argument(_flag(name), choices=("left", "right"), dest=name, help=h)
         else:
-            g.add_argument(_flag(name), type=float, dest=name, metavar="X")
+            g.add_argument(_flag(name), type=float, dest=name, metavar=INFO[name].unit.upper(),
+                           help=h)
 
 
 def gait_params(args):
@@ -42,11 +106,11 @@ def add_threshold_arguments(p) -> None:
     from ..evaluation.check import Thresholds
 
     d = Thresholds()
-    p.add_argument("--min-limit-margin", type=float, default=d.min_limit_margin, metavar="RAD",
+    p.add_argument("--min-limit-margin", type=number(), default=d.min_limit_margin, metavar="RAD",
                    help=f"smallest distance to a joint limit (default {d.min_limit_margin} rad)")
-    p.add_argument("--min-singular", type=float, default=d.min_singular, metavar="M_PER_RAD",
+    p.add_argument("--min-singular", type=number(), default=d.min_singular, metavar="M_PER_RAD",
                    help=f"smallest singular value of a moving limb's Jacobian (default {d.min_singular})")
-    p.add_argument("--min-zmp-margin", type=float, default=d.min_zmp_margin, metavar="M",
+    p.add_argument("--min-zmp-margin", type=number(), default=d.min_zmp_margin, metavar="M",
                    help=f"smallest distance of the ZMP inside the support polygon (default {d.min_zmp_margin} m)")
 
 
@@ -62,9 +126,9 @@ def add_optimize_arguments(p) -> None:
     g.add_argument("--objective", choices=("margin", "speed", "effort"), default="margin",
                    help="margin (default): the largest smallest ZMP margin at your step length and time; "
                         "speed: the fastest walk meeting the margins; effort: the least joint speed")
-    g.add_argument("--zmp-margin", type=float, default=0.005, metavar="M",
+    g.add_argument("--zmp-margin", type=number(0.0, 0.05, unit="m"), default=0.005, metavar="M",
                    help="the ZMP's smallest distance inside the support polygon (default 0.005 m)")
-    g.add_argument("--limit-margin", type=float, default=0.035, metavar="RAD",
+    g.add_argument("--limit-margin", type=number(0.0, 0.5, unit="rad"), default=0.035, metavar="RAD",
                    help="the joints' smallest distance to their limits (default 0.035 rad)")
     g.add_argument("--verbose", action="store_true", help="show IPOPT's iterations")
     g.add_argument("--keep-best", action="store_true", help="write the best point even if the solve or its verification fails")
@@ -90,8 +154,9 @@ def add_bus_arguments(p, port_required=True) -> None:
     p.add_argument("--port", required=port_required, help="serial port (e.g. /dev/ttyAMA0) or a pyserial URL")
     p.add_argument("--calibration", default="default", help="servo map: a shipped name or a TOML file (default: default)")
     p.add_argument("--no-echo", action="store_true", help="the adapter does not echo what it sends")
-    p.add_argument("--timeout", type=float, default=0.1, help="seconds to wait for an echo/answer (default 0.1)")
-    p.add_argument("--speed-byte", type=int, default=0, metavar="N",
+    p.add_argument("--timeout", type=number(0.0, 10.0, above=True, unit="s"), default=0.1, metavar="S",
+                   help="seconds to wait for an echo/answer (default 0.1)")
+    p.add_argument("--speed-byte", type=number(0, 255, integer=True), default=0, metavar="N",
                    help="the speed byte that the 0xE9 position read also writes (default 0; its scale on the "
                         "HSR-8498HB is not verified here: keep the value your servos run with)")
 

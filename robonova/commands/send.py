@@ -1,47 +1,75 @@
-"""``robonova send``: stream a gait table to the servos in real time."""
+"""``robonova send``: stream a gait table to the servos in real time, through the safety gate."""
 
 from __future__ import annotations
 
 import sys
 
+import numpy as np
+
 from ..errors import InvalidInput
-from .args import add_bus_arguments, open_bus
+from .args import add_bus_arguments, number, open_bus
 
 
 def register(sub) -> None:
-    p = sub.add_parser("send", help="stream a gait table to the servos in real time")
+    from ..servo.gate import RESAMPLE_TOLERANCE
+    from ..servo.sender import MAX_LATE
+
+    p = sub.add_parser("send", help="stream a gait table to the servos in real time",
+                       description="Refuses, before the first byte, a table whose joints leave their limits, move "
+                                   "faster than the servos between two frames, or depart from the table when resampled "
+                                   "to the sent rate (no flag overrides these), and one that fails its balance checks "
+                                   "(unless --unbalanced-ok). Every servo is read back before anything moves.")
     p.add_argument("table", help="a gait table (walk.csv)")
     add_bus_arguments(p, port_required=False)
     p.add_argument("--dry-run", action="store_true", help="print the frames (time, id, hex) instead of sending")
-    p.add_argument("--rate", type=float, help="frames per second (default: the table's, within the bus budget)")
+    p.add_argument("--rate", type=number(0.0, 1000.0, above=True, unit="frames/s"), metavar="HZ",
+                   help="frames per second (default: the table's, within the bus budget)")
     p.add_argument("--record", metavar="CSV", help="read positions back while walking; write desired vs measured")
-    p.add_argument("--read-per-frame", type=int, metavar="N",
+    p.add_argument("--read-per-frame", type=number(1, 18, integer=True), metavar="N",
                    help="with --record: servos read back per frame, in turn (default 1)")
-    p.add_argument("--release-on-exit", action="store_true", help="release the servos at the end (default: hold)")
+    p.add_argument("--release-on-exit", action="store_true",
+                   help="release the servos at the end, or when stopped (default: hold)")
     p.add_argument("--no-ramp", action="store_true",
-                   help="skip reading back and ramping to the first row: only if the robot already stands there")
+                   help="skip the ramp to the first row (the robot already stands there); every servo is still "
+                        "read back first, and one farther than 5° from the first row refuses the send")
+    p.add_argument("--max-late", type=number(0.0, 10.0, above=True, unit="s"), default=MAX_LATE, metavar="S",
+                   help=f"stop (at a frame boundary) when the stream falls this far behind its schedule "
+                        f"(default {MAX_LATE} s)")
+    p.add_argument("--resample-tolerance", type=number(0.0, 10.0, above=True, unit="deg"),
+                   default=float(np.degrees(RESAMPLE_TOLERANCE)), metavar="DEG",
+                   help="refuse a table whose frames at the sent rate depart from it by more than this "
+                        f"(default {np.degrees(RESAMPLE_TOLERANCE):g}°)")
+    p.add_argument("--unbalanced-ok", action="store_true",
+                   help="send a table that fails its balance checks (ZMP outside the support polygon's margin): "
+                        "the robot may tip")
     p.add_argument("--urdf", help="the URDF the table was planned with")
     p.set_defaults(func=send)
 
 
 def send(args) -> int:
-    from .. import table as gait_table
+    from .. import files, table as gait_table
     from ..errors import RobonovaError
+    from ..evaluation.check import Thresholds
     from ..model import calibration, load
-    from ..servo import protocol, sender
+    from ..servo import gate, protocol, sender
     from ..servo.record import write_record
 
     if not args.dry_run and not args.port:
         raise InvalidInput("give --port PORT to send, or --dry-run to print the frames")
+    if args.record:
+        files.check_writable(args.record, "--record")
+        files.refuse_overwrite(args.record, [args.table, gait_table.sidecar(args.table)], "--record")
     calib = calibration.load(args.calibration)
-    robot = load(args.urdf)
+    robot = load(args.urdf, free_flyer=True)
     table = gait_table.read(args.table, model_hash=robot.hash)
     plan = sender.plan_frames(table, calib, rate=args.rate, read=bool(args.record),
                               reads_per_frame=args.read_per_frame)
+    gate.check(plan, table, calib, robot, tolerance=np.radians(args.resample_tolerance),
+               balance=not args.unbalanced_ok, min_zmp_margin=Thresholds().min_zmp_margin)
     info = (f"{len(plan.t)} frames at {plan.rate:.2f} frames/s ({int(plan.moving.sum())} moving servos"
-            f"{f', {plan.reads_per_frame} read back' if plan.reads_per_frame else ''}): bus use {plan.bus_use:.0%} "
+            f"{_reads(plan)}): bus use {plan.bus_use:.0%} "
             f"of {protocol.COMMANDS_PER_S:.1f} commands/s, at most {plan.max_rate:.2f} frames/s; "
-            f"resampling error {plan.resample_error:.2e} rad")
+            f"resampling error {np.degrees(plan.resample_error):.3f}°")
     if args.dry_run:
         print(f"# {info}")
         print("# t [s]  id  frame")
@@ -53,7 +81,7 @@ def send(args) -> int:
     with open_bus(args) as bus:
         try:
             result = sender.send(bus, plan, calib, record=bool(args.record), ramp=not args.no_ramp,
-                                 speed=args.speed_byte)
+                                 speed=args.speed_byte, max_late=args.max_late)
         finally:
             if args.release_on_exit:
                 try:
@@ -69,7 +97,22 @@ def send(args) -> int:
         print(f"wrote {args.record}: {len(result.record)} readings", file=sys.stderr)
     if result.interrupted:
         held = "released" if args.release_on_exit else "holding"
-        print(f"robonova send: stopped at a frame boundary, t = {plan.t[max(0, result.frames - 1)]:.3f} s; servos {held}",
-              file=sys.stderr)
-        return 130
+        at = plan.t[max(0, result.frames - 1)]
+        if result.late_stop is not None:
+            print(f"robonova send: error: stopped at a frame boundary, t = {at:.3f} s: the stream fell "
+                  f"{result.late_stop * 1000:.0f} ms behind its schedule (bound {args.max_late * 1000:.0f} ms; the bus "
+                  f"carries less than planned: noise on the line? try a lower --rate); servos {held}", file=sys.stderr)
+            return 1
+        import signal
+
+        name = signal.Signals(result.signal).name if result.signal else "a stop request"
+        print(f"robonova send: stopped by {name} at a frame boundary, t = {at:.3f} s; servos {held}", file=sys.stderr)
+        return 128 + (result.signal or signal.SIGINT)
     return 0
+
+
+def _reads(plan) -> str:
+    if not plan.reads_per_frame:
+        return ""
+    every = "" if plan.read_every == 1 else f" every {plan.read_every} frames"
+    return f", {plan.reads_per_frame} read back{every}"

@@ -26,7 +26,7 @@ def register(sub) -> None:
 
 
 def sweep(args) -> int:
-    from .. import atomic
+    from .. import files
     from ..evaluation import sweep as sw
 
     base, _ = gait_params(args)
@@ -46,7 +46,7 @@ def sweep(args) -> int:
     if args.output:
         buf = io.StringIO()
         csv.writer(buf, lineterminator="\n").writerows(sw.csv_rows(results, axes))
-        atomic.write_text(args.output, buf.getvalue())
+        files.write_text(args.output, buf.getvalue())
         print(f"wrote {args.output}: {total} points", file=sys.stderr)
     if args.json:
         json.dump({"schema": "robonova-sweep", "version": 1, "base": base.as_dict(),

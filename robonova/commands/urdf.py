@@ -15,12 +15,12 @@ def register(sub) -> None:
 
 
 def urdf(args) -> int:
-    from .. import atomic
+    from .. import files
     from ..model import urdf_writer
 
     text = urdf_writer.urdf_string(args.masses, args.robot_data, args.calibration)
     if args.output:
-        atomic.write_text(args.output, text)
+        files.write_text(args.output, text)
         print(f"wrote {args.output} (sha256 {urdf_writer.urdf_hash(text)[:12]})", file=sys.stderr)
     else:
         sys.stdout.write(text)

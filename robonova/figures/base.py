@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..atomic import atomic_open
+from ..files import atomic_open
 from ..errors import InvalidInput
 
 FORMATS = (".png", ".svg", ".pdf")

@@ -19,7 +19,7 @@ __all__ = ["OVERLAYS", "ROBOT_NODE", "Preview", "SceneRecorder", "html", "live"]
 
 def html(table: GaitTable | None, path, robot_ff, pose=None, overlays=OVERLAYS, speed=1.0, loop=True) -> Path:
     """Write one self-contained HTML page (no network, no server) of a table or a pose."""
-    from ..atomic import write_text
+    from ..files import write_text
 
     rec = SceneRecorder()
     p = Preview(robot_ff, window=rec, overlays=overlays)

@@ -10,7 +10,7 @@ from __future__ import annotations
 import csv
 import io
 
-from ..atomic import write_text
+from ..files import write_text
 from ..errors import TableError
 from ..model.calibration import Calibration
 

@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..errors import BudgetError, RobonovaError
+from ..errors import BudgetError, RobonovaError, UnsafeTable
 from ..joints import NAMES as JOINT_NAMES
 from ..model.calibration import Calibration
 from ..table import GaitTable
@@ -39,9 +39,10 @@ class FramePlan:
     q: np.ndarray  # (K, J) rad, as resampled
     rate: float  # frames/s
     moving: np.ndarray  # (J,) bool
-    reads_per_frame: int
+    reads_per_frame: int  # servos read back in a frame that reads (--record)
     max_rate: float
     resample_error: float  # rad: the frames, joined by straight lines, vs the table at its samples
+    read_every: int = 1  # frames from one reading frame to the next
 
     def commands(self, k: int) -> list[tuple[int, int]]:
         """(id, pulse) of frame k: every servo in frame 0, then those whose pulse changed."""
@@ -51,8 +52,9 @@ class FramePlan:
         return [(int(i), int(p)) for i, p, c in zip(self.ids, self.pulses[k], changed) if c]
 
     @property
-    def commands_per_frame(self) -> int:
-        return int(self.moving.sum()) + self.reads_per_frame
+    def commands_per_frame(self) -> float:
+        """Commands a frame carries on average (reads spread over ``read_every`` frames)."""
+        return int(self.moving.sum()) + self.reads_per_frame / self.read_every
 
     @property
     def bus_use(self) -> float:
@@ -74,15 +76,22 @@ def plan_frames(table: GaitTable, calib: Calibration, rate: float | None = None,
     reads = (1 if reads_per_frame is None else int(reads_per_frame)) if read else 0
     if read and not 1 <= reads <= max(1, n_moving):
         raise RobonovaError(f"--read-per-frame must be 1..{max(1, n_moving)}, not {reads}")
-    per_frame = n_moving + reads
-    max_rate = max_frame_rate(per_frame)
     table_rate = 1.0 / table.sample_period
+    read_every = 1
+    if read and reads_per_frame is None and rate is None:
+        # read one servo every k-th frame, k the smallest that keeps the table's own rate within
+        # the bus share: the walk is then sent as planned, not resampled for the sake of a record
+        spare = DEFAULT_BUS_SHARE * COMMANDS_PER_S / table_rate - n_moving
+        if 0 < spare < 1:
+            read_every = int(np.ceil(1 / spare))
+    per_frame = n_moving + reads / read_every
+    max_rate = COMMANDS_PER_S / max(1.0, per_frame)
     if rate is None:
         rate = min(table_rate, DEFAULT_BUS_SHARE * max_rate)
     elif not rate > 0:
         raise RobonovaError(f"--rate must be > 0 frames/s, not {rate}")
     elif rate > max_rate:
-        raise BudgetError(rate, max_rate, per_frame, COMMANDS_PER_S)
+        raise BudgetError(rate, max_rate, round(per_frame, 2), COMMANDS_PER_S)
     n = int(np.floor(table.duration * rate + 1e-9))
     t = table.t[0] + np.arange(n + 1) / rate
     if t[-1] < table.t[-1] - 1e-9:
@@ -97,7 +106,7 @@ def plan_frames(table: GaitTable, calib: Calibration, rate: float | None = None,
     back = np.column_stack([np.interp(table.t, t, q[:, j]) for j in range(len(joints))])
     ids = np.array([calib[j].id for j in joints])
     return FramePlan(t, joints, ids, pulses, q, float(rate), moving, reads, max_rate,
-                     float(np.abs(back - q_table).max()))
+                     float(np.abs(back - q_table).max()), read_every)
 
 
 def ramp_frames(start_pulses, joints, q_target, calib: Calibration, rate: float):
@@ -136,6 +145,8 @@ class SendResult:
     elapsed: float = 0.0
     record: list = field(default_factory=list)  # (t, id, joint, desired, measured or None)
     commands: int = 0
+    signal: int | None = None  # the signal that stopped it (SIGINT, SIGTERM, SIGHUP)
+    late_stop: float | None = None  # s behind its schedule when it stopped for being late
 
     def jitter(self) -> dict:
         late = np.array(self.late) if self.late else np.zeros(1)
@@ -143,44 +154,84 @@ class SendResult:
                 "max_ms": float(late.max() * 1000)}
 
 
-class _StopOnSigint:
-    """Turn Ctrl-C into a flag checked at frame boundaries (main thread only)."""
+class _StopOnSignals:
+    """Turn Ctrl-C, SIGTERM and SIGHUP into a flag checked at frame boundaries (main thread
+    only): the stream stops between frames, never inside one."""
+
+    SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 
     def __init__(self):
         self.stop = threading.Event()
-        self._old = None
+        self.signum: int | None = None
+        self._old: dict = {}
+
+    def _handle(self, signum, frame):
+        self.signum = self.signum or signum
+        self.stop.set()
 
     def __enter__(self):
         if threading.current_thread() is threading.main_thread():
-            self._old = signal.signal(signal.SIGINT, lambda *a: self.stop.set())
+            for s in self.SIGNALS:
+                self._old[s] = signal.signal(s, self._handle)
         return self
 
     def __exit__(self, *exc):
-        if self._old is not None:
-            signal.signal(signal.SIGINT, self._old)
+        for s, h in self._old.items():
+            signal.signal(s, h)
+
+
+#: a servo measured farther than this from the first row refuses ``ramp=False`` (rad): 5°
+NO_RAMP_TOLERANCE = np.radians(5.0)
+#: default bound on how far behind its schedule a stream may fall before it stops (s)
+MAX_LATE = 0.1
 
 
 def read_all(bus, plan: FramePlan, speed: int = 0) -> np.ndarray:
+    """Every servo's measured pulse (µs): a servo that does not answer raises ``NoAnswer``,
+    naming it, before anything moves."""
     return np.array([bus.read_position(int(i), speed) for i in plan.ids])
 
 
+def ramp_rate(plan: FramePlan) -> float:
+    """The ramp's frame rate: what the bus carries for every servo (never the walk's --rate,
+    so a low rate cannot turn the ramp into a jump)."""
+    return DEFAULT_BUS_SHARE * max_frame_rate(len(plan.ids))
+
+
 def send(bus, plan: FramePlan, calib: Calibration, record: bool = False, ramp: bool = True, speed: int = 0,
-         clock=time.monotonic, sleep=time.sleep, stop: threading.Event | None = None) -> SendResult:
-    """Stream ``plan`` to ``bus`` in real time. ``stop`` (or Ctrl-C) ends it at a frame boundary."""
+         clock=time.monotonic, sleep=time.sleep, stop: threading.Event | None = None,
+         max_late: float = MAX_LATE) -> SendResult:
+    """Stream ``plan`` to ``bus`` in real time.
+
+    Every servo is read back first (its presence; ``ramp=False`` skips the ramp, not this);
+    then a ramp from where the robot is to the first row; then the frames on a monotonic
+    clock. ``stop``, Ctrl-C, SIGTERM or SIGHUP end it at a frame boundary
+    (``result.signal``); a stream more than ``max_late`` s behind its schedule stops at the
+    next frame boundary (``result.late_stop``)."""
     result = SendResult()
-    with _StopOnSigint() as sig:
+    with _StopOnSignals() as sig:
         stop = stop or sig.stop
+        bus.t = None
+        start = read_all(bus, plan, speed)  # presence: every servo the table uses answers
+        result.commands += len(plan.ids)
         if ramp:  # from where the robot is (read back) to the first row
-            bus.t = None
-            start = read_all(bus, plan, speed)
-            rate = min(plan.rate, DEFAULT_BUS_SHARE * max_frame_rate(len(plan.ids)))
-            times, pulses = ramp_frames(start, plan.joints, plan.q[0], calib, rate)
+            times, pulses = ramp_frames(start, plan.joints, plan.q[0], calib, ramp_rate(plan))
             sent = run_ramp(bus, plan.ids, start, times, pulses, stop, clock, sleep)
             if sent is None:
-                result.interrupted = True
+                result.interrupted, result.signal = True, sig.signum
                 return result
             result.commands += sent
-        else:  # the user says the robot stands at the first row: set every servo once
+        else:  # the user says the robot stands at the first row: check it, set every servo once
+            q_now = calib.from_pulses(list(plan.joints), start)
+            q_first = calib.from_pulses(list(plan.joints), plan.pulses[0])
+            off = np.abs(q_now - q_first)
+            j = int(np.argmax(off))
+            if off[j] > NO_RAMP_TOLERANCE:
+                raise UnsafeTable("ramp", f"without a ramp: {plan.joints[j]} (servo {int(plan.ids[j])}) is at "
+                                  f"{q_now[j]:+.3f} rad, the table starts at {q_first[j]:+.3f} rad "
+                                  f"({np.degrees(off[j]):.0f}° away, more than {np.degrees(NO_RAMP_TOLERANCE):.0f}°): "
+                                  "drop --no-ramp", plan.joints[j], float(plan.t[0]), float(q_now[j]),
+                                  float(q_first[j]))
             for servo_id, pulse in plan.commands(0):
                 bus.move(servo_id, pulse)
                 result.commands += 1
@@ -190,16 +241,21 @@ def send(bus, plan: FramePlan, calib: Calibration, record: bool = False, ramp: b
         t0 = clock() + 0.005
         for k, tk in enumerate(plan.t - plan.t[0]):
             if stop.is_set():
-                result.interrupted = True
+                result.interrupted, result.signal = True, sig.signum
                 break
             deadline = t0 + tk
-            result.late.append(max(0.0, _wait(deadline, clock, sleep)))
+            late = max(0.0, _wait(deadline, clock, sleep))
+            result.late.append(late)
+            if late > max_late:  # at a frame boundary: stop here, the servos hold the last frame
+                result.late_stop = late
+                result.interrupted = True
+                break
             bus.t = float(plan.t[k])
             cmds = plan.commands(k) if k else []  # frame 0 is where the ramp (or the set-up) left it
             for servo_id, pulse in cmds:
                 bus.move(servo_id, pulse)
             result.commands += len(cmds)
-            if record and moving_ids:
+            if record and moving_ids and k % plan.read_every == 0:
                 measured = {}
                 for _ in range(plan.reads_per_frame):
                     sid = moving_ids[reader % len(moving_ids)]
@@ -207,8 +263,8 @@ def send(bus, plan: FramePlan, calib: Calibration, record: bool = False, ramp: b
                     measured[sid] = bus.read_position(sid, speed)
                     result.commands += 1
                 for sid in moving_ids:  # every moving servo's desired pulse, measured where read
-                    j = moving_cols[sid]
-                    result.record.append((float(plan.t[k]), sid, plan.joints[j], int(plan.pulses[k, j]),
+                    jj = moving_cols[sid]
+                    result.record.append((float(plan.t[k]), sid, plan.joints[jj], int(plan.pulses[k, jj]),
                                           measured.get(sid)))
             result.frames += 1
         result.elapsed = clock() - t0

@@ -1,0 +1,224 @@
+"""Reading and writing files safely: reads bounded in size, writes atomic.
+
+A read takes at most ``limit`` bytes (``/dev/zero`` or a huge file is refused, not read) and
+names the file when it is missing, unreadable or not text. A write goes to an unnamed
+temporary file in the target's folder (Linux ``O_TMPFILE``: a killed process leaves nothing
+behind), is flushed and fsynced, then renamed over the target; where ``O_TMPFILE`` is not
+available a named temporary file is used and removed on any error or catchable signal.
+``write_pair`` writes two files (a gait table and its sidecar) so that a failure between them
+never leaves a mismatched pair unnoticed: see ``robonova.table``.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import IO, Any
+
+from .errors import InvalidInput, RobonovaError
+
+#: default read bound: 64 MiB (a gait table of 200 000 samples is about 60 MB)
+MAX_READ = 64 * 2**20
+
+
+def read_bytes(path, limit: int = MAX_READ, error: Callable[[str, str], RobonovaError] | None = None) -> bytes:
+    """The bytes of ``path``, at most ``limit`` of them; ``error(path, reason)`` builds the
+    exception (default ``InvalidInput``)."""
+    make = error or (lambda p, reason: InvalidInput(f"{p}: {reason}"))
+    path = Path(path)
+    try:
+        if path.is_dir():
+            raise make(str(path), "is a folder, not a file")
+        with open(path, "rb") as f:
+            data = f.read(limit + 1)
+    except FileNotFoundError as e:
+        raise make(str(path), "no such file") from e
+    except OSError as e:
+        raise make(str(path), f"cannot read it ({e.strerror or e})") from e
+    if len(data) > limit:
+        raise make(str(path), f"larger than {_size(limit)}: not a file robonova reads")
+    return data
+
+
+def _size(n: int) -> str:
+    return f"{n / 2**20:g} MiB" if n >= 2**20 else f"{n / 2**10:g} KiB" if n >= 2**10 else f"{n} bytes"
+
+
+def read_text(path, limit: int = MAX_READ, error: Callable[[str, str], RobonovaError] | None = None) -> str:
+    """``read_bytes`` decoded as UTF-8; binary or non-UTF-8 content is refused."""
+    make = error or (lambda p, reason: InvalidInput(f"{p}: {reason}"))
+    data = read_bytes(path, limit, error)
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as e:
+        raise make(str(path), f"not UTF-8 text (byte {e.start}: {data[e.start:e.start + 1]!r})") from None
+    if "\x00" in text:
+        raise make(str(path), f"not text (a NUL byte at {text.index(chr(0))})")
+    return text
+
+
+def check_writable(path, what: str = "output") -> Path:
+    """``path`` if a file can be written there (its folder exists and is a folder), else an
+    ``InvalidInput`` naming it: checked before the work that would fill it starts."""
+    path = Path(path)
+    folder = path.parent if str(path.parent) else Path(".")
+    if path.is_dir():
+        raise InvalidInput(f"{what} {path}: is a folder")
+    if not folder.is_dir():
+        raise InvalidInput(f"{what} {path}: no folder {folder}")
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise InvalidInput(f"{what} {path}: cannot write in {folder}")
+    if path.exists() and not os.access(path, os.W_OK):
+        raise InvalidInput(f"{what} {path}: not writable")
+    return path
+
+
+def same_file(a, b) -> bool:
+    """Whether two paths name one file (existing or not)."""
+    a, b = Path(a), Path(b)
+    try:
+        if a.exists() and b.exists():
+            return os.path.samefile(a, b)
+    except OSError:
+        pass
+    return a.resolve() == b.resolve()
+
+
+def refuse_overwrite(output, inputs, what: str = "output") -> None:
+    """An ``InvalidInput`` if ``output`` is one of ``inputs`` (no command overwrites its input)."""
+    for i in inputs:
+        if i is not None and same_file(output, i):
+            raise InvalidInput(f"{what} {output} is an input of this command ({i}): choose another file")
+
+
+class _Temp:
+    """A temporary file beside ``path``: unnamed (O_TMPFILE) where the system allows."""
+
+    def __init__(self, path: Path, binary: bool):
+        self.path = path
+        self.name: str | None = None
+        folder = str(path.parent) or "."
+        flags = getattr(os, "O_TMPFILE", 0)
+        fd = -1
+        if flags:
+            try:
+                fd = os.open(folder, flags | os.O_WRONLY, 0o666 & ~_umask())
+            except OSError:
+                fd = -1
+        if fd < 0:
+            fd, self.name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=folder)
+            os.chmod(self.name, 0o666 & ~_umask())
+        self.fd = fd
+
+    def install(self) -> None:
+        """Rename (or link) the written file over ``path``."""
+        if self.name is None:  # unnamed: link it under a temporary name, then rename over
+            folder = str(self.path.parent) or "."
+            dir_fd = os.open(folder, os.O_RDONLY | os.O_DIRECTORY)
+            try:
+                for _ in range(100):
+                    base = f".{self.path.name}.{os.urandom(6).hex()}.tmp"
+                    try:  # linkat(AT_SYMLINK_FOLLOW) of /proc/self/fd/N names the unnamed file
+                        os.link(f"/proc/self/fd/{self.fd}", base, dst_dir_fd=dir_fd, follow_symlinks=True)
+                        break
+                    except FileExistsError:
+                        continue
+                else:  # pragma: no cover
+                    raise OSError(f"cannot name a temporary file in {folder}")
+            finally:
+                os.close(dir_fd)
+            self.name = os.path.join(folder, base)
+        os.replace(self.name, self.path)
+        self.name = None
+
+    def discard(self) -> None:
+        if self.name is not None:
+            try:
+                os.unlink(self.name)
+            except FileNotFoundError:
+                pass
+            self.name = None
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+@contextmanager
+def atomic_open(path, mode: str = "w", **kwargs) -> Iterator[IO[Any]]:
+    """Open a temporary file beside ``path``; on success it replaces ``path``, on any error
+    (or a signal turned into an exception) nothing of it remains."""
+    path = Path(path)
+    temp = _Temp(path, "b" in mode)
+    try:
+        with os.fdopen(temp.fd, mode, closefd=False, **kwargs) as f:
+            yield f
+            f.flush()
+            os.fsync(f.fileno())
+        temp.install()
+    except BaseException:
+        temp.discard()
+        raise
+    finally:
+        os.close(temp.fd)
+
+
+def write_text(path, text: str) -> None:
+    with atomic_open(path, "w", encoding="utf-8") as f:
+        f.write(text)
+
+
+def write_pair(first: tuple[Path, str], second: tuple[Path, str]) -> None:
+    """Write two files, each atomically, ``first`` then ``second``.
+
+    Both are written to temporary files before either is renamed. If the second rename fails,
+    the first is rolled back to its old content (or removed if it was new), so an error leaves
+    the old pair or the new pair, never a mix. A kill between the two renames can still leave
+    a mix: ``robonova.table`` records the first file's hash in the second and refuses a pair
+    that does not match.
+    """
+    (p1, t1), (p2, t2) = first, second
+    p1, p2 = Path(p1), Path(p2)
+    temps = []
+    try:
+        for p, text in ((p1, t1), (p2, t2)):
+            tmp = _Temp(p, False)
+            temps.append(tmp)
+            with os.fdopen(tmp.fd, "w", closefd=False, encoding="utf-8") as f:
+                f.write(text)
+                f.flush()
+                os.fsync(f.fileno())
+        backup = None
+        if p1.exists():  # keep the old first file until the second is in place
+            backup = p1.with_name(f".{p1.name}.{os.urandom(6).hex()}.old")
+            os.link(p1, backup)
+        try:
+            temps[0].install()
+            _fail_between_hook()
+            temps[1].install()
+        except BaseException:
+            if backup is not None:
+                os.replace(backup, p1)
+                backup = None
+            else:
+                try:
+                    p1.unlink()
+                except FileNotFoundError:
+                    pass
+            raise
+        finally:
+            if backup is not None:
+                os.unlink(backup)
+    finally:
+        for tmp in temps:
+            tmp.discard()
+            os.close(tmp.fd)
+
+
+def _fail_between_hook() -> None:
+    """Tests replace this to simulate a failure between the two renames of ``write_pair``."""
