@@ -24,8 +24,8 @@ from typing import Any
 
 import numpy as np
 
-from .files import read_text, write_pair
 from .errors import TableError
+from .files import read_text, write_pair
 from .joints import NAMES as JOINT_NAMES
 from .summary import Summary
 

@@ -47,7 +47,8 @@ def register(sub) -> None:
 
 
 def send(args) -> int:
-    from .. import files, table as gait_table
+    from .. import files
+    from .. import table as gait_table
     from ..errors import RobonovaError
     from ..evaluation.check import Thresholds
     from ..model import calibration, load

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..files import atomic_open
 from ..errors import InvalidInput
+from ..files import atomic_open
 
 FORMATS = (".png", ".svg", ".pdf")
 

@@ -10,8 +10,8 @@ from __future__ import annotations
 import csv
 import io
 
-from ..files import write_text
 from ..errors import TableError
+from ..files import write_text
 from ..model.calibration import Calibration
 
 COLUMNS = ("t", "servo_id", "joint", "desired_pulse_us", "measured_pulse_us", "desired_rad", "measured_rad")

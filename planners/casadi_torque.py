@@ -1,0 +1,177 @@
+"""Leg joint torques as CasADi expressions of one instant, for the optimiser's constraints.
+
+From the quantities ``planners.casadi_model.sample_model`` builds (the links' CoMs as point
+masses relative to the torso origin, their exact accelerations, the legs' K-K frames, the
+leg joints' accelerations), the torque of each leg joint j (axis z_j through o_j) is
+
+    tau_j = I_a qdd_j + z_j . sum_{i beyond j} (p_i - o_j) x F_i  -  B_j w_foot
+
+with F_i = m_i (a_i - g) the force point mass i needs and w_foot the ground's wrench on that
+leg's foot (zero for a swing leg, which carries only its own links). The ground's total
+wrench is the point masses' (sum F_i, sum p_i x F_i): equivalently the force at the
+point-mass ZMP plus the yaw couple there. Single support: the stance foot takes it. Double
+support: the least-torque split of ``robonova.torque`` without its contact-cone
+inequalities (min sum (tau / stall)^2 over the 10 leg joints, the same tie-breaker and
+scaling), a 6 x 6 linear solve: smooth, and equal to the full split whenever no cone row is
+active, which holds at every double-support sample of the shipped walks.
+
+Left out (as in the ZMP): the links' own rotational inertia. Included: the rotor inertia
+I_a = servo.armature. ``torque_margins`` turns |tau| <= ratio x available into two smooth
+rows per joint; ``torque_model`` builds a standalone per-instant Function with the same
+symbols as ``sample_model`` (the wiring into ``sample_model`` is a few lines, see
+``docs/torque.md``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .. import joints
+from ..dynamics.contact import MOMENT_SCALE, TIE
+from ..kinematics import fk, ik
+from ..kinematics.backend import casadi as casadi_backend
+from ..model import GRAVITY, kk
+from .casadi_model import LEG, point_masses
+
+JOINT_NAMES = joints.NAMES
+
+#: the K-K frames of each leg's five joints (z: the joint axis), hip roll first
+LEG_FRAMES = {side: [r.frame for r in kk.chain_rows(f"{side[0]}_foot")] for side in ("left", "right")}
+
+
+def _cross(a, b):
+    import casadi as ca
+
+    return ca.vertcat(a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+def leg_torques(frames, masses, P, acc, leg_frames, soles, contact, qdd=None, armature=0.0, centres=None,
+                stall=1.0):
+    """(10,) SX: the leg joints' torques (N·m), left leg then right, hip roll first.
+
+    frames, masses: each point mass's K-K frame and mass (P's column order); P (3, n): their
+    CoMs relative to the torso origin (world axes: the torso is upright); acc (3, n): their
+    world accelerations; leg_frames: K-K frame -> ^torso T (4 x 4 SX) of the legs' joints;
+    soles (6,): the soles relative to the torso origin (left, right); contact (2,): 1 where
+    that foot is on the ground (both: double support); qdd (10,) the leg joints'
+    accelerations for the armature term; centres: the sole rectangles' centres in their sole
+    frames ({side: (2,)}, default 0); stall: the torque scale of the split's objective.
+    """
+    import casadi as ca
+
+    n = len(masses)
+    F = [masses[i] * (acc[:, i] + ca.DM([0.0, 0.0, GRAVITY])) for i in range(n)]
+    F_tot = sum(F[1:], F[0])
+    M_tot = sum((_cross(P[:, i], F[i]) for i in range(1, n)), _cross(P[:, 0], F[0]))  # about the torso origin
+    centres = centres or {}
+    c = {s: soles[3 * k:3 * k + 3] + ca.vertcat(*np.r_[centres.get(s, np.zeros(2)), 0.0])
+         for k, s in enumerate(("left", "right"))}
+    beyond = [{row.joint for row in kk.chain_rows(f) if row.joint} if f != "torso" else set() for f in frames]
+    own, B = {}, {}
+    for k, side in enumerate(("left", "right")):
+        own[side], B[side] = [], []
+        for m, (frame, joint) in enumerate(zip(LEG_FRAMES[side], LEG[side])):
+            T = leg_frames[frame]
+            z, o = T[:3, 2], T[:3, 3]
+            moment = sum((_cross(P[:, i] - o, F[i]) for i in range(n) if joint in beyond[i]), ca.DM.zeros(3))
+            own[side].append(ca.dot(z, moment) + (0 if qdd is None else armature * qdd[5 * k + m]))
+            B[side].append(ca.horzcat(_cross(z, c[side] - o).T, z.T))  # per wrench about the centre
+    B = {s: ca.vertcat(*B[s]) for s in B}  # (5, 6)
+    W = {s: ca.vertcat(F_tot, M_tot - _cross(c[s], F_tot)) for s in c}  # total wrench about each centre
+    u = _least_torque(B["left"], B["right"], ca.vertcat(*own["left"]), ca.vertcat(*own["right"]), W["right"],
+                      c["left"] - c["right"], stall)
+    r = c["left"] - c["right"]
+    u_r = W["right"] - ca.vertcat(u[:3], u[3:] + _cross(r, u[:3]))
+    cl, cr = contact[0], contact[1]
+    w_l = cl * cr * u + cl * (1 - cr) * W["left"]
+    w_r = cl * cr * u_r + cr * (1 - cl) * W["right"]
+    return ca.vertcat(ca.vertcat(*own["left"]) - B["left"] @ w_l, ca.vertcat(*own["right"]) - B["right"] @ w_r)
+
+
+def _least_torque(B_l, B_r, a_l, a_r, W_r, r, stall):
+    """w_left (6) minimising sum ((a - B w) / stall)^2 over both legs, w_right = W_r - X w_left,
+    as ``robonova.torque.least_torque_split`` builds it (moments per MOMENT_SCALE, TIE)."""
+    import casadi as ca
+
+    S = ca.DM(np.r_[np.ones(3), np.full(3, MOMENT_SCALE)])
+    Sd = ca.diag(S)
+    rs = r / MOMENT_SCALE
+    X = ca.SX.eye(6)
+    X[3:, :3] = ca.skew(rs)
+    G_l = B_l @ Sd / stall
+    G_r = B_r @ Sd @ X / stall
+    e_l = a_l / stall
+    e_r = (a_r - B_r @ Sd @ (W_r / S)) / stall
+    H = G_l.T @ G_l + G_r.T @ G_r + TIE * (ca.SX.eye(6) + X.T @ X)
+    g = -G_l.T @ e_l + G_r.T @ e_r - TIE * X.T @ (W_r / S)
+    return ca.solve(H, -g) * S
+
+
+def torque_margins(tau, qd, servo, ratio: float = 0.8):
+    """(20,) SX, >= 0 iff |tau_j| <= ratio x available_j for every joint, where available is
+    ``robonova.torque``'s: stall (1 - qd sign(tau) / no-load speed) - friction. Each sign's row
+    is the constraint when tau has that sign and slack otherwise, so the pair is exact."""
+    import casadi as ca
+
+    st, w0, f = servo.stall_torque(), servo.no_load_speed(), servo.friction_loss
+    up = ratio * (st * (1 - qd / w0) - f) - tau
+    down = ratio * (st * (1 + qd / w0) - f) + tau
+    return ca.vertcat(up, down)
+
+
+def torque_model(robot_ff, rest=None, servo=None):
+    """F(x, xd, xdd, base, base_dd, contact) -> (tau (10), qd (10), zmp (2)), the symbols
+    built as in ``sample_model`` (x = soles - base, (6,); contact (2,) as ``leg_torques``)."""
+    import casadi as ca
+
+    if servo is None:
+        from ..model.robot_data import load
+
+        servo = load().servo
+    rest = np.zeros(18) if rest is None else np.asarray(rest, dtype=float)
+    x, xd, xdd = ca.SX.sym("x", 6), ca.SX.sym("xd", 6), ca.SX.sym("xdd", 6)
+    base, base_dd, contact = ca.SX.sym("base", 3), ca.SX.sym("base_dd", 3), ca.SX.sym("contact", 2)
+    q = {j: float(v) for j, v in zip(JOINT_NAMES, rest)}
+    for k, side in enumerate(("left", "right")):
+        q.update(dict(zip(LEG[side], ik.leg_ik_expr(side, x[3 * k], x[3 * k + 1], x[3 * k + 2]))))
+    q_legs = ca.vertcat(*[q[j] for j in LEG["left"] + LEG["right"]])
+    B = casadi_backend()
+    leg_frames = {}
+    for p in ("l", "r"):
+        for row, T in zip(kk.chain_rows(f"{p}_foot"), fk.chain_transforms(f"{p}_foot", q, backend=B)):
+            leg_frames[row.frame] = T
+    cols, frames, masses = [], [], []
+    for frame, mass, com in point_masses(robot_ff):
+        if frame == "torso":
+            cols.append(ca.DM(com))
+        elif frame in leg_frames:
+            T = leg_frames[frame]
+            cols.append(T[:3, :3] @ ca.DM(com) + T[:3, 3])
+        else:
+            T = kk.fk(frame, q)
+            cols.append(ca.DM(T[:3, :3] @ com + T[:3, 3]))
+        frames.append(frame)
+        masses.append(mass)
+    P = ca.horzcat(*cols)
+    Pv = ca.reshape(P, -1, 1)
+    Pdd = ca.reshape(ca.jtimes(ca.jtimes(Pv, x, xd), x, xd) + ca.jtimes(Pv, x, xdd), 3, -1)
+    acc = Pdd + ca.repmat(base_dd, 1, P.shape[1])
+    qd = ca.jtimes(q_legs, x, xd)
+    qdd = ca.jtimes(qd, x, xd) + ca.jtimes(q_legs, x, xdd)
+    rects = {s: robot_ff.sole_rectangle(s) for s in ("left", "right")}
+    centres = {s: (r.min(axis=0) + r.max(axis=0)) / 2 for s, r in rects.items()}
+    tau = leg_torques(frames, masses, P, acc, leg_frames, x, contact, qdd, servo.armature, centres,
+                      servo.stall_torque())
+    m = ca.DM(masses)
+    world, fz = P + ca.repmat(base, 1, P.shape[1]), acc[2, :] + GRAVITY
+    den = ca.mtimes(fz, m)
+    zmp = ca.vertcat(ca.mtimes(world[0, :] * fz - world[2, :] * acc[0, :], m) / den,
+                     ca.mtimes(world[1, :] * fz - world[2, :] * acc[1, :], m) / den)
+    return ca.Function("robonova_leg_torques", [x, xd, xdd, base, base_dd, contact], [tau, qd, zmp],
+                       ["x", "xd", "xdd", "base", "base_dd", "contact"], ["tau", "qd", "zmp"])
+
+
+def contact_of(phase) -> np.ndarray:
+    """(N, 2) contact flags (left, right) of gait-table phases."""
+    phase = np.asarray(phase).astype(str)
+    return np.stack([phase != "right", phase != "left"], axis=1).astype(float)
