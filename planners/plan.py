@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from .. import joints
+from ..dynamics.torque import commanded_targets, table_motion
 from ..dynamics.zmp import com_and_zmp
 from ..errors import OutOfReach, Unreachable
 from ..kinematics import ik
@@ -69,7 +70,16 @@ def plan_evaluated(p: GaitParams, robot_ff: Robot | None = None,
             "urdf_sha256": robot_ff.hash}
     table = build_table(robot_ff, t, task, q, dq, ddq, db, ddb, meta)
     ev = evaluate(robot_ff, table)
-    return table.with_summary(summarize(ev, table.duration, p.distance, p.steps)), ev
+    return with_targets(table, ev).with_summary(summarize(ev, table.duration, p.distance, p.steps)), ev
+
+
+def with_targets(table: GaitTable, ev: Evaluation) -> GaitTable:
+    """The table with its servo targets: the planned joints plus the deflection each position
+    servo loses under the evaluation's torques (docs/torque.md, "Servo sag")."""
+    from dataclasses import replace
+
+    dq = table_motion(table)[4]
+    return replace(table, targets=commanded_targets(ev.torque, table.joints, dq))
 
 
 def plan(p: GaitParams, robot_ff: Robot | None = None, preset: str | None = None) -> GaitTable:

@@ -14,7 +14,7 @@ from importlib import import_module
 from .errors import InvalidInput, RobonovaError
 
 #: one module per command, in the order ``robonova --help`` lists them
-COMMANDS = ("info", "urdf", "plan", "presets", "plot", "check", "sweep", "preview", "servos", "send", "pose",
+COMMANDS = ("info", "urdf", "plan", "presets", "plot", "check", "sweep", "simulate", "preview", "servos", "send", "pose",
             "emulate")
 
 

@@ -1,4 +1,5 @@
-"""What a gait table is worth: ZMP margin, joint-limit and singularity margins, speeds, bus.
+"""What a gait table is worth: ZMP margin, joint-limit and singularity margins, speeds, joint
+torques against what the servos have at those speeds, bus.
 
 ``evaluate`` computes every figure per sample once (an ``Evaluation`` of arrays); from it,
 ``summarize`` makes the table's typed ``Summary`` (the planner's summary in ``walk.json``, what
@@ -16,6 +17,7 @@ import numpy as np
 
 from . import joints
 from .dynamics.support import zmp_margin
+from .dynamics.torque import TorqueProfile, torque_profile_from_table
 from .errors import TableError
 from .kinematics import margins as _margins
 from .model import Robot, kk, robot_data
@@ -47,6 +49,7 @@ class Evaluation:
     moving: np.ndarray  # (18,) bool: joints that move (their servos need commands)
     fk_error: float  # m, joints vs sole columns
     bus_capacity: float  # commands/s the bus carries
+    torque: TorqueProfile  # the joint torques, the servos' available torque, their ratio
 
     @property
     def moving_joints(self) -> int:
@@ -102,6 +105,18 @@ class SpeedPeak:
 
 
 @dataclass(frozen=True)
+class TorquePeak:
+    """The largest ratio of a joint's torque to what its servo has at that instant's speed."""
+
+    value: float  # |torque| / available
+    joint: str
+    t: float
+    torque: float  # N·m, signed
+    available: float  # N·m, at that speed, in that direction (docs/torque.md)
+    stall: float  # N·m, the servo's stall torque at the supply voltage
+
+
+@dataclass(frozen=True)
 class BusFit:
     commands_per_s_needed: float
     commands_per_s_available: float
@@ -121,6 +136,7 @@ class Summary:
     min_joint_limit_margin: JointExtreme  # rad
     min_singular_margin: LimbExtreme  # m/rad
     peak_joint_speed: SpeedPeak
+    peak_torque_ratio: TorquePeak
     bus: BusFit
     fk_error_m: float
 
@@ -136,7 +152,7 @@ class Summary:
 
 
 _NESTED = {"min_zmp_margin": Extreme, "min_joint_limit_margin": JointExtreme, "min_singular_margin": LimbExtreme,
-           "peak_joint_speed": SpeedPeak, "bus": BusFit}
+           "peak_joint_speed": SpeedPeak, "peak_torque_ratio": TorquePeak, "bus": BusFit}
 
 
 def _from_json(cls, d, where):
@@ -179,7 +195,14 @@ def summarize(ev: Evaluation, duration: float, distance: float | None = None, st
         min_singular_margin=LimbExtreme(sg, limb, float(ev.t[isg]), tuple(limbs), str(ev.explanation[limb][isg])),
         peak_joint_speed=SpeedPeak(float(ev.joint_speed[isp, jsp]), joints.NAMES[jsp], float(ev.t[isp]),
                                    ev.speed_limit),
-        bus=ev.bus(), fk_error_m=ev.fk_error)
+        peak_torque_ratio=torque_peak(ev.torque), bus=ev.bus(), fk_error_m=ev.fk_error)
+
+
+def torque_peak(p: TorqueProfile) -> TorquePeak:
+    """The worst torque ratio of a profile (an infinite ratio, past the no-load speed, as 1e9)."""
+    (k, j), value = _argmin(-p.ratio)
+    return TorquePeak(min(-value, 1e9), joints.NAMES[j], float(p.t[k]), float(p.tau[k, j]), float(p.available[k, j]),
+                      p.stall)
 
 
 def _argmin(x):
@@ -199,7 +222,10 @@ def sole_fk_error(table: GaitTable) -> float:
 
 
 def evaluate(robot: Robot, table: GaitTable, bus_commands_per_s: float | None = None) -> Evaluation:
-    """Every figure of ``table`` for ``robot``; the bus capacity defaults to the robot data's."""
+    """Every figure of ``table`` for ``robot`` (the free-flyer model: the torques need it); the
+    bus capacity defaults to the robot data's. Torques come from the table's samples (their
+    clamped cubic spline, the curve ``robonova send`` resamples), so ``check`` of a written
+    table and the planner's own summary agree."""
     rects = robot.sole_rectangle("left"), robot.sole_rectangle("right")
     zm = zmp_margin(table.zmp, table.phase, table.l_sole[:, :2], table.r_sole[:, :2], *rects)
     m = _margins.margins(table.joints, robot.lower, robot.upper)
@@ -207,5 +233,6 @@ def evaluate(robot: Robot, table: GaitTable, bus_commands_per_s: float | None = 
     speed = np.abs(np.gradient(table.joints, table.sample_period, axis=0))
     moving = np.ptp(table.joints, axis=0) > MOVING
     capacity = bus_capacity() if bus_commands_per_s is None else float(bus_commands_per_s)
+    torque = torque_profile_from_table(robot, table)
     return Evaluation(table.t, zm, m.joint_limit, m.singular, expl, speed, float(robot.velocity_limit.min()),
-                      table.sample_period, moving, sole_fk_error(table), capacity)
+                      table.sample_period, moving, sole_fk_error(table), capacity, torque)

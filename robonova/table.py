@@ -3,10 +3,15 @@
 ``walk.csv`` holds one row per sample at a uniform sample period::
 
     t, phase, base_x, base_y, base_z, l_sole_x, l_sole_y, l_sole_z, r_sole_x, r_sole_y,
-    r_sole_z, com_x, com_y, com_z, zmp_x, zmp_y, <the 18 joints, robonova.joints.NAMES order>
+    r_sole_z, com_x, com_y, com_z, zmp_x, zmp_y, <the 18 joints, robonova.joints.NAMES order>,
+    <target_ and each of the 18 joints>
 
 SI units: s, m (world frame: z up, soles on the ground at z = 0), rad. ``phase`` is
-``double`` or the foot that alone carries the robot (``left``/``right``). ``walk.json``
+``double`` or the foot that alone carries the robot (``left``/``right``). The joint columns
+are the planned angles (what ``check`` and the ZMP judge); the ``target_`` columns are what
+``send`` and ``simulate`` command: the planned angles plus the deflection each position servo
+will lose under the planned torque (docs/torque.md, "Servo sag"), so that the achieved pose
+is the planned one. A table built in code without targets commands its planned angles. ``walk.json``
 beside it holds the format name and version, the parameters, the URDF's sha256, the
 sample period and a summary (``robonova.summary.Summary``). ``write`` is atomic; ``read``
 validates and names the file, line and column of the first problem. docs/schemas.md.
@@ -32,14 +37,15 @@ from .summary import Summary
 #: the most samples a table may hold (an hour at 50 Hz; bounded before anything is allocated)
 MAX_SAMPLES = 200_000
 FORMAT = "robonova-gait-table"
-VERSION = 1
+VERSION = 2  # 2: the target_ columns
 PHASES = ("double", "left", "right")
 XYZ = ("x", "y", "z")
 TASK_COLUMNS = (
     ["base_" + a for a in XYZ] + ["l_sole_" + a for a in XYZ] + ["r_sole_" + a for a in XYZ]
     + ["com_" + a for a in XYZ] + ["zmp_x", "zmp_y"]
 )
-COLUMNS = ("t", "phase", *TASK_COLUMNS, *JOINT_NAMES)
+TARGET_COLUMNS = tuple("target_" + j for j in JOINT_NAMES)
+COLUMNS = ("t", "phase", *TASK_COLUMNS, *JOINT_NAMES, *TARGET_COLUMNS)
 
 
 @dataclass
@@ -54,6 +60,7 @@ class GaitTable:
     joints: np.ndarray  # (N, 18) rad, JOINT_NAMES order
     meta: dict[str, Any] = field(default_factory=dict)
     summary: Summary | None = None  # what the table is worth (the sidecar's "summary")
+    targets: np.ndarray | None = None  # (N, 18) rad: what the servos are told (None: the joints)
 
     def __len__(self) -> int:
         return len(self.t)
@@ -78,6 +85,11 @@ class GaitTable:
     def with_summary(self, summary: Summary) -> GaitTable:
         return replace(self, summary=summary)
 
+    @property
+    def commanded(self) -> np.ndarray:
+        """(N, 18) rad: the servos' targets (``targets``, or the planned joints)."""
+        return self.joints if self.targets is None else self.targets
+
     def to_csv(self) -> str:
         buf = io.StringIO()
         w = csv.writer(buf, lineterminator="\n")
@@ -85,7 +97,7 @@ class GaitTable:
         task = np.column_stack([self.base, self.l_sole, self.r_sole, self.com, self.zmp])
         for i in range(len(self.t)):
             w.writerow([f"{self.t[i]:.9f}", self.phase[i]] + [f"{v:.10g}" for v in task[i]]
-                       + [f"{v:.12g}" for v in self.joints[i]])
+                       + [f"{v:.12g}" for v in self.joints[i]] + [f"{v:.12g}" for v in self.commanded[i]])
         return buf.getvalue()
 
 
@@ -141,9 +153,12 @@ def read(path, model_hash: str | None = None, require_meta: bool = True) -> Gait
     if not rows:
         raise TableError(path, "empty file", line=1)
     header = rows[0]
+    if tuple(header) == COLUMNS[:len(COLUMNS) - len(TARGET_COLUMNS)]:
+        raise TableError(path, "a gait table of format version 1 (no target_ columns, planned for an earlier model): "
+                         "re-plan it", line=1)
     missing = [c for c in COLUMNS if c not in header]
     if missing:
-        which = "joint" if set(missing) & set(JOINT_NAMES) else "column"
+        which = "joint" if set(missing) & set(JOINT_NAMES + TARGET_COLUMNS) else "column"
         raise TableError(path, f"missing {which}{'s' if len(missing) > 1 else ''} {', '.join(missing)} "
                          f"(is it a gait table of this robot?)", line=1)
     if tuple(header) != COLUMNS:
@@ -213,4 +228,5 @@ def read(path, model_hash: str | None = None, require_meta: bool = True) -> Gait
         summary = Summary.from_json(meta.pop("summary"), f"{side}: summary")
     cells = values[:, 1:]
     return GaitTable(t=t, phase=phase.astype(str), base=cells[:, 0:3], l_sole=cells[:, 3:6], r_sole=cells[:, 6:9],
-                     com=cells[:, 9:12], zmp=cells[:, 12:14], joints=cells[:, 14:], meta=meta, summary=summary)
+                     com=cells[:, 9:12], zmp=cells[:, 12:14], joints=cells[:, 14:32], meta=meta, summary=summary,
+                     targets=cells[:, 32:50])

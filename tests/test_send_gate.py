@@ -36,7 +36,7 @@ def write(tmp_path, table, name="walk.csv"):
 def edited(table, joint, rows, value):
     q = table.joints.copy()
     q[rows, INDEX[joint]] = value
-    return table.__class__(**{**table.__dict__, "joints": q})
+    return table.__class__(**{**table.__dict__, "joints": q, "targets": None})  # commanded = edited joints
 
 
 def start_pulses(table):
@@ -75,7 +75,7 @@ def test_a_cubic_overshoot_past_the_stop_is_refused(tmp_path, capsys, walk):
     k = INDEX["l_knee"]
     q[:, k] = 0.3
     q[8:, k] = 0.0005  # a sharp drop to just above the stop
-    path = write(tmp_path, walk.__class__(**{**walk.__dict__, "joints": q}))
+    path = write(tmp_path, walk.__class__(**{**walk.__dict__, "joints": q, "targets": None}))
     code, out, err = refused(capsys, ["send", str(path), "--dry-run", "--rate", "17"])
     assert code == 2 and out == ""
     assert "sent at 17.00 frames/s: l_knee = -0.0" in err and "outside its limits" in err

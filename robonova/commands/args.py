@@ -112,12 +112,15 @@ def add_threshold_arguments(p) -> None:
                    help=f"smallest singular value of a moving limb's Jacobian (default {d.min_singular})")
     p.add_argument("--min-zmp-margin", type=number(), default=d.min_zmp_margin, metavar="M",
                    help=f"smallest distance of the ZMP inside the support polygon (default {d.min_zmp_margin} m)")
+    p.add_argument("--max-torque-ratio", type=number(0.0, 100.0, above=True), default=d.max_torque_ratio,
+                   metavar="SHARE", help="largest share of the torque a servo has at its joint's speed that a joint "
+                                         f"may need (default {d.max_torque_ratio})")
 
 
 def thresholds(args):
     from ..evaluation.check import Thresholds
 
-    return Thresholds(args.min_limit_margin, args.min_singular, args.min_zmp_margin)
+    return Thresholds(args.min_limit_margin, args.min_singular, args.min_zmp_margin, args.max_torque_ratio)
 
 
 def add_optimize_arguments(p) -> None:

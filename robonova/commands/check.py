@@ -1,4 +1,4 @@
-"""``robonova check``: judge gait tables (margins, ZMP, speed, bus, FK)."""
+"""``robonova check``: judge gait tables (margins, ZMP, speed, torque, bus, FK)."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ from .args import add_threshold_arguments, thresholds
 
 
 def register(sub) -> None:
-    p = sub.add_parser("check", help="joint-limit, singularity, ZMP, speed, bus and FK checks of gait tables",
+    p = sub.add_parser("check", help="joint-limit, singularity, ZMP, speed, torque, bus and FK checks of gait tables",
                        description="Exit 0 when every table passes, 1 when one fails, 2 when one cannot be read.")
     p.add_argument("tables", nargs="+", help="gait tables (walk.csv with walk.json beside it)")
     p.add_argument("--json", action="store_true", help="print the reports as JSON (schema robonova-check v1)")
@@ -22,10 +22,14 @@ def register(sub) -> None:
 def _print_report(r: dict, th, file) -> None:
     status = "PASS" if r["ok"] else "FAIL"
     print(f"{r['file']}: {status}", file=file)
-    print(f"  {'joint':<18} {'min limit margin':>17} {'at t':>8} {'peak speed':>11}", file=file)
+    print(f"  {'joint':<18} {'min limit margin':>17} {'at t':>8} {'peak speed':>11} {'peak torque':>12} "
+          f"{'of available':>12} {'at t':>8}", file=file)
     for j, v in r["joints"].items():
         flag = " <" if v["min_limit_margin"] < th.min_limit_margin else ""
-        print(f"  {j:<18} {v['min_limit_margin']:>13.4f} rad {v['t']:>7.3f}s {v['peak_speed']:>7.3f} r/s{flag}", file=file)
+        flag += " <" if v["peak_torque_ratio"] > th.max_torque_ratio else ""
+        print(f"  {j:<18} {v['min_limit_margin']:>13.4f} rad {v['t']:>7.3f}s {v['peak_speed']:>7.3f} r/s "
+              f"{v['peak_torque']:>8.3f} N·m {v['peak_torque_ratio']:>12.2f} {v['t_peak_torque_ratio']:>7.3f}s{flag}",
+              file=file)
     for limb, v in r["limbs"].items():
         held = "" if v["moving"] else " (held still: not judged)"
         print(f"  {limb:<10} min singular {v['min_singular_margin']:.4f} m/rad at t = {v['t']:.3f} s, "
@@ -34,6 +38,9 @@ def _print_report(r: dict, th, file) -> None:
     print(f"  ZMP margin {z['min_margin'] * 1000:+.1f} mm at t = {z['t']:.3f} s; peak speed {r['speed']['peak']:.3f} "
           f"of {r['speed']['limit']:.3f} rad/s ({r['speed']['joint']}); bus {r['bus']['commands_per_s_needed']:.0f} of "
           f"{r['bus']['commands_per_s_available']:.1f} commands/s; FK error {r['fk']['max_error']:.1e} m", file=file)
+    tq = r["torque"]
+    print(f"  peak torque {tq['peak_ratio']:.2f} of what the servo has ({tq['joint']} at t = {tq['t']:.3f} s: "
+          f"{abs(tq['torque']):.3f} of {tq['available']:.3f} N·m; stall {tq['stall']:.3f} N·m)", file=file)
     for f in r["failures"]:
         print(f"  FAIL {f['check']}: {f['message']}", file=file)
 
@@ -44,7 +51,7 @@ def check(args) -> int:
     from ..model import load
     from ..summary import evaluate
 
-    robot = load(args.urdf)
+    robot = load(args.urdf, free_flyer=True)
     th = thresholds(args)
     reports, unusable = [], False
     for path in args.tables:

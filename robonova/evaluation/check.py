@@ -7,17 +7,22 @@ docs/schemas.md)::
     {"file": str, "ok": bool,
      "failures": [{"check": str, "name": str, "t": float, "value": float, "threshold": float,
                    "message": str}],
-     "joints": {joint: {"min_limit_margin": rad, "t": s, "peak_speed": rad/s, "t_peak_speed": s}},
+     "joints": {joint: {"min_limit_margin": rad, "t": s, "peak_speed": rad/s, "t_peak_speed": s,
+                        "peak_torque": N·m, "peak_torque_ratio": float, "t_peak_torque_ratio": s}},
      "limbs": {limb: {"min_singular_margin": m/rad, "t": s, "condition": str, "moving": bool,
                       "joints": [str]}},
      "zmp": {"min_margin": m, "t": s},
      "speed": {"peak": rad/s, "joint": str, "t": s, "limit": rad/s},
+     "torque": {"peak_ratio": float, "joint": str, "t": s, "torque": N·m, "available": N·m,
+                "stall": N·m, "threshold": float},
      "bus": {"commands_per_s_needed": float, "commands_per_s_available": float,
              "moving_joints": int, "sample_period": s, "fits": bool},
      "fk": {"max_error": m, "tolerance": m}}
 
-``check`` values: "joint_limit", "singular", "zmp", "speed", "bus", "fk". A held limb (no
-joint moving) is reported but not judged for singularity.
+``check`` values: "joint_limit", "singular", "zmp", "speed", "torque", "bus", "fk". A held
+limb (no joint moving) is reported but not judged for singularity. A joint's torque ratio is
+its torque over what its servo has at that instant's speed, in that direction (the
+torque-speed line, docs/torque.md).
 """
 
 from __future__ import annotations
@@ -28,10 +33,11 @@ from typing import Any
 import numpy as np
 
 from .. import joints as J
-from ..summary import BusFit, Evaluation
+from ..errors import InvalidInput
+from ..summary import BusFit, Evaluation, torque_peak
 
 SCHEMA = "robonova-check"
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2  # 2: joint torques
 FK_TOLERANCE = 1e-6  # m
 
 
@@ -40,6 +46,14 @@ class Thresholds:
     min_limit_margin: float = 0.035  # rad (2°)
     min_singular: float = 0.005  # m/rad
     min_zmp_margin: float = 0.005  # m
+    max_torque_ratio: float = 0.8  # of the torque the servo has at the joint's speed
+
+    def __post_init__(self):
+        for name, v in asdict(self).items():
+            if not np.isfinite(v):
+                raise InvalidInput(f"threshold {name} = {v} must be a finite number")
+        if not self.max_torque_ratio > 0:
+            raise InvalidInput(f"threshold max_torque_ratio = {self.max_torque_ratio} must be > 0")
 
     def as_dict(self) -> dict[str, float]:
         return asdict(self)
@@ -61,6 +75,9 @@ class JointReport:
     t: float
     peak_speed: float  # rad/s
     t_peak_speed: float
+    peak_torque: float  # N·m, |torque|
+    peak_torque_ratio: float  # |torque| / available
+    t_peak_torque_ratio: float
 
 
 @dataclass(frozen=True)
@@ -87,6 +104,17 @@ class SpeedReport:
 
 
 @dataclass(frozen=True)
+class TorqueReport:
+    peak_ratio: float
+    joint: str
+    t: float
+    torque: float  # N·m, signed
+    available: float  # N·m
+    stall: float  # N·m
+    threshold: float
+
+
+@dataclass(frozen=True)
 class FkReport:
     max_error: float  # m
     tolerance: float
@@ -102,6 +130,7 @@ class Report:
     limbs: dict[str, LimbReport]
     zmp: ZmpReport
     speed: SpeedReport
+    torque: TorqueReport
     bus: BusFit
     fk: FkReport
 
@@ -130,7 +159,10 @@ def judge(ev: Evaluation, th: Thresholds, file: str = "") -> Report:
     for j, name in enumerate(J.NAMES):
         i = int(np.argmin(ev.joint_limit_margin[:, j]))
         k = int(np.argmax(ev.joint_speed[:, j]))
-        r = JointReport(float(ev.joint_limit_margin[i, j]), float(ev.t[i]), float(ev.joint_speed[k, j]), float(ev.t[k]))
+        kt = int(np.argmax(ev.torque.ratio[:, j]))
+        r = JointReport(float(ev.joint_limit_margin[i, j]), float(ev.t[i]), float(ev.joint_speed[k, j]), float(ev.t[k]),
+                        float(np.abs(ev.torque.tau[:, j]).max()), float(min(ev.torque.ratio[kt, j], 1e9)),
+                        float(ev.t[kt]))
         joints[name] = r
         if r.min_limit_margin < th.min_limit_margin:
             fail("joint_limit", name, ev.t[i], r.min_limit_margin, th.min_limit_margin,
@@ -159,6 +191,15 @@ def judge(ev: Evaluation, th: Thresholds, file: str = "") -> Report:
              f"(threshold {th.min_zmp_margin * 1000:.1f} mm inside)")
     ks, js = np.unravel_index(np.argmax(ev.joint_speed), ev.joint_speed.shape)
     speed = SpeedReport(float(ev.joint_speed[ks, js]), J.NAMES[int(js)], float(ev.t[ks]), ev.speed_limit)
+    peak = torque_peak(ev.torque)
+    torque = TorqueReport(peak.value, peak.joint, peak.t, peak.torque, peak.available, peak.stall, th.max_torque_ratio)
+    for name, r in joints.items():
+        if r.peak_torque_ratio > th.max_torque_ratio:
+            kt = int(np.argmax(ev.torque.ratio[:, J.INDEX[name]]))
+            tau, avail = ev.torque.tau[kt, J.INDEX[name]], ev.torque.available[kt, J.INDEX[name]]
+            fail("torque", name, ev.t[kt], r.peak_torque_ratio, th.max_torque_ratio,
+                 f"{name} needs {abs(tau):.3f} N·m at t = {ev.t[kt]:.3f} s, where its servo has {avail:.3f} N·m "
+                 f"at that speed: {r.peak_torque_ratio:.2f} of it (threshold {th.max_torque_ratio})")
     bus = ev.bus()
     if not bus.fits:
         period = ev.moving_joints / ev.bus_capacity
@@ -170,4 +211,4 @@ def judge(ev: Evaluation, th: Thresholds, file: str = "") -> Report:
     if ev.fk_error > FK_TOLERANCE:
         fail("fk", "fk", ev.t[0], ev.fk_error, FK_TOLERANCE,
              f"the joint columns put the soles {ev.fk_error * 1000:.3f} mm from the sole columns")
-    return Report(file, tuple(failures), joints, limbs, zmp, speed, bus, fk)
+    return Report(file, tuple(failures), joints, limbs, zmp, speed, torque, bus, fk)

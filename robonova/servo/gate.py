@@ -8,7 +8,7 @@ whole microseconds (exactly what the servos will be told):
 - no joint moves faster than the servo between any two frames (the real step: the forward
   difference of consecutive commands over the frame period, against the no-load speed);
 - the frames, joined by straight lines (the servo moving from one command to the next),
-  stay within ``tolerance`` of the table at its samples;
+  stay within ``tolerance`` of the table's targets at its samples;
 - its balance holds: the ZMP inside the support polygon by the check's margin (and the joint
   torques within the servos' torque-speed line), unless the user accepts an unbalanced table
   (``--unbalanced-ok``: the thesis's own walk fails these, and a researcher may still send it).
@@ -62,7 +62,7 @@ def check_speed(frames, q_sent, max_speed: float) -> None:
 def check_resampling(frames, q_sent, table: GaitTable, tolerance: float) -> None:
     """The frames joined by straight lines stay within ``tolerance`` (rad) of the table."""
     back = np.column_stack([np.interp(table.t, frames.t, q_sent[:, j]) for j in range(q_sent.shape[1])])
-    err = np.abs(back - table.joints)
+    err = np.abs(back - table.commanded)
     k, j = np.unravel_index(np.argmax(err), err.shape)
     if err[k, j] > tolerance:
         raise UnsafeTable("resampling", f"sent at {frames.rate:.2f} frames/s, {NAMES[j]} departs from the table by "
@@ -93,6 +93,7 @@ def check(frames, table: GaitTable, calib: Calibration, robot, tolerance: float 
         raise UnsafeTable("resampling", f"the resampling tolerance must be > 0, not {tolerance}")
     lower, upper = robot.lower, robot.upper
     check_limits(table.t, table.joints, lower, upper, "the table")
+    check_limits(table.t, table.commanded, lower, upper, "the table's servo targets")
     q_sent = sent_angles(frames, calib)
     check_limits(frames.t, q_sent, lower, upper, f"sent at {frames.rate:.2f} frames/s")
     check_speed(frames, q_sent, float(robot.velocity_limit.min()))

@@ -68,7 +68,7 @@ def max_frame_rate(commands_per_frame: int) -> float:
 def plan_frames(table: GaitTable, calib: Calibration, rate: float | None = None, read: bool = False,
                 reads_per_frame: int | None = None) -> FramePlan:
     joints = tuple(JOINT_NAMES)
-    q_table = table.joints
+    q_table = table.commanded  # the servo targets: the planned angles plus the servos' sag
     calib.to_pulses(list(joints), q_table, times=table.t)  # refuse before anything is sent
     pulses_table = calib.to_pulses(list(joints), q_table)
     moving = np.ptp(pulses_table, axis=0) > 0

@@ -1,0 +1,157 @@
+"""``robonova simulate``: judge a gait table on the simulated robot.
+
+    robonova simulate walk.csv [--ideal] [--runs N --seed S --jobs J --min-walked 0.95]
+                               [--json] [--html sim.html] [--urdf U] [--calibration C]
+
+The table is played as ``robonova send`` streams it (``--ideal``: its rows themselves), once
+with the nominal figures and, with ``--runs N``, N more times with drawn figures
+(``robonova.sim.robust``). Exit 0: it walked (and, with ``--runs``, at least
+``--min-walked`` of the runs did); 1: it did not; 2: the input is unusable (the error is
+one line).
+
+``--json`` prints schema ``robonova-simulate`` version 1::
+
+    {"schema": "robonova-simulate", "version": 1, "table": str, "mode": "sent" | "ideal",
+     "criteria": {...Criteria, SI},  "sim_params": {...SimParams of the nominal run},
+     "nominal": RunResult,  "robustness": null | {"seed", "runs", "share_walked",
+     "share_walked_flat", "worst_run", "ranges", "results": [RunResult, ...]},
+     "min_walked": float | null, "ok": bool}
+
+A ``RunResult`` (``robonova.sim.metrics``) is a flat object in SI units (m, rad, s, N):
+walked, feet_flat, fell, fall_time, fall_cause, peak_tilt, peak_tilt_time,
+peak_tilt_direction, distance, planned_distance, yaw, lateral_drift, foot_slip,
+clamp_share, cop_rms, cop_rms_best, cop_lag, min_cop_margin, min_cop_margin_time,
+min_cop_margin_side, edge_share, load_threshold, reasons, ideal, simulated_time, params.
+
+docs/simulation.md tells the model, the contact, the timestep and what a verdict means.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from dataclasses import asdict
+
+from .args import add_jobs_argument, jobs, number
+
+SCHEMA = "robonova-simulate"
+SCHEMA_VERSION = 1
+MAX_RUNS = 100_000
+
+
+def register(sub) -> None:
+    p = sub.add_parser("simulate", help="play a gait table on a simulated robot (MuJoCo): does it walk?",
+                       description="Exit 0: it walked; 1: it did not (or fewer than --min-walked of the "
+                                   "--runs did); 2: the input cannot be used.")
+    p.add_argument("table", help="a gait table (walk.csv with walk.json beside it)")
+    p.add_argument("--ideal", action="store_true",
+                   help="play the table's rows directly (no bus frames, slots or µs quantisation)")
+    p.add_argument("--runs", type=number(0, MAX_RUNS, integer=True), default=0, metavar="N",
+                   help=f"robustness runs with drawn figures (default 0, at most {MAX_RUNS})")
+    p.add_argument("--seed", type=number(0, 2**63 - 1, integer=True), default=0, metavar="S",
+                   help="seed of the robustness draws (default 0)")
+    add_jobs_argument(p, "robustness runs")
+    p.add_argument("--min-walked", type=number(0.0, 1.0), default=0.95, metavar="SHARE",
+                   help="with --runs: the share of runs that must walk (default 0.95)")
+    p.add_argument("--timestep", type=number(1e-5, 0.002, unit="s"), metavar="S",
+                   help="simulation timestep (default 0.001 s)")
+    p.add_argument("--json", action="store_true", help=f"print the results as JSON (schema {SCHEMA} v{SCHEMA_VERSION})")
+    p.add_argument("--html", metavar="FILE", help="write the nominal run beside the plan as one offline HTML page")
+    p.add_argument("--urdf", help="the URDF the table was planned with (and the simulated robot)")
+    p.add_argument("--calibration", default="default", help="servo map: a shipped name or a TOML file (default: default)")
+    p.set_defaults(func=simulate)
+
+
+def _deg(x):
+    import math
+
+    return math.degrees(x)
+
+
+def print_result(r, file, indent="  ") -> None:
+    flat = "yes" if r.feet_flat else "no"
+    print(f"{indent}fell                 {'no' if not r.fell else f'at t = {r.fall_time:.2f} s: {r.fall_cause}'}", file=file)
+    print(f"{indent}distance             {r.distance * 100:.1f} of {r.planned_distance * 100:.1f} cm", file=file)
+    print(f"{indent}peak tilt            {_deg(r.peak_tilt):.1f}° ({r.peak_tilt_direction}) at t = {r.peak_tilt_time:.2f} s",
+          file=file)
+    print(f"{indent}at the end           yaw {_deg(r.yaw):+.1f}°, lateral drift {r.lateral_drift * 100:+.1f} cm", file=file)
+    edge = "" if r.min_cop_margin_side is None else (
+        f" (closest {max(0.0, r.min_cop_margin) * 1000:.1f} mm, {r.min_cop_margin_side} sole at "
+        f"t = {r.min_cop_margin_time:.2f} s; "
+        f"on an edge {r.edge_share:.0%} of the loaded time: {r.edge_share_double:.0%} in double support, "
+        f"{r.edge_share_single:.0%} in single support)")
+    print(f"{indent}feet flat            {flat}{edge}", file=file)
+    print(f"{indent}swing foot loaded    {r.swing_load_share:.0%} of single support", file=file)
+    print(f"{indent}foot slip            {r.foot_slip * 1000:.1f} mm", file=file)
+    print(f"{indent}at the force clamp   {r.clamp_share:.0%} of the walk", file=file)
+    print(f"{indent}CoP vs planned ZMP   {r.cop_rms * 1000:.1f} mm RMS ({r.cop_rms_best * 1000:.1f} mm with the CoP "
+          f"{r.cop_lag:.2f} s behind)", file=file)
+
+
+def _run_line(i, r) -> str:
+    p = r.params
+    verdict = "walked" if r.walked else ("FELL" if r.fell else "failed")
+    return (f"  {i:3d} {verdict:<7} {'flat' if r.feet_flat else 'edge':<5} tilt {_deg(r.peak_tilt):5.1f}° "
+            f"dist {r.distance * 100:5.1f} cm clamp {r.clamp_share:4.0%} CoP {r.cop_rms * 1000:5.1f} mm | "
+            f"µ {p['friction']:.2f} {p['cone'][:4]} imp {p['impratio']:4.1f} solref {p['solref'][0] * 1000:4.1f} ms "
+            f"torso ×{p['torso_mass_scale']:.2f} kp {p['position_gain']:4.1f} {p['voltage']:.2f} V "
+            f"lat {p['latency'] * 1000:4.1f} ms" + (f" | fell at {r.fall_time:.2f} s: {r.fall_cause}" if r.fell else ""))
+
+
+def simulate(args) -> int:
+    from .. import files
+    from .. import table as gait_table
+    from ..model import calibration, load
+    from ..sim import Criteria, SimParams
+    from ..sim import simulate as sim
+    from ..sim.model import build
+    from ..sim.robust import run_many
+
+    n_jobs = jobs(args)
+    if args.html:
+        files.check_writable(args.html, "--html")
+        files.refuse_overwrite(args.html, [args.table, gait_table.sidecar(args.table)], "--html")
+    robot = load(args.urdf)
+    table = gait_table.read(args.table, model_hash=robot.hash)
+    calib = calibration.load(args.calibration)
+    params = SimParams() if args.timestep is None else SimParams(timestep=args.timestep)
+    build(robot.urdf_text, params)  # refuse a bad URDF once, before any run
+    criteria = Criteria()
+    result, trace = sim(table, params, calib=calib, ideal=args.ideal, urdf_text=robot.urdf_text,
+                        criteria=criteria, return_trace=True)
+    robust = None
+    if args.runs:
+        def progress(done, total):
+            print(f"simulate: {done}/{total} runs", file=sys.stderr, flush=True)
+
+        robust = run_many(table, args.runs, args.seed, base=params, calib=calib, ideal=args.ideal,
+                          urdf_text=robot.urdf_text, criteria=criteria, jobs=n_jobs, progress=progress)
+    ok = result.walked and (robust is None or robust.share_walked >= args.min_walked)
+    if args.html:
+        from ..preview.simulated import write
+
+        write(args.html, trace, table, load(args.urdf, free_flyer=True))
+        print(f"wrote {args.html}", file=sys.stderr)
+    mode = "ideal" if args.ideal else "sent"
+    if args.json:
+        json.dump({"schema": SCHEMA, "version": SCHEMA_VERSION, "table": str(args.table), "mode": mode,
+                   "criteria": asdict(criteria), "sim_params": params.as_dict(), "nominal": result.to_json(),
+                   "robustness": None if robust is None else robust.to_json(),
+                   "min_walked": args.min_walked if robust is not None else None, "ok": ok},
+                  sys.stdout, indent=2)
+        print()
+    else:
+        how = "its rows played directly" if args.ideal else "as `robonova send` streams it"
+        verdict = "WALKED" if result.walked else "DID NOT WALK"
+        print(f"{args.table} ({how}): {verdict}, feet {'flat' if result.feet_flat else 'NOT flat'}")
+        print_result(result, sys.stdout)
+        if robust is not None:
+            w = robust.worst_index
+            print(f"robustness: {len(robust.runs)} runs (seed {robust.seed}): {robust.share_walked:.0%} walked "
+                  f"(need {args.min_walked:.0%}), {robust.share_flat:.0%} walked flat-footed; worst run {w}")
+            for i, r in enumerate(robust.runs):
+                print(_run_line(i, r))
+            worst = robust.worst
+            print(f"worst run {w}: " + ("; ".join(worst.reasons) or
+                                        f"walked, peak tilt {_deg(worst.peak_tilt):.1f}° ({worst.peak_tilt_direction})"))
+    return 0 if ok else 1

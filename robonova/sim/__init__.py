@@ -1,0 +1,30 @@
+"""A MuJoCo simulator: the independent judge of a gait table.
+
+``simulate(table)`` plays a table on a simulated Robonova-I as ``robonova send`` streams
+it (or ``ideal=True``: its rows themselves) and judges the run (``RunResult``: walked?
+feet flat? tilt, distance, slip, clamp share, CoP vs the planned ZMP). ``robust.run_many``
+repeats it over drawn friction, contact, mass, servo gain, voltage and latency. The model
+(``model.SimParams``), the player (``play``) and the verdict (``metrics``) are documented
+in their modules and in docs/simulation.md.
+"""
+
+from __future__ import annotations
+
+from .metrics import Criteria, RunResult
+from .model import SimParams
+
+
+def simulate(table, params: SimParams | None = None, calib=None, ideal: bool = False, targets=None,
+             urdf_text: str | None = None, servo=None, criteria: Criteria | None = None,
+             return_trace: bool = False):
+    """Simulate ``table`` once: its ``RunResult`` (and the ``play.Trace`` with ``return_trace``)."""
+    from . import metrics, play
+    from .model import build
+
+    sm = build(urdf_text, params or SimParams(), servo)
+    trace = play.run(table, calib, sm.params, targets=targets, ideal=ideal, sim_model=sm)
+    result = metrics.evaluate(trace, table, metrics.sole_rectangles(sm), sm.mass, criteria)
+    return (result, trace) if return_trace else result
+
+
+__all__ = ["Criteria", "RunResult", "SimParams", "simulate"]

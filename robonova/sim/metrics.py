@@ -1,0 +1,257 @@
+"""The verdict of one simulated run: did it walk, were the feet flat, and the figures.
+
+``evaluate(trace, table, rectangles)`` gives a ``RunResult``. Definitions (``Criteria``):
+
+- **fell**: the torso tilts past ``max_tilt`` (30°) from upright, or its origin drops below
+  ``min_height_ratio`` (70 %) of its height as placed; ``fall_time`` is the first such
+  sample (table time, s; negative while settling), ``fall_cause`` says which and where to.
+- **walked**: did not fall; the torso's x advance from the table's first row to the end of
+  the run is at least ``min_distance_ratio`` (80 %) of the table's base x advance (waived
+  when the table moves the base less than 1 cm); at the end the torso's yaw is within
+  ``max_yaw`` (10°) and its lateral position within ``max_drift`` (3 cm) of the plan.
+- **loaded**: a sole whose contact normal forces sum to more than ``load_fraction`` (5 %)
+  of the robot's weight (≈ 0.8 N).
+- **feet flat**: from the table's first row on, every loaded sole's own CoP (its contact
+  forces, ``mj_contactForce``) is at least ``flat_margin`` (2 mm) inside that sole's
+  rectangle. A sole rolled onto an edge or a corner has its CoP on the boundary (margin 0).
+  Also: the share of the loaded time on an edge, overall, in double support and for the
+  support sole in single support; and how much of single support the swing sole carries
+  load (it scuffs or has not lifted).
+- **foot slip**: the largest horizontal travel of a sole origin within one loaded interval.
+- **clamp share**: the share of the played part (table time 0 .. duration) in which some
+  servo's force is at its clamp (± stall torque).
+- **CoP error**: the CoP of all contact forces vs the table's planned ZMP at the same table
+  time, RMS over the played part (up to a fall); also the smallest RMS over delays of
+  0..0.3 s of the CoP behind the plan, and that delay (the servos lag their targets).
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from ..model import GRAVITY as GRAVITY_Z
+from .model import SimModel
+from .play import Trace
+
+MAX_LAG = 0.3  # s, delays searched for the CoP's best alignment
+
+
+@dataclass(frozen=True)
+class Criteria:
+    max_tilt: float = np.radians(30.0)  # rad
+    min_height_ratio: float = 0.7
+    min_distance_ratio: float = 0.8
+    min_planned_distance: float = 0.01  # m: below it the distance criterion is waived
+    max_yaw: float = np.radians(10.0)  # rad
+    max_drift: float = 0.03  # m
+    flat_margin: float = 0.002  # m
+    load_fraction: float = 0.05  # of the robot's weight
+
+
+@dataclass(frozen=True)
+class RunResult:
+    """One run's verdict and figures, SI units (m, rad, s, N)."""
+
+    walked: bool
+    feet_flat: bool
+    fell: bool
+    fall_time: float | None  # s, table time
+    fall_cause: str | None
+    peak_tilt: float  # rad from upright
+    peak_tilt_time: float  # s
+    peak_tilt_direction: str  # forward / back / left / right: where the torso leans
+    distance: float  # m, torso x advance
+    planned_distance: float  # m, the table's base x advance
+    yaw: float  # rad at the end
+    lateral_drift: float  # m at the end, vs the plan
+    foot_slip: float  # m
+    clamp_share: float  # 0..1
+    cop_rms: float  # m, CoP vs planned ZMP, time-aligned
+    cop_rms_best: float  # m, at the best delay
+    cop_lag: float  # s, that delay
+    min_cop_margin: float  # m, the smallest own-CoP margin of a loaded sole (negative: never)
+    min_cop_margin_time: float | None
+    min_cop_margin_side: str | None
+    edge_share: float  # share of loaded-sole time with the own CoP closer than flat_margin to an edge
+    edge_share_double: float  # the same, in the table's double support (and the hold)
+    edge_share_single: float  # the same, for the support sole in single support
+    swing_load_share: float  # share of single-support time in which the swing sole carries load
+    load_threshold: float  # N
+    reasons: tuple[str, ...]  # why it did not walk / the feet were not flat
+    ideal: bool
+    simulated_time: float  # s, settling included
+    params: dict
+
+    def to_json(self) -> dict:
+        d = asdict(self)
+        d["reasons"] = list(self.reasons)
+
+        def clean(v):  # JSON has no NaN: a figure that could not be measured is null
+            if isinstance(v, (float, np.floating)):
+                return float(v) if np.isfinite(v) else None
+            return v
+
+        return {k: clean(v) for k, v in d.items()}
+
+
+def sole_rectangles(sm: SimModel) -> dict[str, np.ndarray]:
+    """(4, 2) bottom-face corners of each sole plate in its sole frame (x fwd, y left), m."""
+    import mujoco
+
+    m = sm.model
+    d = mujoco.MjData(m)
+    mujoco.mj_kinematics(m, d)
+    out = {}
+    for side in ("left", "right"):
+        g, b = sm.sole_geom[side], sm.sole_body[side]
+        R_b = d.xmat[b].reshape(3, 3)
+        R_g = d.geom_xmat[g].reshape(3, 3)
+        half = m.geom_size[g]
+        signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], dtype=float)
+        corners = ((d.geom_xpos[g] + (signs * half) @ R_g.T) - d.xpos[b]) @ R_b
+        bottom = corners[np.abs(corners[:, 2]) < 1e-6]
+        ang = np.arctan2(bottom[:, 1] - bottom[:, 1].mean(), bottom[:, 0] - bottom[:, 0].mean())
+        out[side] = bottom[np.argsort(ang), :2]
+    return out
+
+
+def _rot(qpos):
+    w, x, y, z = (qpos[:, i] for i in range(3, 7))
+    return np.stack([
+        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
+        np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
+        np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1)], -2)
+
+
+def _lean(R) -> str:
+    ax, ay = R[0, 2], R[1, 2]  # the torso's z axis over the ground
+    if abs(ax) >= abs(ay):
+        return "forward" if ax > 0 else "back"
+    return "left" if ay > 0 else "right"
+
+
+def _margin(rect, p):
+    """Distance (m) of points p (K, 2) inside the axis-aligned rectangle ``rect`` (negative: outside)."""
+    lo, hi = rect.min(axis=0), rect.max(axis=0)
+    return np.minimum(np.minimum(p[:, 0] - lo[0], hi[0] - p[:, 0]), np.minimum(p[:, 1] - lo[1], hi[1] - p[:, 1]))
+
+
+def _intervals(mask):
+    """[start, stop) index pairs of the runs of True in mask."""
+    edges = np.diff(np.concatenate([[0], mask.astype(int), [0]]))
+    return list(zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)))
+
+
+def evaluate(trace: Trace, table, rectangles: dict, mass: float, criteria: Criteria | None = None) -> RunResult:
+    c = criteria or Criteria()
+    t, q = trace.t, trace.qpos
+    R = _rot(q)
+    tilt = np.arccos(np.clip(R[:, 2, 2], -1.0, 1.0))
+    low = q[:, 2] < c.min_height_ratio * trace.start_height
+    bad = (tilt > c.max_tilt) | low
+    fell = bool(bad.any())
+    reasons = []
+    fall_time = fall_cause = None
+    if fell:
+        i = int(np.argmax(bad))
+        fall_time = float(t[i])
+        if tilt[i] > c.max_tilt:
+            fall_cause = f"torso tilted {np.degrees(tilt[i]):.0f}° ({_lean(R[i])})"
+        else:
+            fall_cause = f"torso dropped to {q[i, 2] / trace.start_height:.0%} of its height"
+        reasons.append(f"fell at t = {fall_time:.2f} s: {fall_cause}")
+    k = int(np.argmax(tilt))
+    i0 = min(int(np.searchsorted(t, 0.0)), len(t) - 1)  # the table's first row (or the last sample)
+    base0 = table.base[0]
+    planned = float(table.base[-1, 0] - base0[0])
+    distance = float(q[-1, 0] - q[i0, 0])
+    yaw = float(np.arctan2(R[-1, 1, 0], R[-1, 0, 0]))
+    drift = float((q[-1, 1] - q[i0, 1]) - (table.base[-1, 1] - base0[1]))
+    if planned >= c.min_planned_distance and distance < c.min_distance_ratio * planned:
+        reasons.append(f"covered {distance * 100:.1f} of {planned * 100:.1f} cm")
+    if abs(yaw) > c.max_yaw:
+        reasons.append(f"yaw {np.degrees(yaw):+.1f}° at the end")
+    if abs(drift) > c.max_drift:
+        reasons.append(f"lateral drift {drift * 100:+.1f} cm at the end")
+    walked = not reasons
+
+    threshold = c.load_fraction * mass * GRAVITY_Z
+    after = t >= 0.0
+    phase = _phase_at(table, t)
+    min_margin, min_t, min_side, slip = np.inf, None, None, 0.0
+    edge = {"all": [0, 0], "double": [0, 0], "single": [0, 0]}  # [on an edge, loaded samples]
+    swing = [0, 0]  # [swing sole loaded, single-support samples]
+    for s, side in enumerate(("left", "right")):
+        loaded = trace.sole_force[:, s] > threshold
+        for a, b in _intervals(loaded):
+            p = trace.sole_pose[a:b, s, :2, 3]
+            slip = max(slip, float(np.linalg.norm(p - p[0], axis=1).max()))
+        other = "right" if side == "left" else "left"
+        swing[0] += int((loaded & after & (phase == other)).sum())
+        swing[1] += int((after & (phase == other)).sum())
+        use = loaded & after
+        if not use.any():
+            continue
+        Rs, ps = trace.sole_pose[use, s, :, :3], trace.sole_pose[use, s, :, 3]
+        cop = np.column_stack([trace.sole_cop[use, s], np.zeros(use.sum())])
+        local = np.einsum("kji,kj->ki", Rs, cop - ps)[:, :2]
+        m = _margin(rectangles[side], local)
+        on = m < c.flat_margin
+        for key, sel in (("all", slice(None)), ("double", phase[use] == "double"), ("single", phase[use] == side)):
+            edge[key][0] += int(on[sel].sum())
+            edge[key][1] += int(np.size(on[sel]))
+        j = int(np.argmin(m))
+        if m[j] < min_margin:
+            min_margin, min_t, min_side = float(m[j]), float(t[use][j]), side
+    share = {k: v[0] / v[1] if v[1] else 0.0 for k, v in edge.items()}
+    on_edge, loaded_n = edge["all"]
+    feet_flat = bool(min_margin >= c.flat_margin)
+    if not feet_flat and min_t is not None:
+        reasons.append(f"{min_side} sole's CoP {max(min_margin, 0.0) * 1000:.1f} mm from its edge at t = {min_t:.2f} s "
+                       f"(on an edge {on_edge / max(1, loaded_n):.0%} of the loaded time)")
+
+    end = trace.duration if fall_time is None else min(trace.duration, fall_time)
+    played = (t >= 0.0) & (t <= end)
+    clamp_share = float(trace.clamped[(t >= 0.0) & (t <= trace.duration)].mean()) if played.any() else 0.0
+    rms, best, lag = _cop_error(t, trace.cop, played, table)
+    return RunResult(
+        walked=walked, feet_flat=feet_flat, fell=fell, fall_time=fall_time, fall_cause=fall_cause,
+        peak_tilt=float(tilt[k]), peak_tilt_time=float(t[k]), peak_tilt_direction=_lean(R[k]),
+        distance=distance, planned_distance=planned, yaw=yaw, lateral_drift=drift, foot_slip=slip,
+        clamp_share=clamp_share, cop_rms=rms, cop_rms_best=best, cop_lag=lag,
+        min_cop_margin=float(min_margin) if np.isfinite(min_margin) else -1.0,
+        min_cop_margin_time=min_t, min_cop_margin_side=min_side,
+        edge_share=share["all"], edge_share_double=share["double"], edge_share_single=share["single"],
+        swing_load_share=swing[0] / swing[1] if swing[1] else 0.0, load_threshold=float(threshold),
+        reasons=tuple(reasons), ideal=trace.ideal, simulated_time=float(t[-1] - t[0]),
+        params=trace.params.as_dict())
+
+
+def _phase_at(table, t) -> np.ndarray:
+    """The table's phase at table times t (the row at or before; "double" outside the table)."""
+    tt = table.t - table.t[0]
+    k = np.clip(np.searchsorted(tt, t, side="right") - 1, 0, len(tt) - 1)
+    inside = (t >= 0.0) & (t <= tt[-1])
+    return np.where(inside, table.phase[k], "double")
+
+
+def _cop_error(t, cop, played, table):
+    """RMS (m) of CoP - planned ZMP over ``played``; and the best over delays 0..MAX_LAG."""
+    tt = table.t - table.t[0]
+
+    def rms(lag):
+        ts = t[played] - lag
+        ok = np.isfinite(cop[played, 0]) & (ts >= 0.0)
+        if not ok.any():
+            return np.nan
+        zmp = np.column_stack([np.interp(ts[ok], tt, table.zmp[:, i]) for i in range(2)])
+        return float(np.sqrt(np.mean(np.sum((cop[played][ok] - zmp) ** 2, axis=1))))
+
+    if not played.any():
+        return np.nan, np.nan, 0.0
+    lags = np.arange(0.0, MAX_LAG + 1e-9, 0.01)
+    errs = np.array([rms(x) for x in lags])
+    j = int(np.nanargmin(errs)) if np.isfinite(errs).any() else 0
+    return rms(0.0), float(errs[j]), float(lags[j])
