@@ -11,10 +11,15 @@
   ``max_yaw`` (10°) and its lateral position within ``max_drift`` (3 cm) of the plan.
 - **loaded**: a sole whose contact normal forces sum to more than ``load_fraction`` (5 %)
   of the robot's weight (≈ 0.8 N).
-- **feet flat**: from the table's first row on, every loaded sole's own CoP (its contact
-  forces, ``mj_contactForce``) is at least ``flat_margin`` (2 mm) inside that sole's
-  rectangle. A sole rolled onto an edge or a corner has its CoP on the boundary (margin 0).
-  Also: the share of the loaded time on an edge, overall, in double support and for the
+- **feet flat**: from the table's first row on, the CoP of all contact forces
+  (``mj_contactForce``), averaged over ``cop_window`` (10 ms, the contact's time constant, as
+  a force plate's low-pass would: a servo command's impulse moves the CoP for 1-3 ms, a foot
+  rolling onto its edge keeps it there), stays at least ``flat_margin`` (2 mm) inside the
+  touching soles (any contact force): inside the loaded sole in single support, inside the convex hull of both soles'
+  rectangles when both carry load. A robot rolled onto an edge of its support has its CoP on
+  that edge (margin 0). Reported beside it, not judged: each loaded sole's own CoP margin
+  (``min_cop_margin``: a foot rolled onto its edge while the other foot holds the robot) and
+  the share of loaded time a sole spends on an edge, overall, in double support and for the
   support sole in single support; and how much of single support the swing sole carries
   load (it scuffs or has not lifted).
 - **foot slip**: the largest horizontal travel of a sole origin within one loaded interval.
@@ -36,6 +41,7 @@ from .model import SimModel
 from .play import Trace
 
 MAX_LAG = 0.3  # s, delays searched for the CoP's best alignment
+TOUCH_FORCE = 0.01  # N: a sole with more normal force than this touches the floor
 
 
 @dataclass(frozen=True)
@@ -47,6 +53,7 @@ class Criteria:
     max_yaw: float = np.radians(10.0)  # rad
     max_drift: float = 0.03  # m
     flat_margin: float = 0.002  # m
+    cop_window: float = 0.01  # s: the CoP judged for flat feet is averaged over this (a force plate's low-pass)
     load_fraction: float = 0.05  # of the robot's weight
 
 
@@ -71,6 +78,8 @@ class RunResult:
     cop_rms: float  # m, CoP vs planned ZMP, time-aligned
     cop_rms_best: float  # m, at the best delay
     cop_lag: float  # s, that delay
+    support_margin: float  # m, the smallest margin of the CoP inside the touching soles (the verdict)
+    support_margin_time: float | None
     min_cop_margin: float  # m, the smallest own-CoP margin of a loaded sole (negative: never)
     min_cop_margin_time: float | None
     min_cop_margin_side: str | None
@@ -206,11 +215,11 @@ def evaluate(trace: Trace, table, rectangles: dict, mass: float, criteria: Crite
         if m[j] < min_margin:
             min_margin, min_t, min_side = float(m[j]), float(t[use][j]), side
     share = {k: v[0] / v[1] if v[1] else 0.0 for k, v in edge.items()}
-    on_edge, loaded_n = edge["all"]
-    feet_flat = bool(min_margin >= c.flat_margin)
-    if not feet_flat and min_t is not None:
-        reasons.append(f"{min_side} sole's CoP {max(min_margin, 0.0) * 1000:.1f} mm from its edge at t = {min_t:.2f} s "
-                       f"(on an edge {on_edge / max(1, loaded_n):.0%} of the loaded time)")
+    sup, sup_t = _support_margin(trace, rectangles, TOUCH_FORCE, after, c.cop_window)
+    feet_flat = bool(sup >= c.flat_margin)
+    if not feet_flat and sup_t is not None:
+        reasons.append(f"the CoP {max(sup, 0.0) * 1000:.1f} mm from the edge of the touching soles at "
+                       f"t = {sup_t:.2f} s (the robot rolls onto an edge of its support)")
 
     end = trace.duration if fall_time is None else min(trace.duration, fall_time)
     played = (t >= 0.0) & (t <= end)
@@ -221,12 +230,55 @@ def evaluate(trace: Trace, table, rectangles: dict, mass: float, criteria: Crite
         peak_tilt=float(tilt[k]), peak_tilt_time=float(t[k]), peak_tilt_direction=_lean(R[k]),
         distance=distance, planned_distance=planned, yaw=yaw, lateral_drift=drift, foot_slip=slip,
         clamp_share=clamp_share, cop_rms=rms, cop_rms_best=best, cop_lag=lag,
+        support_margin=sup, support_margin_time=sup_t,
         min_cop_margin=float(min_margin) if np.isfinite(min_margin) else -1.0,
         min_cop_margin_time=min_t, min_cop_margin_side=min_side,
         edge_share=share["all"], edge_share_double=share["double"], edge_share_single=share["single"],
         swing_load_share=swing[0] / swing[1] if swing[1] else 0.0, load_threshold=float(threshold),
         reasons=tuple(reasons), ideal=trace.ideal, simulated_time=float(t[-1] - t[0]),
         params=trace.params.as_dict())
+
+
+def _smoothed_cop(trace, window: float) -> np.ndarray:
+    """(K, 2) the CoP of all contact forces, forces and moments averaged over ``window`` s."""
+    dt = float(np.median(np.diff(trace.t))) if len(trace.t) > 1 else 1.0
+    n = max(1, int(round(window / dt)))
+    if n == 1:
+        return trace.cop
+    ker = np.ones(n) / n
+    force = trace.sole_force.sum(axis=1)
+    moment = np.nan_to_num(trace.cop) * force[:, None]
+    f = np.convolve(force, ker, mode="same")
+    m = np.column_stack([np.convolve(moment[:, i], ker, mode="same") for i in range(2)])
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(f[:, None] > 0, m / f[:, None], np.nan)
+
+
+def _support_margin(trace, rectangles, threshold, after, window: float = 0.0):
+    """(margin, time): the smallest distance (m) of the CoP of all contact forces inside the
+    support polygon of the touching soles (any contact force above ``threshold``: each sole's
+    forces are in the CoP, so each touching sole is in the polygon) -- their rectangles,
+    placed by the soles' poses and projected on the ground, the hull of both in double
+    support."""
+    from ..dynamics.support import hull_margin
+
+    loaded = trace.sole_force > threshold  # (K, 2)
+    cop = _smoothed_cop(trace, window)
+    use = after & loaded.any(axis=1) & np.isfinite(cop[:, 0]) & np.isfinite(trace.cop[:, 0])
+    if not use.any():
+        return -1.0, None
+    pts = []
+    for s, side in enumerate(("left", "right")):
+        rect = np.column_stack([rectangles[side], np.zeros(4), np.ones(4)])  # (4, 4) homogeneous, sole frame
+        world = np.einsum("kij,mj->kmi", trace.sole_pose[use, s], rect)[..., :2]  # (K, 4, 2)
+        pts.append(world)
+    left, right = loaded[use, 0], loaded[use, 1]
+    # a sole that carries no load is replaced by the other's corners (it adds nothing to the hull)
+    a = np.where(left[:, None, None], pts[0], pts[1])
+    b = np.where(right[:, None, None], pts[1], pts[0])
+    m = hull_margin(np.concatenate([a, b], axis=1), cop[use])
+    k = int(np.argmin(m))
+    return float(m[k]), float(trace.t[use][k])
 
 
 def _phase_at(table, t) -> np.ndarray:

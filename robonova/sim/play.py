@@ -76,7 +76,7 @@ def schedule(table, calib, targets=None, latency: float = 0.0, rate: float | Non
     from ..servo.sender import plan_frames
 
     q = commanded(table, targets)
-    fp = plan_frames(replace(table, joints=q), calib, rate=rate)
+    fp = plan_frames(replace(table, targets=q), calib, rate=rate)
     col = {int(i): j for j, i in enumerate(fp.ids)}
     name_index = np.array([JOINT_NAMES.index(n) for n in fp.joints])
     q_frames = calib.from_pulses(list(fp.joints), fp.pulses)  # whole µs back to rad
