@@ -47,24 +47,32 @@ def point_masses(robot_ff):
 
 @dataclass
 class SampleModel:
-    """CasADi Function of one instant: F(x, xd, xdd, base, base_dd) ->
-    (zmp (2), com (3), q_legs (10), qd_legs (10), knee cosines (2)); head and arms held at
-    the ``rest`` pose given to ``sample_model``.
+    """CasADi Function of one instant: F(x, xd, xdd, base, base_dd, contact) ->
+    (zmp (2), com (3), q_legs (10), qd_legs (10), knee cosines (2), tau_legs (10)); head and
+    arms held at the ``rest`` pose given to ``sample_model``.
 
     x = [l_sole - base, r_sole - base] (6, m, world axes = torso axes: the torso is upright),
-    xd, xdd their time derivatives; base, base_dd the torso origin and its acceleration.
+    xd, xdd their time derivatives; base, base_dd the torso origin and its acceleration;
+    contact (2,) 1 where that foot is on the ground. tau: the leg joints' torques
+    (``planners.casadi_torque.leg_torques``, N·m), the rotors' armature included.
     """
 
     F: Any  # casadi.Function
     mass: float
 
 
-def sample_model(robot_ff, rest=None) -> SampleModel:
+def sample_model(robot_ff, rest=None, servo=None) -> SampleModel:
     import casadi as ca
 
+    from .casadi_torque import leg_torques
+
+    if servo is None:
+        from ..model.robot_data import load
+
+        servo = load().servo
     rest = np.zeros(18) if rest is None else np.asarray(rest, dtype=float)
     x, xd, xdd = ca.SX.sym("x", 6), ca.SX.sym("xd", 6), ca.SX.sym("xdd", 6)
-    base, base_dd = ca.SX.sym("base", 3), ca.SX.sym("base_dd", 3)
+    base, base_dd, contact = ca.SX.sym("base", 3), ca.SX.sym("base_dd", 3), ca.SX.sym("contact", 2)
     q_rest = {j: float(v) for j, v in zip(JOINT_NAMES, rest)}
     q = dict(q_rest)
     c6 = []
@@ -80,7 +88,7 @@ def sample_model(robot_ff, rest=None) -> SampleModel:
         rows = kk.chain_rows(f"{p}_foot")
         for row, T in zip(rows, fk.chain_transforms(f"{p}_foot", q, backend=B)):
             leg_frames[row.frame] = T
-    rel, masses = [], []
+    rel, masses, frames = [], [], []
     for frame, mass, com in point_masses(robot_ff):
         if frame == "torso":
             c_rel = ca.DM(com)
@@ -92,6 +100,7 @@ def sample_model(robot_ff, rest=None) -> SampleModel:
             c_rel = ca.DM(T_rest[:3, :3] @ com + T_rest[:3, 3])
         rel.append(c_rel)
         masses.append(mass)
+        frames.append(frame)
     P = ca.horzcat(*rel)  # (3, n) link CoMs relative to the torso origin
     Pv = ca.reshape(P, -1, 1)
     Pd = ca.jtimes(Pv, x, xd)
@@ -107,9 +116,14 @@ def sample_model(robot_ff, rest=None) -> SampleModel:
     zy = ca.mtimes(world[1, :] * fz - world[2, :] * acc[1, :], m) / den
     com = ca.mtimes(world, m) / M
     qd_legs = ca.jtimes(q_legs, x, xd)
-    F = ca.Function("robonova_instant", [x, xd, xdd, base, base_dd],
-                    [ca.vertcat(zx, zy), com, q_legs, qd_legs, ca.vertcat(*c6)],
-                    ["x", "xd", "xdd", "base", "base_dd"], ["zmp", "com", "q", "qd", "c6"])
+    qdd_legs = ca.jtimes(qd_legs, x, xd) + ca.jtimes(q_legs, x, xdd)
+    rects = {s: robot_ff.sole_rectangle(s) for s in ("left", "right")}
+    centres = {s: (r.min(axis=0) + r.max(axis=0)) / 2 for s, r in rects.items()}
+    tau = leg_torques(frames, masses, P, acc, leg_frames, x, contact, qdd_legs, servo.armature, centres,
+                      servo.stall_torque())
+    F = ca.Function("robonova_instant", [x, xd, xdd, base, base_dd, contact],
+                    [ca.vertcat(zx, zy), com, q_legs, qd_legs, ca.vertcat(*c6), tau],
+                    ["x", "xd", "xdd", "base", "base_dd", "contact"], ["zmp", "com", "q", "qd", "c6", "tau"])
     return SampleModel(F, M)
 
 

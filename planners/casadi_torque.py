@@ -16,10 +16,8 @@ scaling), a 6 x 6 linear solve: smooth, and equal to the full split whenever no 
 active, which holds at every double-support sample of the shipped walks.
 
 Left out (as in the ZMP): the links' own rotational inertia. Included: the rotor inertia
-I_a = servo.armature. ``torque_margins`` turns |tau| <= ratio x available into two smooth
-rows per joint; ``torque_model`` builds a standalone per-instant Function with the same
-symbols as ``sample_model`` (the wiring into ``sample_model`` is a few lines, see
-``docs/torque.md``).
+I_a = servo.armature. ``sample_model`` calls ``leg_torques``; ``torque_margins`` turns
+|tau| <= ratio x available into two smooth rows per joint.
 """
 
 from __future__ import annotations
@@ -28,12 +26,11 @@ import numpy as np
 
 from .. import joints
 from ..dynamics.contact import MOMENT_SCALE, TIE
-from ..kinematics import fk, ik
-from ..kinematics.backend import casadi as casadi_backend
 from ..model import GRAVITY, kk
-from .casadi_model import LEG, point_masses
 
 JOINT_NAMES = joints.NAMES
+#: the legs' joint names, hip roll first (the IK's order)
+LEG = {side: list(joints.limb_joints(f"{side}_leg")) for side in joints.SIDES}
 
 #: the K-K frames of each leg's five joints (z: the joint axis), hip roll first
 LEG_FRAMES = {side: [r.frame for r in kk.chain_rows(f"{side[0]}_foot")] for side in ("left", "right")}
@@ -117,58 +114,6 @@ def torque_margins(tau, qd, servo, ratio: float = 0.8):
     up = ratio * (st * (1 - qd / w0) - f) - tau
     down = ratio * (st * (1 + qd / w0) - f) + tau
     return ca.vertcat(up, down)
-
-
-def torque_model(robot_ff, rest=None, servo=None):
-    """F(x, xd, xdd, base, base_dd, contact) -> (tau (10), qd (10), zmp (2)), the symbols
-    built as in ``sample_model`` (x = soles - base, (6,); contact (2,) as ``leg_torques``)."""
-    import casadi as ca
-
-    if servo is None:
-        from ..model.robot_data import load
-
-        servo = load().servo
-    rest = np.zeros(18) if rest is None else np.asarray(rest, dtype=float)
-    x, xd, xdd = ca.SX.sym("x", 6), ca.SX.sym("xd", 6), ca.SX.sym("xdd", 6)
-    base, base_dd, contact = ca.SX.sym("base", 3), ca.SX.sym("base_dd", 3), ca.SX.sym("contact", 2)
-    q = {j: float(v) for j, v in zip(JOINT_NAMES, rest)}
-    for k, side in enumerate(("left", "right")):
-        q.update(dict(zip(LEG[side], ik.leg_ik_expr(side, x[3 * k], x[3 * k + 1], x[3 * k + 2]))))
-    q_legs = ca.vertcat(*[q[j] for j in LEG["left"] + LEG["right"]])
-    B = casadi_backend()
-    leg_frames = {}
-    for p in ("l", "r"):
-        for row, T in zip(kk.chain_rows(f"{p}_foot"), fk.chain_transforms(f"{p}_foot", q, backend=B)):
-            leg_frames[row.frame] = T
-    cols, frames, masses = [], [], []
-    for frame, mass, com in point_masses(robot_ff):
-        if frame == "torso":
-            cols.append(ca.DM(com))
-        elif frame in leg_frames:
-            T = leg_frames[frame]
-            cols.append(T[:3, :3] @ ca.DM(com) + T[:3, 3])
-        else:
-            T = kk.fk(frame, q)
-            cols.append(ca.DM(T[:3, :3] @ com + T[:3, 3]))
-        frames.append(frame)
-        masses.append(mass)
-    P = ca.horzcat(*cols)
-    Pv = ca.reshape(P, -1, 1)
-    Pdd = ca.reshape(ca.jtimes(ca.jtimes(Pv, x, xd), x, xd) + ca.jtimes(Pv, x, xdd), 3, -1)
-    acc = Pdd + ca.repmat(base_dd, 1, P.shape[1])
-    qd = ca.jtimes(q_legs, x, xd)
-    qdd = ca.jtimes(qd, x, xd) + ca.jtimes(q_legs, x, xdd)
-    rects = {s: robot_ff.sole_rectangle(s) for s in ("left", "right")}
-    centres = {s: (r.min(axis=0) + r.max(axis=0)) / 2 for s, r in rects.items()}
-    tau = leg_torques(frames, masses, P, acc, leg_frames, x, contact, qdd, servo.armature, centres,
-                      servo.stall_torque())
-    m = ca.DM(masses)
-    world, fz = P + ca.repmat(base, 1, P.shape[1]), acc[2, :] + GRAVITY
-    den = ca.mtimes(fz, m)
-    zmp = ca.vertcat(ca.mtimes(world[0, :] * fz - world[2, :] * acc[0, :], m) / den,
-                     ca.mtimes(world[1, :] * fz - world[2, :] * acc[1, :], m) / den)
-    return ca.Function("robonova_leg_torques", [x, xd, xdd, base, base_dd, contact], [tau, qd, zmp],
-                       ["x", "xd", "xdd", "base", "base_dd", "contact"], ["tau", "qd", "zmp"])
 
 
 def contact_of(phase) -> np.ndarray:

@@ -32,7 +32,8 @@ class GaitParams:
     sample_period        the gait table's uniform time step.
     steps                full steps between the first and the last half step.
     first_foot           "left" or "right": the foot that moves first.
-    weight_shift_time    t_w: the torso's sideways shift over the support foot takes t_w,
+    weight_shift_time    t_w: the torso's sideways shift over the support foot takes t_w (a
+                         smooth step: acceleration and jerk continuous),
                          holds, and returns over the last t_w of the step. None: t_p / 2,
                          the thesis's eq. 4.24. Shape freedom for the optimiser.
     """
@@ -111,7 +112,8 @@ INFO: dict[str, ParamInfo] = {i.name: i for i in (
     ParamInfo("steps", "", "", "full steps between the first and the last half step", 0, 100, (0, 10)),
     ParamInfo("first_foot", "", "side", "the foot that moves first: left or right"),
     ParamInfo("weight_shift_time", "t_w", "s",
-              "how long the torso's sideways shift over the support foot takes (unset: t_p / 2, the thesis)",
+              "how long the torso's sideways shift over the support foot takes, as a smooth step "
+              "(unset: the thesis's cubic over t_p / 2)",
               0.0, 5.0, (0.05, 1.0)),
 )}
 FLOAT_FIELDS = tuple(f.name for f in fields(GaitParams) if f.type in ("float", float))  # always set

@@ -48,6 +48,22 @@ def max_foot_height(ry: float, top: float) -> float:
     return top - L["l11"] - math.sqrt(max(shortest * shortest - ry * ry, 0.0))
 
 
+def reach_margins(p, sqrt=math.sqrt, hypot=math.hypot) -> list:
+    """The three bounds of ``check_reach`` as margins (m, >= 0 inside): body height at mid-step,
+    foot height at mid-swing, half the step length at the step boundary. ``sqrt``/``hypot``
+    on CasADi symbols make them the optimiser's constraints."""
+    d_top = REACH + L["l7"] + L["l10"]
+    ry_mid = L["l6"] + p.body_overshoot
+    top = sqrt(d_top * d_top - ry_mid * ry_mid) + L["l11"]
+    shortest = L["l7"] + L["l10"] + abs(L["l8"] - L["l9"])
+    ry_swing = L["l6"] - p.body_overshoot - p.foot_separation
+    highest = p.body_height + p.hip_rise - L["l11"] - sqrt(shortest * shortest - ry_swing * ry_swing)
+    ry_end = p.hip_half_width - L["l6"]
+    r = hypot(ry_end, p.body_height - L["l11"]) - L["l7"] - L["l10"]
+    half = sqrt(REACH * REACH - r * r)
+    return [top - (p.body_height + p.hip_rise), highest - p.foot_height, half - p.step_length / 2]
+
+
 def check_reach(p) -> None:
     ry_mid = L["l6"] + p.body_overshoot
     top = max_body_top(ry_mid)

@@ -31,3 +31,27 @@ def isc(t, T, x0, xf, v0=0.0, vf=0.0, derivative: int = 0, ops=NUMPY):
     if derivative == 2:
         return inside(2 * c + 6 * d * tc, 0 * tc, 0 * tc)
     raise ValueError("derivative must be 0, 1 or 2")
+
+
+def smooth_step(t, T, x0, xf, derivative: int = 0, ops=NUMPY):
+    """Segment from ``x0`` to ``xf`` over [0, T] with zero speed, acceleration and jerk at both
+    ends: x0 + (xf - x0) s⁴ (35 - 84 s + 70 s² - 20 s³), s = t / T (clamped to [0, 1]).
+
+    Where it meets a held value its acceleration and jerk are continuous, unlike ``isc``'s: the
+    walk uses it for the torso's sideways shift when the shift's duration is shape freedom
+    (``weight_shift_time``), so that moving that duration moves neither an acceleration step
+    nor a jerk step across a collocation instant (the optimiser's ZMP and torques, functions of
+    the accelerations, keep continuous derivatives in the parameters).
+    """
+    if ops is NUMPY:
+        t = np.asarray(t, dtype=float)
+        T = np.asarray(T, dtype=float)
+    s = ops.clip(t, 0.0, T) / T
+    dx = xf - x0
+    if derivative == 0:
+        return x0 + dx * s**4 * (35 - 84 * s + 70 * s**2 - 20 * s**3)
+    if derivative == 1:
+        return dx * 140 * s**3 * (1 - s) ** 3 / T
+    if derivative == 2:
+        return dx * 420 * s**2 * (1 - s) ** 2 * (1 - 2 * s) / T**2
+    raise ValueError("derivative must be 0, 1 or 2")

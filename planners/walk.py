@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..kinematics.backend import NUMPY
-from .spline import isc
+from .spline import isc, smooth_step
 
 START, FULL, END = 0, 1, 2
 SIGN = {"left": 1, "right": -1}
@@ -88,12 +88,14 @@ def _up_down(tau, p, low, high, d=0, ops=NUMPY):
     return ops.where(tau <= tp / 2, up, down)
 
 
-def _rise_hold_fall(tau, p, low, high, rise, d=0, ops=NUMPY):
+def _rise_hold_fall(tau, p, low, high, rise, d=0, ops=NUMPY, smooth=False):
     """low -> high over [0, rise], held, high -> low over [t_p - rise, t_p] (eq. 4.23, 4.24
-    with rise = t_p / 2)."""
+    with rise = t_p / 2); ``smooth``: ``spline.smooth_step`` segments (continuous acceleration
+    and jerk) instead of the thesis's cubics."""
     tp = p.step_time
-    up = isc(tau, rise, low, high, derivative=d, ops=ops)
-    down = isc(tau - (tp - rise), rise, high, low, derivative=d, ops=ops)
+    seg = smooth_step if smooth else isc
+    up = seg(tau, rise, low, high, derivative=d, ops=ops)
+    down = seg(tau - (tp - rise), rise, high, low, derivative=d, ops=ops)
     return ops.where(tau <= tp / 2, up, down)
 
 
@@ -103,12 +105,14 @@ def relative(tau, kind, sig, p, d: int = 0, ops=NUMPY):
     ``tau`` time into the segment, ``kind`` START/FULL/END and ``sig`` +1 for a left
     support (the thesis's sig), all arrays of one shape (or, with ``ops=CASADI``, scalars
     and symbols; ``p`` may then hold symbols). Returns (body (N, 3), swing (N, 3)).
-    The torso's sideways shift takes ``weight_shift_time`` (t_w; the thesis: t_p / 2).
+    The torso's sideways shift takes ``weight_shift_time`` (t_w), as smooth steps (continuous
+    acceleration and jerk); unset, the thesis's cubics over t_p / 2.
     """
     lc = p.hip_half_width
     body = ops.stack([
         _x_body(tau, kind, p, d, ops),
-        _rise_hold_fall(tau, p, -lc * sig, p.body_overshoot * sig, shift_time(p), d, ops),  # eq. 4.24
+        _rise_hold_fall(tau, p, -lc * sig, p.body_overshoot * sig, shift_time(p), d, ops,
+                        smooth=getattr(p, "weight_shift_time", None) is not None),  # eq. 4.24
         _rise_hold_fall(tau, p, p.body_height, p.body_height + p.hip_rise, p.step_time / 2, d, ops),  # eq. 4.23
     ])
     swing = ops.stack([

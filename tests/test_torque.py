@@ -354,9 +354,16 @@ def test_user_errors(robot, robot_ff, default_walk):
 
 @pytest.fixture(scope="module")
 def casadi_torques(robot_ff):
-    from robonova.planners import casadi_torque
+    """The optimiser's instant model, seen for its torques: (tau, qd, zmp) of
+    (x, xd, xdd, base, base_dd, contact)."""
+    import casadi as ca
 
-    return casadi_torque, casadi_torque.torque_model(robot_ff)
+    from robonova.planners import casadi_model, casadi_torque
+
+    G = casadi_model.sample_model(robot_ff).F
+    ins = [ca.SX.sym(n, G.size1_in(i)) for i, n in enumerate(G.name_in())]
+    out = G(*ins)
+    return casadi_torque, ca.Function("torques", ins, [out[5], out[3], out[0]])
 
 
 def point_mass_robot(robot_ff):
@@ -376,20 +383,6 @@ def casadi_along(ct, F, p, t):
     tau, qd, _ = F(X[1].T, ((X[2] - X[0]) / (2 * h)).T, ((X[2] - 2 * X[1] + X[0]) / h**2).T, tasks[1].base.T,
                    ddb.T, ct.contact_of(tasks[1].phase).T)
     return np.array(tau).T, np.array(qd).T
-
-
-def test_casadi_instant_symbols_equal_sample_model(robot_ff, rng, casadi_torques):
-    from robonova.planners import casadi_model
-
-    _, F = casadi_torques
-    G = casadi_model.sample_model(robot_ff).F
-    for _ in range(5):
-        x = np.r_[0.0, 0.03, -0.17, 0.0, -0.03, -0.17] + rng.uniform(-0.02, 0.02, 6)
-        xd, xdd, base, bdd = rng.normal(size=6) * 0.1, rng.normal(size=6), rng.normal(size=3), rng.normal(size=3)
-        _, qd, zmp = F(x, xd, xdd, base, bdd, [1, 1])
-        ref = G(x, xd, xdd, base, bdd)
-        np.testing.assert_allclose(np.array(zmp).ravel(), np.array(ref[0]).ravel(), atol=1e-12)
-        np.testing.assert_allclose(np.array(qd).ravel(), np.array(ref[3]).ravel(), atol=1e-12)
 
 
 @pytest.mark.parametrize("preset", ["default", "thesis-2016"])

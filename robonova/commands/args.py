@@ -125,14 +125,19 @@ def thresholds(args):
 
 def add_optimize_arguments(p) -> None:
     g = p.add_argument_group("optimisation (CasADi + IPOPT; the result is verified with Pinocchio)")
-    g.add_argument("--optimize", action="store_true", help="refine the gait parameters under ZMP, limit, speed, bus constraints")
+    g.add_argument("--optimize", action="store_true",
+                   help="refine the gait parameters under ZMP, limit, speed, torque and bus constraints")
     g.add_argument("--objective", choices=("margin", "speed", "effort"), default="margin",
                    help="margin (default): the largest smallest ZMP margin at your step length and time; "
-                        "speed: the fastest walk meeting the margins; effort: the least joint speed")
+                        "speed: the fastest walk meeting the margins; effort: the least joint torque (the mean "
+                        "squared torque of the leg joints, over the stall torque)")
     g.add_argument("--zmp-margin", type=number(0.0, 0.05, unit="m"), default=0.005, metavar="M",
                    help="the ZMP's smallest distance inside the support polygon (default 0.005 m)")
     g.add_argument("--limit-margin", type=number(0.0, 0.5, unit="rad"), default=0.035, metavar="RAD",
                    help="the joints' smallest distance to their limits (default 0.035 rad)")
+    g.add_argument("--torque-ratio", type=number(0.05, 1.0), default=0.8, metavar="SHARE",
+                   help="the largest share of the torque a servo has at its joint's speed that a joint may need "
+                        "(default 0.8, as `robonova check`)")
     g.add_argument("--verbose", action="store_true", help="show IPOPT's iterations")
     g.add_argument("--keep-best", action="store_true", help="write the best point even if the solve or its verification fails")
 

@@ -42,7 +42,7 @@ def run_optimize(args, p, robot, preset):
 
     if args.zmp_margin < 0:
         raise ParameterError("--zmp-margin", args.zmp_margin, ">= 0 m")
-    opt = Optimizer(robot, limit_margin=args.limit_margin)
+    opt = Optimizer(robot, limit_margin=args.limit_margin, max_torque_ratio=args.torque_ratio)
     result = opt.solve(p, objective=args.objective, zmp_margin=args.zmp_margin, verbose=args.verbose,
                        keep_best=args.keep_best)
     if args.keep_best and (not result.success or result.verified["zmp_margin"] < args.zmp_margin):
