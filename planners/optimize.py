@@ -30,7 +30,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import OptimizationError
-from ..summary import Evaluation, bus_capacity
+from ..model import robot_data
+from ..summary import Evaluation
 from . import plan as planner
 from . import walk
 from .casadi_model import LEG, SampleModel, SymbolicParams, sample_model, support_margins, task_at
@@ -54,6 +55,11 @@ EDGE = 1e-3  # fraction of a phase kept away from its ends (accelerations jump t
 SPEED_SHARE = 0.95  # of the servo's top speed
 VERIFY_BUFFER = 0.0005  # m of ZMP margin kept in hand for the verification
 TIGHTEN = 3  # re-solves with the bounds tightened by what the verification found short
+#: a stance ankle's servo: its torque plus a frame's step of its target (kp |qd| SEND_PERIOD) under
+#: this share of the stall torque
+ANKLE_SHARE = 0.9
+#: the period send streams the ten leg servos at (its share of the bus, robot.toml [bus])
+SEND_PERIOD = 10 / (robot_data.load().bus.send_share * robot_data.load().bus.commands_per_s)
 #: the second start of a cold solve: the shape that the shipped walks find best (docs/optimizer.md)
 REFERENCE_SHAPE = {"body_height": lambda p: 0.18, "hip_rise": lambda p: 0.0,
                    "double_support_time": lambda p: 0.6 * p.step_time, "weight_shift_time": lambda p: 0.5 * p.step_time}
@@ -64,7 +70,9 @@ class Bounds:
     body_height: tuple = (0.12, 0.196)
     hip_rise: tuple = (0.0, 0.02)
     foot_height: tuple = (0.01, 0.04)  # swing clearance >= 1 cm
-    body_overshoot: tuple = (-0.01, 0.03)
+    # the torso at least over the support foot: a sideways shift that lags its servos' targets
+    # otherwise leaves the robot leaning onto the support foot's inner edge (the simulator)
+    body_overshoot: tuple = (0.0, 0.03)
     double_support_fraction: tuple = (0.05, 0.8)
     weight_shift_fraction: tuple = (0.1, 0.5)
     step_length: tuple = (0.005, 0.08)
@@ -181,6 +189,7 @@ class Optimizer:
         # torque: |tau| under the ratio of what the servo has at that speed, each joint's worst
         # instant (in N·m; the graph's ratio leaves TORQUE_BUFFER for its approximation)
         g_trq = _ks_min(torque_margins(tau_s, qd_s, self.servo, fixed["torque_ratio"]) * 0.25)
+        g_trq = ca.vertcat(g_trq, self._ankle_rows(tau_s, qd_s, np.array(contact).T) * 0.25)
         effort = ca.sumsqr(tau_s / self.servo.stall_torque()) / (n * 10)
         cons = ca.Function("walk_constraints", [zmp_s, q_s, qd_s, c6_s, tau_s, ls_s, rs_s, fx_in],
                            [ca.vertcat(*zmp_rows), g_lim, g_spd, g_rch, g_trq, effort])
@@ -193,6 +202,26 @@ class Optimizer:
         G = ca.Function("walk", [th_mx, fx_mx], list(out), ["theta", "fixed"],
                         ["zmp", "limits", "speed", "reach", "torque", "effort"])
         return G, list(fixed)
+
+    def _ankle_rows(self, tau_s, qd_s, contact):
+        """Each ankle joint of a foot on the ground (contact (2, n)), over its instants: the
+        servo's torque plus what a frame's step of its target asks, kp |qd| / frame rate, under
+        ``ANKLE_SHARE`` of the stall torque (as KS lower bounds of the four sign rows). A stance
+        ankle that saturates cannot hold its foot's CoP: the foot rolls (docs/optimizer.md)."""
+        import casadi as ca
+
+        cap = ANKLE_SHARE * self.servo.stall_torque()
+        step = self.servo.position_gain * SEND_PERIOD
+        rows = []
+        for k, side in enumerate(("left", "right")):
+            on = np.flatnonzero(contact[k] > 0.5)
+            for name in ("ankle_pitch", "ankle_roll"):
+                j = LEG["left" if k == 0 else "right"].index(f"{side[0]}_{name}") + 5 * k
+                tau, qd = tau_s[j, on], qd_s[j, on]
+                for a in (1, -1):
+                    for b in (1, -1):
+                        rows.append(_ks_min(cap - a * tau - b * step * qd))
+        return ca.vertcat(*rows)
 
     def _build(self, p0: GaitParams, objective: str):
         import casadi as ca
@@ -394,14 +423,21 @@ class Optimizer:
     def _inside_bounds(self, start, p0):
         """Values moved just inside the bounds (the thesis's d_p sits on one; IPOPT may step
         a hair past)."""
-        box = self._boxes(p0, start.get("step_time", p0.step_time))
-        return {n: float(np.clip(v, *box[n])) for n, v in start.items()}
+        tp = start.get("step_time", p0.step_time)
+        if "step_time" in start:  # the step time first: the phases' bounds are fractions of it
+            tp = float(np.clip(tp, *self.bounds.step_time))
+        box = self._boxes(p0, tp)
+        out = {n: float(np.clip(v, *box[n])) for n, v in start.items()}
+        if "step_time" in out:
+            out["step_time"] = tp
+        return out
 
     def _period(self, p0, found) -> float:
-        """The user's sample period if the bus carries it, else the shortest whole fraction of
-        the step that it does (10 leg servos a sample)."""
+        """The user's sample period if the bus carries it within send's share, else the shortest
+        whole fraction of the step that it does (10 leg servos a sample): send then streams the
+        table at its own rate, without resampling it."""
         tp = found.get("step_time", p0.step_time)
-        shortest = 10 / bus_capacity()  # the ten leg servos move every sample
+        shortest = SEND_PERIOD  # the ten leg servos move every sample, at send's share of the bus
         n = round(tp / p0.sample_period)
         if abs(n * p0.sample_period - tp) < 1e-9 and p0.sample_period >= shortest:
             return p0.sample_period

@@ -88,6 +88,7 @@ class Bus:
     baud: int
     bits_per_byte: int
     frame_bytes: int
+    send_share: float  # of commands_per_s a walk's frames may fill
 
     @property
     def bytes_per_s(self) -> float:
@@ -152,9 +153,11 @@ def _load(path: str) -> RobotData:
     _check_servo(path, servo)
     b = raw.get("bus", {})
     datafile.check_keys(path, b, Bus.__dataclass_fields__, "bus")
-    bus = Bus(*(int(datafile.number(path, b, k, "bus")) for k in Bus.__dataclass_fields__))
-    if min(bus.baud, bus.bits_per_byte, bus.frame_bytes) <= 0:
-        raise ConfigError(f"{path}: bus.baud, bits_per_byte and frame_bytes must be > 0, not {bus}")
+    bus = Bus(*(int(datafile.number(path, b, k, "bus")) for k in ("baud", "bits_per_byte", "frame_bytes")),
+              datafile.number(path, b, "send_share", "bus"))
+    if min(bus.baud, bus.bits_per_byte, bus.frame_bytes) <= 0 or not 0 < bus.send_share <= 1:
+        raise ConfigError(f"{path}: bus.baud, bits_per_byte and frame_bytes must be > 0 and send_share in (0, 1], "
+                          f"not {bus}")
     f = raw.get("foot", {})
     datafile.check_keys(path, f, Foot.__dataclass_fields__, "foot")
     foot = Foot(*(datafile.number(path, f, k, "foot") for k in Foot.__dataclass_fields__))

@@ -20,12 +20,13 @@ import numpy as np
 
 from ..errors import BudgetError, RobonovaError, UnsafeTable
 from ..joints import NAMES as JOINT_NAMES
+from ..model import robot_data
 from ..model.calibration import Calibration
 from ..table import GaitTable
 from .protocol import COMMANDS_PER_S, encode
 
 #: share of the bus a rate chosen for the user may fill (the rest: turnaround gaps, jitter)
-DEFAULT_BUS_SHARE = 0.85
+DEFAULT_BUS_SHARE = robot_data.load().bus.send_share
 RAMP_SPEED = 0.5  # rad/s, the ramp to the first row
 RAMP_MIN_TIME = 1.0  # s
 
