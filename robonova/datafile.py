@@ -6,6 +6,7 @@ try:
     import tomllib
 except ImportError:  # Python 3.10
     import tomli as tomllib
+import math
 from pathlib import Path
 
 from .errors import ConfigError
@@ -17,16 +18,26 @@ def data_path(*parts: str) -> Path:
 
 
 def load(path) -> dict:
+    """A TOML data file as a dict (at most 1 MiB of UTF-8 text); ``ConfigError`` names the
+    file and what is wrong with it."""
+    from .files import read_text
+
     path = Path(path)
+    text = read_text(path, limit=2**20, error=lambda p, reason: ConfigError(f"{p}: {reason}"))
     try:
-        with open(path, "rb") as f:
-            return tomllib.load(f)
-    except FileNotFoundError as e:
-        raise ConfigError(f"{path}: no such file") from e
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
         raise ConfigError(f"{path}: not valid TOML ({e})") from e
-    except OSError as e:
-        raise ConfigError(f"{path}: cannot read ({e.strerror})") from e
+    except RecursionError:
+        raise ConfigError(f"{path}: not valid TOML (nested too deeply)") from None
+
+
+def table(path, raw: dict, key: str, where: str = "") -> dict:
+    """``raw[key]`` if it is a TOML table (missing: an empty one), else a ``ConfigError``."""
+    value = raw.get(key, {})
+    if not isinstance(value, dict):
+        raise ConfigError(f"{path}: {where + '.' if where else ''}{key} must be a table ([{key}]), not {value!r}")
+    return value
 
 
 def check_keys(path, table: dict, allowed, where: str = "") -> None:
@@ -43,14 +54,14 @@ def number(path, table: dict, key: str, where: str = "") -> float:
         value = table[key]
     except KeyError as e:
         raise ConfigError(f"{path}: missing key {key!r}{' in ' + where if where else ''}") from e
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ConfigError(f"{path}: {where + '.' if where else ''}{key} must be a number, not {value!r}")
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ConfigError(f"{path}: {where + '.' if where else ''}{key} must be a finite number, not {value!r}")
     return float(value)
 
 
 def vector(path, table: dict, key: str, n: int, where: str = "") -> tuple[float, ...]:
     value = table.get(key)
     if (not isinstance(value, list) or len(value) != n
-            or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)):
+            or not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in value)):
         raise ConfigError(f"{path}: {where + '.' if where else ''}{key} must be a list of {n} numbers, not {value!r}")
     return tuple(float(v) for v in value)

@@ -43,7 +43,7 @@ class Evaluation:
     joint_limit_margin: np.ndarray  # (N, 18) rad
     singular: dict  # limb -> (N,) m/rad
     explanation: dict  # limb -> (N,) labels
-    joint_speed: np.ndarray  # (N, 18) |rad/s|
+    joint_speed: np.ndarray  # (N, 18) |rad/s|: the step to the next sample over the sample period
     speed_limit: float  # rad/s
     sample_period: float
     moving: np.ndarray  # (18,) bool: joints that move (their servos need commands)
@@ -230,9 +230,12 @@ def evaluate(robot: Robot, table: GaitTable, bus_commands_per_s: float | None = 
     zm = zmp_margin(table.zmp, table.phase, table.l_sole[:, :2], table.r_sole[:, :2], *rects)
     m = _margins.margins(table.joints, robot.lower, robot.upper)
     expl = {k: _margins.explain(k, table.joints)[0] for k in _margins.LIMBS}
-    speed = np.abs(np.gradient(table.joints, table.sample_period, axis=0))
+    # the real step between samples, as send will command it (a forward difference; a central
+    # one would halve a one-sample jump); each sample carries the step that leaves it
+    step = np.abs(np.diff(table.joints, axis=0)) / table.sample_period
+    speed = np.vstack([step, step[-1:]])
     moving = np.ptp(table.joints, axis=0) > MOVING
     capacity = bus_capacity() if bus_commands_per_s is None else float(bus_commands_per_s)
-    torque = torque_profile_from_table(robot, table)
+    torque = torque_profile_from_table(robot, table, strict=False)  # the FK test judges the sole columns
     return Evaluation(table.t, zm, m.joint_limit, m.singular, expl, speed, float(robot.velocity_limit.min()),
                       table.sample_period, moving, sole_fk_error(table), capacity, torque)

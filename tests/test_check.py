@@ -7,7 +7,7 @@ import pytest
 
 from robonova import table as gait_table
 from robonova.cli import main
-from robonova.evaluation import sweep
+from robonova.evaluation import executors, sweep
 from robonova.joints import NAMES as JOINT_NAMES
 from robonova.planners import params, plan
 
@@ -64,13 +64,16 @@ def test_json_schema(tmp_path, default_table, capsys):
     path = write(tmp_path, default_table)
     assert main(["check", str(path), str(path), "--json"]) == 0
     doc = json.loads(capsys.readouterr().out)
-    assert doc["schema"] == "robonova-check" and doc["version"] == 1 and doc["ok"] is True
-    assert set(doc["thresholds"]) == {"min_limit_margin", "min_singular", "min_zmp_margin"}
+    assert doc["schema"] == "robonova-check" and doc["version"] == 2 and doc["ok"] is True
+    assert set(doc["thresholds"]) == {"min_limit_margin", "min_singular", "min_zmp_margin", "max_torque_ratio"}
     assert len(doc["tables"]) == 2
     t = doc["tables"][0]
-    assert set(t) == {"file", "ok", "failures", "joints", "limbs", "zmp", "speed", "bus", "fk"}
+    assert set(t) == {"file", "ok", "failures", "joints", "limbs", "zmp", "speed", "torque", "bus", "fk"}
     assert list(t["joints"]) == list(JOINT_NAMES)
-    assert set(t["joints"]["l_knee"]) == {"min_limit_margin", "t", "peak_speed", "t_peak_speed"}
+    assert set(t["joints"]["l_knee"]) == {"min_limit_margin", "t", "peak_speed", "t_peak_speed", "peak_torque",
+                                          "peak_torque_ratio", "t_peak_torque_ratio"}
+    assert set(t["torque"]) == {"peak_ratio", "joint", "t", "torque", "available", "stall", "threshold"}
+    assert 0 < t["torque"]["peak_ratio"] <= t["torque"]["threshold"] == 0.8
     assert set(t["limbs"]) == {"left_leg", "right_leg", "left_arm", "right_arm"}
     assert set(t["limbs"]["left_leg"]) >= {"min_singular_margin", "t", "condition", "moving"}
     assert set(t["zmp"]) == {"min_margin", "t"} and t["fk"]["max_error"] < 1e-9
@@ -81,7 +84,7 @@ def test_thesis_table_fails_zmp_and_bus(tmp_path, capsys):
     path = write(tmp_path, plan.plan(params.load_preset("thesis-2016")))
     assert main(["check", str(path), "--json"]) == 1
     checks = {f["check"] for f in json.loads(capsys.readouterr().out)["tables"][0]["failures"]}
-    assert checks == {"zmp", "bus"}
+    assert checks == {"zmp", "bus", "torque"}  # the stance knee of the thesis's crouch: 0.95 of its servo
 
 
 def test_unusable_input_exit_2(tmp_path, capsys):
@@ -110,12 +113,22 @@ def test_sweep_grid_with_unreachable_points(tmp_path, capsys):
     assert (tmp_path / "sweep.png").read_bytes()[:4] == b"\x89PNG"
 
 
+def in_grid_order(spec, executor=None):
+    try:
+        return sorted(sweep.run(spec, executor), key=lambda r: r["point"])
+    finally:
+        if executor is not None:
+            executor.shutdown()
+
+
 def test_serial_and_parallel_sweeps_agree():
     base = params.load_preset("default").replace(steps=0)
-    axes = [sweep.parse_axis("step_length=0.01:0.04:4"), sweep.parse_axis("double_support_time=0.2:0.6:2")]
-    serial = sweep.run(base, axes, jobs=1)
-    parallel = sweep.run(base, axes, jobs=2)
-    assert serial == parallel and len(serial) == 8
+    axes = (sweep.parse_axis("step_length=0.01:0.04:4"), sweep.parse_axis("double_support_time=0.2:0.6:2"))
+    spec = sweep.SweepSpec(base.as_dict(), axes)
+    serial = in_grid_order(spec)
+    parallel = in_grid_order(spec, executors.local(2))
+    assert serial == parallel and len(serial) == 8 and [r["point"] for r in serial] == list(range(8))
+    assert [r["params"] for r in serial] == [spec.point(i) for i in range(8)]
 
 
 @pytest.mark.parametrize("spec,needle", [("step_length", "expected name=start:stop:count"),
@@ -129,8 +142,9 @@ def test_bad_axis(spec, needle, capsys):
 
 def test_optimized_sweep_serial_equals_parallel():
     base = params.load_preset("thesis-2016").replace(steps=0)
-    axes = [sweep.parse_axis("step_length=0.02:0.03:2")]
-    serial = sweep.run(base, axes, optimize={"zmp_margin": 0.005}, jobs=1)
-    parallel = sweep.run(base, axes, optimize={"zmp_margin": 0.005}, jobs=2)
+    spec = sweep.SweepSpec(base.as_dict(), (sweep.parse_axis("step_length=0.02:0.03:2"),),
+                           optimize={"zmp_margin": 0.005})
+    serial = in_grid_order(spec)
+    parallel = in_grid_order(spec, executors.local(2))
     assert serial == parallel
     assert all(r["status"] == "pass" and r["margins"]["zmp"] >= 0.005 for r in serial)

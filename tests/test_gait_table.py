@@ -51,7 +51,7 @@ def test_reader_names_file_line_column(written, line, col, value, needle):
 
 
 def test_missing_joint_column(written):
-    text = written.read_text().replace("r_ankle_roll", "r_ankle_rol")
+    text = written.read_text().replace(",r_ankle_roll,", ",r_ankle_rol,", 1)  # the joint, not its target
     written.write_text(text)
     with pytest.raises(robonova.TableError, match="missing joint r_ankle_roll"):
         gait_table.read(written)

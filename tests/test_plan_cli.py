@@ -1,5 +1,6 @@
 """`robonova plan`, `presets`, `plot`: what a user types, and the refusals."""
 
+import hashlib
 import json
 
 import pytest
@@ -17,14 +18,16 @@ def in_tmp(tmp_path, monkeypatch):
 def test_plan_default_writes_table_and_metadata(in_tmp, capsys, robot):
     assert main(["plan"]) == 0
     meta = json.loads((in_tmp / "walk.json").read_text())
-    assert meta["format"] == "robonova-gait-table" and meta["version"] == 1
+    assert meta["format"] == "robonova-gait-table" and meta["version"] == 2
     assert meta["urdf_sha256"] == robot.hash
     assert meta["sample_period"] == pytest.approx(0.05)
     assert meta["parameters"]["steps"] == 4 and meta["preset"] == "default"
     s = meta["summary"]
     for key in ("duration", "distance", "min_zmp_margin", "min_joint_limit_margin", "min_singular_margin",
-                "peak_joint_speed"):
+                "peak_joint_speed", "peak_torque_ratio"):
         assert key in s
+    assert 0 < s["peak_torque_ratio"]["value"] <= 0.8  # the default walk passes check's torque test
+    assert meta["csv_sha256"] == hashlib.sha256((in_tmp / "walk.csv").read_bytes()).hexdigest()
     assert s["min_zmp_margin"]["value"] > 0
     tab = gait_table.read(in_tmp / "walk.csv", model_hash=robot.hash)
     assert list(gait_table.COLUMNS[:2]) == ["t", "phase"] and tab.joints.shape[1] == 18
@@ -49,14 +52,14 @@ def test_plan_preset_steps_and_config_overrides(in_tmp):
     (["--double-support-time", "1.0"], "double_support_time = 1.0 must be < step_time = 1.0 s"),
     (["--body-height", "0.2"], "body_height = 0.2 must be < 0.1"),
     (["--step-length", "0.3"], "step_length = 0.3 must be in [0, 0.12] m"),
-    (["--step-length", "0.11"], "left leg out of reach at t = 2.250 s by 2.2 mm"),
+    (["--step-length", "0.11"], "left leg out of reach at t = 0.650 s by 2.6 mm"),
     (["--preset", "nope"], "unknown preset 'nope'"),
     (["--sample-period", "0.03"], "sample_period = 0.03 must be a whole fraction of step_time"),
     (["--steps", "-1"], "steps = -1 must be in [0, 100]"),
     # each message names the parameter at fault (not another one a later check trips on)
     (["--body-overshoot", "-1"], "body_overshoot = -1.0 must be in"),
     (["--hip-half-width", "10"], "hip_half_width = 10.0 must be in"),
-    (["--foot-height", "0.09"], "foot_height = 0.09 must be < 0.07"),
+    (["--foot-height", "0.09"], "foot_height = 0.09 must be < 0.080"),
     (["--step-time", "1e308"], "step_time = 1e+308 must be in"),
     (["--sample-period", "1e-9"], "sample_period = 1e-09 must be in"),
     (["--step-time", "10", "--sample-period", "0.002", "--steps", "100"], "sample_period = 0.002 must be >= "),

@@ -102,9 +102,12 @@ def test_the_ramp_never_jumps_at_a_low_rate(walk):
 def test_unbalanced_tables_need_the_flag(tmp_path, capsys):
     thesis = plan.plan(params.load_preset("thesis-2016"))  # its ZMP leaves the support polygon
     path = write(tmp_path, thesis)
+    # sampled at 40 Hz, it is resampled to the 21 frames/s the bus carries, 1.4° from its rows
     code, out, err = refused(capsys, ["send", str(path), "--dry-run"])
+    assert code == 2 and out == "" and "departs from the table by 1.37°" in err and "--resample-tolerance" in err
+    code, out, err = refused(capsys, ["send", str(path), "--dry-run", "--resample-tolerance", "2"])
     assert code == 2 and out == "" and "the ZMP is 6.1 mm outside" in err and "--unbalanced-ok" in err
-    assert main(["send", str(path), "--dry-run", "--unbalanced-ok"]) == 0
+    assert main(["send", str(path), "--dry-run", "--unbalanced-ok", "--resample-tolerance", "2"]) == 0
     assert "80 " in capsys.readouterr().out
 
 

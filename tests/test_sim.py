@@ -142,15 +142,12 @@ def test_targets_override_the_tables_joints(walk):
     calib = calibration.load()
     shifted = walk.joints + np.radians(1.0)
     a = play.schedule(walk, calib, targets=shifted)
-    b = play.schedule(replace(walk, joints=shifted), calib)
+    b = play.schedule(replace(walk, targets=shifted), calib)
     np.testing.assert_array_equal(a.value, b.value)
-
-    class WithCommanded:  # a planner's table that carries sag-compensated targets
-        def __init__(self, t):
-            self.__dict__.update(t.__dict__)
-            self.commanded = shifted
-
-    np.testing.assert_allclose(play.commanded(WithCommanded(walk)), shifted)
+    # the planner's table commands its target_ columns (the planned angles plus the servos' sag)
+    assert walk.targets is not None and np.abs(walk.targets - walk.joints).max() > np.radians(1.0)
+    np.testing.assert_allclose(play.commanded(walk), walk.targets)
+    np.testing.assert_allclose(play.commanded(replace(walk, targets=None)), walk.joints)
     with pytest.raises(InvalidInput, match="shape"):
         play.commanded(walk, walk.joints[:, :5])
 
@@ -201,9 +198,10 @@ def test_halving_the_timestep_keeps_the_verdicts(walk):
 def test_ideal_playback_uses_the_rows(walk):
     t = np.array([-0.5, 0.0, 0.025, walk.duration, walk.duration + 1])
     q = play.ideal_targets(walk, t)
-    np.testing.assert_allclose(q[0], walk.joints[0])
-    np.testing.assert_allclose(q[2], 0.5 * (walk.joints[0] + walk.joints[1]))
-    np.testing.assert_allclose(q[-1], walk.joints[-1])
+    cmd = walk.commanded
+    np.testing.assert_allclose(q[0], cmd[0])
+    np.testing.assert_allclose(q[2], 0.5 * (cmd[0] + cmd[1]))
+    np.testing.assert_allclose(q[-1], cmd[-1])
     r = simulate(still(walk), FAST, ideal=True)
     assert r.walked and r.feet_flat and r.ideal
 

@@ -24,7 +24,10 @@ H = 1e-4  # s, central differences of the random test motions
 
 @pytest.fixture(scope="module")
 def default_walk(robot_ff):
-    p = params.load_preset("default")
+    # the walk the issue measured: the thesis's gait with 60 % double support, h = 17 cm (the
+    # shipped default before its knee was straightened for torque)
+    p = params.load_preset("default").replace(body_height=0.17, hip_rise=0.005, foot_height=0.02,
+                                              body_overshoot=0.002)
     table = plan.plan(p, robot_ff)
     task, q, dq, ddq, db, ddb = plan.joint_motion(p, table.t)
     prof = torque.torque_profile(robot_ff, table.t, task.base, db, ddb, q, dq, ddq, task.phase, task.l_sole,

@@ -170,16 +170,19 @@ def add_bus_arguments(p, port_required=True) -> None:
 
 
 def parse_ids(text: str) -> list[int]:
-    ids = []
-    for part in text.split(","):
+    ids: list[int] = []
+    for part in text.split(",")[:256]:
         a, sep, b = part.partition("-")
         try:
-            ids += list(range(int(a), int(b) + 1)) if sep else [int(a)]
+            lo, hi = int(a), int(b) if sep else int(a)
         except ValueError:
             raise InvalidInput(f"--ids {text!r}: expected e.g. 0-31 or 0,5,9") from None
-    if not ids or min(ids) < 0 or max(ids) > 127:
-        raise InvalidInput(f"--ids {text!r}: servo ids are 0..127")
-    return ids
+        if not 0 <= lo <= hi <= 127:  # checked before the range is built
+            raise InvalidInput(f"--ids {text!r}: servo ids are 0..127, a range low to high")
+        ids += range(lo, hi + 1)
+    if not ids:
+        raise InvalidInput(f"--ids {text!r}: no servo id")
+    return sorted(set(ids))
 
 
 def open_bus(args):

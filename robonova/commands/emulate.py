@@ -2,16 +2,22 @@
 
 from __future__ import annotations
 
+from .args import number
+
 
 def register(sub) -> None:
     p = sub.add_parser("emulate", help="a servo bus emulator on a pseudo-terminal; prints its path")
     p.add_argument("--calibration", default="default", help="emulate the servos of this map (default: default)")
     p.add_argument("--real-timing", action="store_true", help="pace the bytes as 19200 baud 8N2 does")
-    p.add_argument("--mute", action="append", type=int, default=[], metavar="ID", help="a servo that never answers")
-    p.add_argument("--garbage-every", type=int, default=0, metavar="N", help="noise before every N-th echo")
-    p.add_argument("--corrupt-every", type=int, default=0, metavar="N", help="a bad echo checksum every N-th frame")
-    p.add_argument("--hangup-after", type=int, metavar="N", help="go silent after N frames")
-    p.add_argument("--serve-for", type=float, metavar="S", help="stop after S seconds (default: until Ctrl-C)")
+    p.add_argument("--mute", action="append", type=number(0, 127, integer=True), default=[], metavar="ID",
+                   help="a servo that never answers (repeat)")
+    p.add_argument("--garbage-every", type=number(0, 10**9, integer=True), default=0, metavar="N",
+                   help="noise before every N-th echo (0: never)")
+    p.add_argument("--corrupt-every", type=number(0, 10**9, integer=True), default=0, metavar="N",
+                   help="a bad echo checksum every N-th frame (0: never)")
+    p.add_argument("--hangup-after", type=number(0, 10**9, integer=True), metavar="N", help="go silent after N frames")
+    p.add_argument("--serve-for", type=number(0.0, 1e7, unit="s"), metavar="S",
+                   help="stop after S seconds (default: until Ctrl-C)")
     p.set_defaults(func=emulate)
 
 

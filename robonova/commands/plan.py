@@ -66,9 +66,14 @@ def plan(args) -> int:
     from ..model import load
     from ..planners import plan as planner
 
+    from .. import files
+
     out = Path(args.output)
     if out.suffix.lower() != ".csv":
         raise ParameterError("--output", str(out), "a .csv file (its .json metadata is written beside it)")
+    for f in (out, gait_table.sidecar(out)):
+        files.check_writable(f, "-o")
+        files.refuse_overwrite(f, [args.config, args.urdf], "-o")
     p, preset = gait_params(args)
     robot = load(args.urdf, free_flyer=True)
     if getattr(args, "optimize", False):

@@ -20,8 +20,12 @@ def plot(args) -> int:
     from ..figures import check_output, kind_of, plot_file
     from ..model import load
 
+    from .. import files
+
     path = Path(args.table)
     out = check_output(args.output if args.output else path.with_suffix(".png"))
+    files.check_writable(out, "-o")
+    files.refuse_overwrite(out, [path, path.with_suffix(".json"), args.urdf], "-o")
     robot = load(args.urdf) if kind_of(path) == "gait" else None
     plot_file(path, out, robot=robot, margin=args.margin)
     print(f"wrote {out}", file=sys.stderr)

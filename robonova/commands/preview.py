@@ -5,7 +5,7 @@ from __future__ import annotations
 import sys
 
 from ..errors import InvalidInput
-from .args import parse_joint_values
+from .args import number, parse_joint_values
 
 
 def register(sub) -> None:
@@ -16,11 +16,13 @@ def register(sub) -> None:
     p.add_argument("--html", metavar="FILE", help="write one self-contained, offline HTML page instead of serving")
     p.add_argument("--pose", action="append", default=[], metavar="JOINT=RAD",
                    help="a static pose instead of a table (repeat; other joints 0)")
-    p.add_argument("--speed", type=float, default=1.0, help="playback speed (1 = the table's real time)")
+    p.add_argument("--speed", type=number(0.01, 100.0), default=1.0, metavar="X",
+                   help="playback speed (1 = the table's real time)")
     p.add_argument("--once", action="store_true", help="play once instead of looping")
     p.add_argument("--hide", action="append", default=[], choices=OVERLAYS,
                    help="leave out an overlay (repeat): " + ", ".join(OVERLAYS))
-    p.add_argument("--serve-for", type=float, metavar="S", help="live mode: stop serving after S seconds")
+    p.add_argument("--serve-for", type=number(0.0, 1e6, unit="s"), metavar="S",
+                   help="live mode: stop serving after S seconds")
     p.add_argument("--urdf", help="the URDF the table was planned with")
     p.set_defaults(func=preview)
 
@@ -41,8 +43,14 @@ def preview(args) -> int:
     from ..joints import NAMES as JOINT_NAMES
     from ..model import load
 
+    from .. import files
+
     if bool(args.table) == bool(args.pose):
         raise InvalidInput("give a gait table or --pose JOINT=RAD, not both nor neither")
+    if args.html:
+        files.check_writable(args.html, "--html")
+        files.refuse_overwrite(args.html, [args.table, args.table and gait_table.sidecar(args.table), args.urdf],
+                               "--html")
     robot = load(args.urdf, free_flyer=True)
     table = gait_table.read(args.table, model_hash=robot.hash) if args.table else None
     pose = parse_pose(args.pose) if args.pose else None

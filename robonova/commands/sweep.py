@@ -1,25 +1,39 @@
-"""``robonova sweep``: plan (or optimise) and judge every point of a parameter grid."""
+"""``robonova sweep``: plan (or optimise), judge (and simulate) every point of a parameter grid."""
 
 from __future__ import annotations
 
 import csv
-import io
 import json
 import sys
+import time
 
-from ..errors import RobonovaError
-from .args import add_gait_arguments, add_threshold_arguments, gait_params, thresholds
+from ..errors import InvalidInput
+from .args import add_gait_arguments, add_jobs_argument, add_threshold_arguments, gait_params, jobs, number, thresholds
 
 
 def register(sub) -> None:
-    p = sub.add_parser("sweep", help="plan and check every point of a parameter grid")
+    from ..evaluation.sweep import MAX_POINTS
+
+    p = sub.add_parser("sweep", help="plan and check every point of a parameter grid",
+                       description="Every point becomes a row, whether it passes, fails or could not be planned. "
+                                   "With -o the rows are written as points finish; re-run with the same arguments "
+                                   "and -o to resume an interrupted sweep.")
     add_gait_arguments(p)
     p.add_argument("--param", action="append", required=True, metavar="NAME=START:STOP:COUNT",
                    help="a grid axis over a gait parameter (repeat for more axes)")
     p.add_argument("--optimize", action="store_true", help="optimise every point (see `robonova plan --optimize`)")
-    p.add_argument("--jobs", type=int, default=1, help="parallel processes (results identical to --jobs 1)")
+    p.add_argument("--simulate-runs", type=number(0, 10_000, integer=True), default=0, metavar="N",
+                   help="also play each planned point N times on the simulated robot with drawn friction, mass, "
+                        "servo gain, voltage and latency: the share that walked and the worst run")
+    p.add_argument("--seed", type=number(0, 2**63 - 1, integer=True), default=0, metavar="S",
+                   help="seed of the simulated runs' draws (per point: results do not depend on the executor)")
+    add_jobs_argument(p, "points")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help='an existing Dask cluster (tcp://host:8786) to compute the points on (pip install "robonova[dask]")')
+    p.add_argument("--max-points", type=number(1, 10**9, integer=True), default=MAX_POINTS, metavar="N",
+                   help=f"refuse a grid of more points than this (default {MAX_POINTS})")
     p.add_argument("--json", action="store_true", help="print {'results': [...]} as JSON")
-    p.add_argument("-o", "--output", help="write the results as CSV (for `robonova plot sweep.csv`)")
+    p.add_argument("-o", "--output", help="write the results as CSV (for `robonova plot sweep.csv`), as they come")
     p.add_argument("--urdf", help="plan for a URDF other than the shipped one")
     add_threshold_arguments(p)
     p.set_defaults(func=sweep)
@@ -27,35 +41,82 @@ def register(sub) -> None:
 
 def sweep(args) -> int:
     from .. import files
+    from ..evaluation import executors
     from ..evaluation import sweep as sw
+    from ..evaluation.results import ResultsFile
+    from ..evaluation.sweep import SweepSpec
 
     base, _ = gait_params(args)
-    axes = [sw.parse_axis(s) for s in args.param]
-    if args.jobs < 1:
-        raise RobonovaError(f"--jobs {args.jobs}: must be >= 1")
-    optimize = {"zmp_margin": args.min_zmp_margin} if args.optimize else None
-    total = len(sw.grid(axes))
-    step = max(1, -(-total // 10))  # about ten progress lines
-
-    def progress(done, n):
-        if n >= 10 and (done % step == 0 or done == n):
-            print(f"sweep: {done}/{n} points", file=sys.stderr, flush=True)
-
-    results = sw.run(base, axes, thresholds(args), optimize=optimize, jobs=args.jobs, urdf=args.urdf,
-                     progress=progress)
+    axes = tuple(sw.parse_axis(s) for s in args.param)
+    n_jobs = jobs(args)
+    if args.scheduler and n_jobs > 1:
+        raise InvalidInput("--scheduler runs the points on the cluster's workers: leave out --jobs")
+    urdf_text = None
+    if args.urdf:
+        urdf_text = files.read_text(args.urdf, limit=16 * 2**20)
+    th = thresholds(args)
+    spec = SweepSpec(base.as_dict(), axes, th, {"zmp_margin": th.min_zmp_margin} if args.optimize else None,
+                     args.simulate_runs, args.seed, urdf_text)
+    sw.check_size(spec, args.max_points, n_jobs)
     if args.output:
-        buf = io.StringIO()
-        csv.writer(buf, lineterminator="\n").writerows(sw.csv_rows(results, axes))
-        files.write_text(args.output, buf.getvalue())
-        print(f"wrote {args.output}: {total} points", file=sys.stderr)
+        if not str(args.output).lower().endswith(".csv"):
+            raise InvalidInput(f"-o {args.output}: a sweep's results are a .csv file")
+        files.check_writable(args.output, "-o")
+        files.refuse_overwrite(args.output, [args.config, args.urdf], "-o")
+    results_file = ResultsFile(args.output, spec).open() if args.output else None
+    done = results_file.done() if results_file else set()
+    total = spec.size
+    print(f"sweep: {total} points{f', {len(done)} already in {args.output}' if done else ''}; about "
+          f"{sw._duration(spec.estimate(n_jobs) * (total - len(done)) / max(1, total))}", file=sys.stderr, flush=True)
+    executor = executors.dask(args.scheduler) if args.scheduler else executors.local(n_jobs)
+    start, count, failed = time.monotonic(), [0], [0]
+    todo = total - len(done)
+    every = max(1, todo // 20)
+    results = []
+
+    def on_result(r):
+        results.append(r)
+        count[0] += 1
+        failed[0] += r["status"] == "error"
+        if results_file is not None:
+            results_file.add(r)
+        if count[0] % every == 0 or count[0] == todo:
+            rate = sw.elapsed_rate(start, count[0])
+            left = (todo - count[0]) / rate if rate > 0 else 0.0
+            print(f"sweep: {count[0]}/{todo} done, {failed[0]} failed, {rate:.2f} points/s, "
+                  f"{sw._duration(left)} left", file=sys.stderr, flush=True)
+
+    try:
+        sw.run(spec, executor, done, on_result)
+    finally:
+        if executor is not None:
+            executor.shutdown(wait=False, cancel_futures=True)
+        if results_file is not None:
+            results_file.close()
+    results.sort(key=lambda r: r["point"])
+    if args.output:
+        print(f"wrote {args.output}: {len(results_file.rows)} of {total} points", file=sys.stderr)
     if args.json:
-        json.dump({"schema": "robonova-sweep", "version": 1, "base": base.as_dict(),
-                   "axes": {a.name: list(a.values) for a in axes}, "thresholds": thresholds(args).as_dict(),
-                   "results": results}, sys.stdout, indent=2)
+        json.dump(_clean({"schema": "robonova-sweep", "version": 2, "base": base.as_dict(),
+                          "axes": {a.name: list(a.values) for a in axes}, "thresholds": th.as_dict(),
+                          "resumed_points": sorted(done), "results": results}), sys.stdout, indent=2, allow_nan=False)
         print()
     elif not args.output:
         w = csv.writer(sys.stdout, lineterminator="\n")
-        w.writerows(sw.csv_rows(results, axes))
-    counts = {s: sum(r["status"] == s for r in results) for s in ("pass", "fail", "error")}
-    print(f"sweep: {counts['pass']} pass, {counts['fail']} fail, {counts['error']} not planned", file=sys.stderr)
+        w.writerow(sw.header(spec))
+        w.writerows(sw.csv_row(spec, r) for r in results)
+    c = sw.counts(results)
+    print(f"sweep: {c['pass']} pass, {c['fail']} fail, {c['error']} not planned"
+          f"{f' (and {len(done)} resumed from {args.output})' if done else ''}", file=sys.stderr)
     return 0
+
+
+def _clean(o):
+    """JSON without NaN or infinity: such a figure is null."""
+    if isinstance(o, float):
+        return o if o == o and abs(o) != float("inf") else None
+    if isinstance(o, dict):
+        return {k: _clean(v) for k, v in o.items()}
+    if isinstance(o, (list, tuple)):
+        return [_clean(v) for v in o]
+    return o

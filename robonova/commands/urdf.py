@@ -18,6 +18,9 @@ def urdf(args) -> int:
     from .. import files
     from ..model import urdf_writer
 
+    if args.output:
+        files.check_writable(args.output, "-o")
+        files.refuse_overwrite(args.output, [args.masses, args.robot_data, args.calibration], "-o")
     text = urdf_writer.urdf_string(args.masses, args.robot_data, args.calibration)
     if args.output:
         files.write_text(args.output, text)

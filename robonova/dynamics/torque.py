@@ -108,7 +108,7 @@ def _array(name, x, shape):
 
 
 def torque_profile(robot: Robot, t, base, dbase, ddbase, q, dq, ddq, phase, l_sole, r_sole, servo=None,
-                   mu: float = DEFAULT_MU, armature: bool = True) -> TorqueProfile:
+                   mu: float = DEFAULT_MU, armature: bool = True, strict: bool = True) -> TorqueProfile:
     """Joint torques of an upright-torso motion given as sample arrays (SI, world frame):
     base and its two derivatives (N, 3), joints and theirs (N, 18, JOINT_NAMES order),
     phase (N,) in double/left/right, soles (N, 3) (checked against the joints' FK)."""
@@ -145,12 +145,12 @@ def torque_profile(robot: Robot, t, base, dbase, ddbase, q, dq, ddq, phase, l_so
         T = kk.chain_transforms(f"{side[0]}_sole", qd)
         sole[side], R = base + T[-1][:, :3, 3], T[-1][:, :3, :3]
         err = np.linalg.norm(sole[side] - given, axis=1)
-        if err.max() > SOLE_TOLERANCE:
+        if strict and err.max() > SOLE_TOLERANCE:
             i = int(np.argmax(err))
             raise InvalidInput(f"the {side} sole column is {err[i] * 1000:.2f} mm from where the joints put the "
                                f"{side} sole at t = {t[i]:.3f} s")
         tilt = np.abs(R - np.eye(3)).max(axis=(1, 2))
-        if tilt.max() > 1e-6:
+        if strict and tilt.max() > 1e-6:
             raise InvalidInput(f"the {side} sole is not flat at t = {t[int(np.argmax(tilt))]:.3f} s")
         C, c2 = contact_cone(robot.sole_rectangle(side), mu)
         cones[side] = C
@@ -199,11 +199,13 @@ def table_motion(table):
 
 
 def torque_profile_from_table(robot: Robot, table, servo=None, mu: float = DEFAULT_MU,
-                              armature: bool = True) -> TorqueProfile:
-    """``torque_profile`` of a gait table, its rates from ``table_motion``."""
+                              armature: bool = True, strict: bool = True) -> TorqueProfile:
+    """``torque_profile`` of a gait table, its rates from ``table_motion``. With
+    ``strict=False`` a table whose sole columns are not where its joints put the soles (what
+    ``check``'s FK test judges) is taken by its joints."""
     base, db, ddb, q, dq, ddq = table_motion(table)
     return torque_profile(robot, table.t, base, db, ddb, q, dq, ddq, table.phase, table.l_sole, table.r_sole,
-                          servo, mu, armature)
+                          servo, mu, armature, strict)
 
 
 def commanded_targets(profile: TorqueProfile, q, dq, servo=None, friction: bool = True) -> np.ndarray:

@@ -2,32 +2,40 @@
 
 A grid axis is ``name=start:stop:count`` (``count`` evenly spaced values, ends included)
 over the gait parameters' names. Every point becomes one result, whether it passes,
-fails (margins) or could not be planned (invalid parameters, out of reach, solver).
-Results are identical whether the sweep runs serially or in ``jobs`` processes.
+fails (margins) or could not be planned (invalid parameters, out of reach, solver), and a
+point that raises anything else becomes an error row naming it: the sweep goes on. With
+``simulate_runs``, each planned point is also played ``simulate_runs`` times on the simulated
+robot with drawn figures (``robonova.sim.robust``): the share that walked and the worst run.
+
+Points are submitted to a ``concurrent.futures.Executor`` (``robonova.evaluation.executors``:
+local processes, or a Dask cluster); each point carries the whole ``SweepSpec`` and its grid
+index, and its robustness seeds come from (seed, index), so results are identical whichever
+executor runs them and in whatever order they finish. docs/schemas.md, "Sweeps".
 """
 
 from __future__ import annotations
 
-import itertools
-import multiprocessing
-import sys
-from concurrent.futures import ProcessPoolExecutor
-from dataclasses import asdict, dataclass
-from typing import TYPE_CHECKING
+import hashlib
+import json
+import math
+import time
+from collections.abc import Callable, Iterable
+from concurrent.futures import Executor, as_completed
+from dataclasses import asdict, dataclass, field
+from functools import lru_cache
 
 import numpy as np
 
 from ..errors import InvalidInput, OptimizationError, OutOfReach, ParameterError, RobonovaError
-from ..model import Robot, load
-from ..planners import plan as planner
 from ..planners.params import NAMES, GaitParams
 from .check import Thresholds, judge
 
-if TYPE_CHECKING:
-    from ..planners.optimize import Optimizer
-
-RESULT_COLUMNS = ("point", "status", "zmp_margin", "joint_limit_margin", "singular_margin",
-                  "peak_joint_speed", "bus_fits", "failed_checks", "reason")
+#: the most grid points a sweep takes unless raised (``--max-points``)
+MAX_POINTS = 10_000
+#: the most values one axis takes (bounded before any allocation)
+MAX_AXIS = 100_000
+#: rough cost of a point (s, one core): planned, optimised, one simulated run of a walk
+COST = {"plan": 0.05, "optimize": 5.0, "simulate_run": 1.5}
 
 
 @dataclass(frozen=True)
@@ -47,13 +55,16 @@ def parse_axis(spec: str) -> Axis:
                            f"{', '.join(n for n in NAMES if n != 'first_foot')}")
     parts = rng.split(":")
     try:
-        start, stop, count = float(parts[0]), float(parts[1]), int(parts[2])
         if len(parts) != 3:
             raise ValueError
-    except (ValueError, IndexError):
-        raise InvalidInput(f"--param {spec!r}: expected name=start:stop:count with numbers, count a whole number") from None
-    if count < 1:
-        raise InvalidInput(f"--param {spec!r}: count must be >= 1")
+        start, stop, count = float(parts[0]), float(parts[1]), int(parts[2])
+    except (ValueError, IndexError, OverflowError):
+        raise InvalidInput(f"--param {spec!r}: expected name=start:stop:count with numbers, "
+                           "count a whole number") from None
+    if not (math.isfinite(start) and math.isfinite(stop)):
+        raise InvalidInput(f"--param {spec!r}: start and stop must be finite numbers")
+    if not 1 <= count <= MAX_AXIS:
+        raise InvalidInput(f"--param {spec!r}: count must be 1..{MAX_AXIS}")
     values = np.linspace(start, stop, count)
     if name == "steps":
         if not np.allclose(values, np.round(values)):
@@ -62,110 +73,214 @@ def parse_axis(spec: str) -> Axis:
     return Axis(name, tuple(float(v) for v in values))
 
 
-def grid(axes: list[Axis]) -> list[dict]:
-    names = [a.name for a in axes]
-    if len(set(names)) != len(names):
-        raise InvalidInput(f"--param names a parameter twice: {names}")
-    return [dict(zip(names, combo)) for combo in itertools.product(*[a.values for a in axes])]
+def grid_size(axes: Iterable[Axis]) -> int:
+    return math.prod(len(a.values) for a in axes)
 
 
-@dataclass
-class Context:
-    """What every point of a sweep needs: the robot, the thresholds, and (with --optimize)
-    one optimiser whose CasADi graph is built once; each point is still solved cold, from
-    its own parametric walk, so that results do not depend on the order of the points."""
+@dataclass(frozen=True)
+class SweepSpec:
+    """Everything a point needs, picklable: sent with every point to any worker."""
 
-    robot: Robot
-    thresholds: Thresholds
-    optimize: dict | None
-    optimizer: Optimizer | None = None
+    base: dict  # GaitParams.as_dict() of the preset, --config and flags
+    axes: tuple[Axis, ...]
+    thresholds: Thresholds = field(default_factory=Thresholds)
+    optimize: dict | None = None  # Optimizer.solve keyword arguments, or None: the parametric plan
+    simulate_runs: int = 0
+    seed: int = 0
+    urdf_text: str | None = None  # the robot (None: the shipped URDF)
+    versions: dict = field(default_factory=dict)  # robonova version, URDF sha256: workers check them
 
-    @classmethod
-    def create(cls, optimize, thresholds, urdf):
-        ctx = cls(load(urdf, free_flyer=True), thresholds, optimize)
-        if optimize is not None:
+    def __post_init__(self):
+        names = [a.name for a in self.axes]
+        if len(set(names)) != len(names):
+            raise InvalidInput(f"--param names a parameter twice: {names}")
+
+    @property
+    def size(self) -> int:
+        return grid_size(self.axes)
+
+    def point(self, index: int) -> dict:
+        """The values of grid point ``index`` (row-major over the axes, the first axis slowest)."""
+        values, rest = {}, index
+        for a in reversed(self.axes):
+            rest, k = divmod(rest, len(a.values))
+            values[a.name] = a.values[k]
+        return {a.name: values[a.name] for a in self.axes}
+
+    def fingerprint(self) -> str:
+        """A hash of what determines the results (a resumed sweep must match it)."""
+        data = {"base": self.base, "axes": [[a.name, list(a.values)] for a in self.axes],
+                "thresholds": asdict(self.thresholds), "optimize": self.optimize,
+                "simulate_runs": self.simulate_runs, "seed": self.seed,
+                "urdf": hashlib.sha256((self.urdf_text or "").encode()).hexdigest(),
+                "columns": list(RESULT_COLUMNS)}
+        return hashlib.sha256(json.dumps(data, sort_keys=True, default=str).encode()).hexdigest()
+
+    def estimate(self, jobs: int) -> float:
+        """Rough wall time (s) of the whole sweep on ``jobs`` processes."""
+        per = COST["optimize" if self.optimize is not None else "plan"] + self.simulate_runs * COST["simulate_run"]
+        return self.size * per / max(1, jobs)
+
+
+def check_size(spec: SweepSpec, max_points: int, jobs: int) -> None:
+    """Refuse a grid larger than ``max_points`` before anything is allocated, with its cost."""
+    if spec.size > max_points:
+        raise InvalidInput(f"the grid has {spec.size} points (more than --max-points {max_points}): about "
+                           f"{_duration(spec.estimate(jobs))} on {jobs} process{'es' if jobs > 1 else ''}; "
+                           "use fewer or coarser --param axes, or raise --max-points")
+
+
+def _duration(s: float) -> str:
+    return f"{s:.0f} s" if s < 120 else f"{s / 60:.0f} min" if s < 7200 else f"{s / 3600:.1f} h"
+
+
+# --- one point ----------------------------------------------------------------------------
+
+class _Context:
+    """What every point of a sweep needs in one process: the robot and (with --optimize) one
+    optimiser whose CasADi graph is built once; each point is still solved cold, from its own
+    parametric walk, so that results do not depend on which points a process got."""
+
+    def __init__(self, urdf_text: str | None, optimize: bool):
+        from ..model import load
+        from ..model.robot import from_text
+
+        self.robot = load(free_flyer=True) if urdf_text is None else from_text(urdf_text, free_flyer=True)
+        self.optimizer = None
+        if optimize:
             from ..planners.optimize import Optimizer
 
-            ctx.optimizer = Optimizer(ctx.robot)
-        return ctx
+            self.optimizer = Optimizer(self.robot)
 
 
-_PROCESS_CONTEXT = None  # set in each worker process by its initializer
+@lru_cache(maxsize=4)
+def _context(urdf_text: str | None, optimize: bool) -> _Context:  # one per worker process and robot
+    return _Context(urdf_text, optimize)
 
 
-def _init_worker(optimize, thresholds, urdf):
-    global _PROCESS_CONTEXT
-    _PROCESS_CONTEXT = Context.create(optimize, thresholds, urdf)
-
-
-def evaluate_point(base: dict, point: int, values: dict, ctx: Context | None = None) -> dict:
-    ctx = ctx or _PROCESS_CONTEXT
-    if ctx is None:
-        raise RuntimeError("evaluate_point outside a sweep: pass ctx")
-    robot, thresholds = ctx.robot, ctx.thresholds
-    result = {"point": point, "params": values, "status": "error", "reason": None}
+def evaluate_point(spec: SweepSpec, index: int) -> dict:
+    """The result of grid point ``index`` (never raises for the point's own failures)."""
+    values = spec.point(index)
+    result: dict = {"point": index, "params": values, "status": "error", "reason": None}
     try:
-        p = GaitParams(**{**base, **values})
+        p = GaitParams(**{**spec.base, **values})
     except ParameterError as e:
         return {**result, "reason": f"invalid: {e}"}
+    ctx = _context(spec.urdf_text, spec.optimize is not None)
     try:
         if ctx.optimizer is not None:
-            ev = ctx.optimizer.solve(p, warm=False, **(ctx.optimize or {})).evaluation
+            r = ctx.optimizer.solve(p, warm=False, **spec.optimize)
+            table, ev = r.table, r.evaluation
         else:
-            ev = planner.plan_evaluated(p, robot)[1]
+            from ..planners import plan as planner
+
+            table, ev = planner.plan_evaluated(p, ctx.robot)
     except OutOfReach as e:
         return {**result, "reason": f"unreachable: {e}"}
     except OptimizationError as e:
         return {**result, "reason": f"not optimised: {e}"}
     except RobonovaError as e:
         return {**result, "reason": f"not planned: {e}"}
-    report = judge(ev, thresholds)
+    report = judge(ev, spec.thresholds)
     moving = [k for k, v in report.limbs.items() if v.moving] or list(report.limbs)
-    return {**result, "status": "pass" if report.ok else "fail",
-            "margins": {"zmp": report.zmp.min_margin,
-                        "joint_limit": min(v.min_limit_margin for v in report.joints.values()),
-                        "singular": min(report.limbs[k].min_singular_margin for k in moving),
-                        "peak_joint_speed": report.speed.peak},
-            "bus_fits": report.bus.fits,
-            "failures": [asdict(f) for f in report.failures]}
+    result.update(status="pass" if report.ok else "fail",
+                  margins={"zmp": report.zmp.min_margin,
+                           "joint_limit": min(v.min_limit_margin for v in report.joints.values()),
+                           "singular": min(report.limbs[k].min_singular_margin for k in moving),
+                           "peak_joint_speed": report.speed.peak, "peak_torque_ratio": report.torque.peak_ratio},
+                  bus_fits=report.bus.fits, failures=[asdict(f) for f in report.failures])
+    if spec.simulate_runs:
+        result["simulation"] = _simulate(table, spec, index, ctx)
+    return result
 
 
-def _call(args):
-    return evaluate_point(*args)
+def point_seed(seed: int, index: int) -> int:
+    """The robustness seed of grid point ``index``: from (seed, index), whoever runs it."""
+    return int(np.random.SeedSequence([seed, index]).generate_state(1)[0])
 
 
-def run(base: GaitParams, axes: list[Axis], thresholds: Thresholds | None = None, optimize=None,
-        jobs: int = 1, urdf=None, progress=None) -> list[dict]:
-    """One result per grid point, in grid order."""
-    thresholds = thresholds or Thresholds()
-    points = grid(axes)
-    tasks = [(base.as_dict(), i, v) for i, v in enumerate(points)]
-    results = []
-    report = progress or (lambda done, total: None)
-    if jobs <= 1:
-        ctx = Context.create(optimize, thresholds, urdf)
-        for t in tasks:
-            results.append(evaluate_point(*t, ctx=ctx))
-            report(len(results), len(tasks))
-    else:
-        mp = multiprocessing.get_context("fork" if sys.platform != "win32" else "spawn")
-        with ProcessPoolExecutor(jobs, mp_context=mp, initializer=_init_worker,
-                                 initargs=(optimize, thresholds, urdf)) as pool:
-            for r in pool.map(_call, tasks, chunksize=max(1, len(tasks) // (8 * jobs))):
-                results.append(r)
-                report(len(results), len(tasks))
-    return results
+def _simulate(table, spec: SweepSpec, index: int, ctx: _Context) -> dict:
+    from ..sim.robust import run_many
+
+    rb = run_many(table, spec.simulate_runs, point_seed(spec.seed, index), urdf_text=ctx.robot.urdf_text)
+    worst = rb.worst
+    return {"runs": len(rb.runs), "share_walked": rb.share_walked, "share_flat": rb.share_flat,
+            "worst_run": rb.worst_index,
+            "worst": "; ".join(worst.reasons) or f"walked, peak tilt {math.degrees(worst.peak_tilt):.1f} deg"}
 
 
-def csv_rows(results: list[dict], axes: list[Axis]):
-    names = [a.name for a in axes]
-    yield ["point", *names, *RESULT_COLUMNS[1:]]
-    for r in results:
-        m = r.get("margins", {})
+# --- the grid ------------------------------------------------------------------------------
 
-        def cell(k, m=m):
-            return "" if k not in m else f"{m[k]:.6g}"
+def error_row(spec: SweepSpec, index: int, reason: str) -> dict:
+    """The result of a point whose evaluation itself failed (a worker died, a bug)."""
+    return {"point": index, "params": spec.point(index), "status": "error", "reason": reason}
 
-        yield [r["point"], *[r["params"][n] for n in names], r["status"], cell("zmp"), cell("joint_limit"),
-               cell("singular"), cell("peak_joint_speed"), "" if "bus_fits" not in r else str(r["bus_fits"]).lower(),
-               " ".join(sorted({f["check"] for f in r.get("failures", [])})), r["reason"] or ""]
+
+def run(spec: SweepSpec, executor: Executor | None = None, done: Iterable[int] = (),
+        on_result: Callable[[dict], None] | None = None) -> list[dict]:
+    """Every point not in ``done``, as results (in the order they finish; each also passed to
+    ``on_result`` as it arrives). Without an executor the points run here, one after another."""
+    todo = [i for i in range(spec.size) if i not in set(done)]
+    out: list[dict] = []
+
+    def deliver(r):
+        out.append(r)
+        if on_result is not None:
+            on_result(r)
+
+    if executor is None:
+        for i in todo:
+            try:
+                deliver(evaluate_point(spec, i))
+            except Exception as e:  # noqa: BLE001 - one point's bug must not end the sweep
+                deliver(error_row(spec, i, f"failed: {type(e).__name__}: {e}"))
+        return out
+    futures = {executor.submit(evaluate_point, spec, i): i for i in todo}
+    for f in as_completed(futures):
+        i = futures[f]
+        try:
+            deliver(f.result())
+        except Exception as e:  # noqa: BLE001 - a worker that died, a point that raised
+            deliver(error_row(spec, i, f"failed: {type(e).__name__}: {e}"))
+    return out
+
+
+# --- rows -----------------------------------------------------------------------------------
+
+RESULT_COLUMNS = ("status", "zmp_margin", "joint_limit_margin", "singular_margin", "peak_joint_speed",
+                  "peak_torque_ratio", "bus_fits", "walked", "walked_flat", "worst_run", "failed_checks", "reason")
+
+
+def header(spec: SweepSpec) -> list[str]:
+    return ["point", *[a.name for a in spec.axes], *RESULT_COLUMNS]
+
+
+def csv_row(spec: SweepSpec, r: dict) -> list:
+    m = r.get("margins", {})
+    s = r.get("simulation") or {}
+
+    def cell(k):
+        return "" if k not in m else f"{m[k]:.6g}"
+
+    return [r["point"], *[r["params"][a.name] for a in spec.axes], r["status"], cell("zmp"), cell("joint_limit"),
+            cell("singular"), cell("peak_joint_speed"), cell("peak_torque_ratio"),
+            "" if "bus_fits" not in r else str(r["bus_fits"]).lower(),
+            "" if not s else f"{s['share_walked']:.4g}", "" if not s else f"{s['share_flat']:.4g}",
+            "" if not s else f"{s['worst_run']}: {s['worst']}",
+            " ".join(sorted({f["check"] for f in r.get("failures", [])})), r.get("reason") or ""]
+
+
+def counts(rows: Iterable[dict]) -> dict[str, int]:
+    out = {"pass": 0, "fail": 0, "error": 0}
+    for r in rows:
+        out[r["status"]] = out.get(r["status"], 0) + 1
+    return out
+
+
+def elapsed_rate(start: float, done: int) -> float:
+    dt = time.monotonic() - start
+    return done / dt if dt > 0 else 0.0
+
+
+__all__ = ["Axis", "MAX_POINTS", "RESULT_COLUMNS", "SweepSpec", "check_size", "csv_row", "evaluate_point",
+           "grid_size", "header", "parse_axis", "point_seed", "run"]

@@ -123,18 +123,24 @@ def _load(path: str) -> Calibration:
         raise ConfigError(f"{path}: no servo for {', '.join(missing)}; every joint needs id, direction, zero_deg")
     servos = []
     for j in names:
-        e = entries[j]
+        e = datafile.table(path, entries, j, "joints")
         datafile.check_keys(path, e, {"id", "direction", "zero_deg", "trim_deg"}, f"joints.{j}")
         sid = e.get("id")
-        if not isinstance(sid, int) or not 0 <= sid <= 0x7F:
+        if isinstance(sid, bool) or not isinstance(sid, int) or not 0 <= sid <= 0x7F:
             raise ConfigError(f"{path}: joints.{j}.id must be an integer 0..127, not {sid!r}")
         d = e.get("direction")
-        if d not in (1, -1):
+        if isinstance(d, bool) or d not in (1, -1):
             raise ConfigError(f"{path}: joints.{j}.direction must be 1 or -1, not {d!r}")
-        servos.append(ServoMap(j, sid, d, datafile.number(path, e, "zero_deg", f"joints.{j}"),
-                               float(e.get("trim_deg", 0.0))))
+        trim = datafile.number(path, e, "trim_deg", f"joints.{j}") if "trim_deg" in e else 0.0
+        zero = datafile.number(path, e, "zero_deg", f"joints.{j}")
+        if not (abs(zero) <= 360 and abs(trim) <= 360):
+            raise ConfigError(f"{path}: joints.{j}: zero_deg and trim_deg must be within ±360°, not {zero}, {trim}")
+        servos.append(ServoMap(j, sid, d, zero, trim))
     ids = [s.id for s in servos]
     dup = sorted({i for i in ids if ids.count(i) > 1})
     if dup:
         raise ConfigError(f"{path}: servo id {dup[0]} is used by more than one joint")
-    return Calibration(str(raw.get("name", Path(path).stem)), tuple(servos), path)
+    name = raw.get("name", Path(path).stem)
+    if not isinstance(name, str):
+        raise ConfigError(f"{path}: name must be a string, not {name!r}")
+    return Calibration(name, tuple(servos), path)

@@ -236,17 +236,25 @@ def _sole_rectangles(urdf_text: str, where: str) -> dict[str, np.ndarray]:
 
 def load(urdf_path=None, free_flyer: bool = False) -> Robot:
     """The Robonova-I model from ``urdf_path`` (default: the shipped URDF)."""
+    from ..files import read_text
+
+    if isinstance(free_flyer, str) or not isinstance(free_flyer, bool):
+        raise InvalidInput(f"free_flyer must be True or False, not {free_flyer!r}")
+    path = Path(URDF_PATH if urdf_path is None else urdf_path)
+    text = read_text(path, limit=16 * 2**20, error=lambda p, reason: ModelError(f"{p}: {reason}"))
+    return from_text(text, free_flyer, path)
+
+
+def from_text(text: str, free_flyer: bool = False, path=None) -> Robot:
+    """The model of a URDF given as text (``path``: where it came from, for messages and the
+    preview's geometry; default: the shipped file if the text is its)."""
     pin = _pin()
-    path = Path(urdf_path or URDF_PATH)
-    try:
-        text = path.read_text()
-    except OSError as e:
-        raise ModelError(f"{path}: cannot read the URDF ({e.strerror})") from e
+    where = Path(path) if path is not None else URDF_PATH
     try:
         if free_flyer:
             model = pin.buildModelFromXML(text, pin.JointModelFreeFlyer())
         else:
             model = pin.buildModelFromXML(text)
     except (RuntimeError, ValueError) as e:
-        raise ModelError(f"{path}: Pinocchio cannot read it ({e})") from e
-    return Robot(model, model.createData(), path, text, free_flyer)
+        raise ModelError(f"{where}: Pinocchio cannot read it ({e})") from e
+    return Robot(model, model.createData(), where, text, free_flyer)

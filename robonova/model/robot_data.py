@@ -139,7 +139,7 @@ def load(path=None) -> RobotData:
 def _load(path: str) -> RobotData:
     raw = datafile.load(path)
     datafile.check_keys(path, raw, {"servo", "bus", "foot", "mechanical_deg", "shapes"})
-    s = raw.get("servo", {})
+    s = datafile.table(path, raw, "servo")
     datafile.check_keys(path, s, Servo.__dataclass_fields__, "servo")
     values: dict[str, Any] = {}
     for k, f in Servo.__dataclass_fields__.items():
@@ -151,18 +151,21 @@ def _load(path: str) -> RobotData:
         values[k] = int(values[k])
     servo = Servo(**values)
     _check_servo(path, servo)
-    b = raw.get("bus", {})
+    b = datafile.table(path, raw, "bus")
     datafile.check_keys(path, b, Bus.__dataclass_fields__, "bus")
     bus = Bus(*(int(datafile.number(path, b, k, "bus")) for k in ("baud", "bits_per_byte", "frame_bytes")),
               datafile.number(path, b, "send_share", "bus"))
     if min(bus.baud, bus.bits_per_byte, bus.frame_bytes) <= 0 or not 0 < bus.send_share <= 1:
         raise ConfigError(f"{path}: bus.baud, bits_per_byte and frame_bytes must be > 0 and send_share in (0, 1], "
                           f"not {bus}")
-    f = raw.get("foot", {})
+    f = datafile.table(path, raw, "foot")
     datafile.check_keys(path, f, Foot.__dataclass_fields__, "foot")
     foot = Foot(*(datafile.number(path, f, k, "foot") for k in Foot.__dataclass_fields__))
-    m = dict(raw.get("mechanical_deg", {}))
-    mirrored = set(m.pop("mirrored", []))
+    m = dict(datafile.table(path, raw, "mechanical_deg"))
+    mirrored = m.pop("mirrored", [])
+    if not isinstance(mirrored, list) or not all(isinstance(x, str) for x in mirrored):
+        raise ConfigError(f"{path}: mechanical_deg.mirrored must be a list of joint kinds, not {mirrored!r}")
+    mirrored = set(mirrored)
     kinds = joints.HEAD + joints.ARM + joints.LEG
     datafile.check_keys(path, m, kinds, "mechanical_deg")
     mech = {}
@@ -173,13 +176,17 @@ def _load(path: str) -> RobotData:
         else:
             mech["l_" + kind] = (lo, hi)
             mech["r_" + kind] = (-hi, -lo) if kind in mirrored else (lo, hi)
-    sh = dict(raw.get("shapes", {}))
+    sh = dict(datafile.table(path, raw, "shapes"))
     limb_width = datafile.number(path, sh, "limb_width", "shapes")
     sh.pop("limb_width")
+    from .kk import rows
+
+    links = {"torso"} | {r.frame for r in rows()}
+    datafile.check_keys(path, sh, links, "shapes")  # a misspelt link would silently get no shape
     shapes = {
-        name: Box(datafile.vector(path, b, "size", 3, f"shapes.{name}"),
-                  datafile.vector(path, b, "center", 3, f"shapes.{name}"))
-        for name, b in sh.items()
+        name: Box(datafile.vector(path, datafile.table(path, sh, name, "shapes"), "size", 3, f"shapes.{name}"),
+                  datafile.vector(path, sh[name], "center", 3, f"shapes.{name}"))
+        for name in sh
     }
     return RobotData(servo, bus, foot, mech, limb_width, shapes, path)
 
