@@ -62,11 +62,10 @@ def run_optimize(args, p, robot, preset):
 
 
 def plan(args) -> int:
+    from .. import files
     from .. import table as gait_table
     from ..model import load
     from ..planners import plan as planner
-
-    from .. import files
 
     out = Path(args.output)
     if out.suffix.lower() != ".csv":

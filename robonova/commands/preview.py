@@ -38,12 +38,11 @@ def parse_pose(items):
 
 
 def preview(args) -> int:
+    from .. import files
     from .. import preview as pv
     from .. import table as gait_table
     from ..joints import NAMES as JOINT_NAMES
     from ..model import load
-
-    from .. import files
 
     if bool(args.table) == bool(args.pose):
         raise InvalidInput("give a gait table or --pose JOINT=RAD, not both nor neither")

@@ -69,7 +69,8 @@ def check_resampling(frames, q_sent, table: GaitTable, tolerance: float) -> None
                           f"{np.degrees(err[k, j]):.2f}° at t = {table.t[k]:.3f} s (tolerance "
                           f"{np.degrees(tolerance):.2f}°): send it at a higher --rate (the bus carries up to "
                           f"{frames.max_rate:.2f} frames/s), plan it with a sample period the bus carries, or "
-                          "accept the departure with --resample-tolerance", NAMES[j], float(table.t[k]), float(err[k, j]), tolerance)
+                          "accept the departure with --resample-tolerance",
+                          NAMES[j], float(table.t[k]), float(err[k, j]), tolerance)
 
 
 def check_balance(robot, table: GaitTable, min_zmp_margin: float) -> None:
