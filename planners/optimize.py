@@ -40,6 +40,10 @@ from .params import GaitParams
 from .reach import reach_margins
 
 OBJECTIVES = ("margin", "speed", "effort")
+#: the ZMP's default margin inside the support polygon (m): what the servos' lag behind their
+#: 20 Hz targets takes out of a plan's margin in the simulator (the CoP 15-20 mm RMS from the
+#: planned ZMP); with 5 mm, the fastest walks drift and fall in some robustness runs
+ZMP_MARGIN = 0.015
 TORQUE_BUFFER = 0.03  # of the torque ratio kept in hand for the verification (the graph's point masses, the table's spline)
 REACH_BUFFER = 1e-4  # m inside the parameters' reach bounds
 #: the knee bent at least this (rad, 17°): the leg's smallest singular value is then about
@@ -289,7 +293,7 @@ class Optimizer:
 
     # --- solving ------------------------------------------------------------------------
 
-    def solve(self, p0: GaitParams, objective: str = "margin", zmp_margin: float = 0.005, verbose: bool = False,
+    def solve(self, p0: GaitParams, objective: str = "margin", zmp_margin: float = ZMP_MARGIN, verbose: bool = False,
               keep_best: bool = False, warm: bool = True, max_iter: int = 200) -> Result:
         """The best walk for ``objective`` from ``p0``, planned and verified on its final table.
 
@@ -540,7 +544,7 @@ def _ks_min(g):
 _LEGS = LEG["left"] + LEG["right"]  # the order of the instant model's q outputs
 
 
-def optimize(p: GaitParams, robot_ff, objective: str = "margin", zmp_margin: float = 0.005, verbose=False,
+def optimize(p: GaitParams, robot_ff, objective: str = "margin", zmp_margin: float = ZMP_MARGIN, verbose=False,
              keep_best=False) -> Result:
     """One-shot: build and solve (cold)."""
     return Optimizer(robot_ff).solve(p, objective, zmp_margin, verbose, keep_best)

@@ -208,3 +208,18 @@ def test_configuration_maps_both_ways(robot, robot_ff, rng):
     for r in (robot, robot_ff):
         np.testing.assert_array_equal(r.joints_of(r.q(q)), q)
     assert robot_ff.q(q[0], [0.1, 0.2, 0.3])[:7].tolist() == [0.1, 0.2, 0.3, 0, 0, 0, 1]
+
+
+def test_clamped_cubic_is_scipys(rng):
+    from scipy.interpolate import CubicSpline
+
+    from robonova.interp import ClampedCubic
+
+    t = np.cumsum(rng.uniform(0.01, 0.1, 40))
+    y = rng.normal(size=(40, 3))
+    x = np.r_[t[0] - 1, np.linspace(t[0], t[-1], 501), t[-1] + 1]  # clamped to the span outside
+    ref = CubicSpline(t, y, axis=0, bc_type="clamped")
+    for nu, tol in ((0, 1e-12), (1, 1e-10), (2, 1e-8)):
+        np.testing.assert_allclose(ClampedCubic(t, y)(x[1:-1], nu), ref(x[1:-1], nu), atol=tol)
+    np.testing.assert_allclose(ClampedCubic(t, y)(x[[0, -1]]), y[[0, -1]], atol=1e-12)
+    np.testing.assert_allclose(ClampedCubic(t, y)(t[[0, -1]], 1), 0.0, atol=1e-12)  # at rest at both ends

@@ -131,8 +131,11 @@ def add_optimize_arguments(p) -> None:
                    help="margin (default): the largest smallest ZMP margin at your step length and time; "
                         "speed: the fastest walk meeting the margins; effort: the least joint torque (the mean "
                         "squared torque of the leg joints, over the stall torque)")
-    g.add_argument("--zmp-margin", type=number(0.0, 0.05, unit="m"), default=0.005, metavar="M",
-                   help="the ZMP's smallest distance inside the support polygon (default 0.005 m)")
+    from ..planners.optimize import ZMP_MARGIN
+
+    g.add_argument("--zmp-margin", type=number(0.0, 0.05, unit="m"), default=ZMP_MARGIN, metavar="M",
+                   help=f"the ZMP's smallest distance inside the support polygon (default {ZMP_MARGIN} m: what the "
+                        "servos' lag takes out of a plan's margin in the simulator)")
     g.add_argument("--limit-margin", type=number(0.0, 0.5, unit="rad"), default=0.035, metavar="RAD",
                    help="the joints' smallest distance to their limits (default 0.035 rad)")
     g.add_argument("--torque-ratio", type=number(0.05, 1.0), default=0.8, metavar="SHARE",

@@ -55,7 +55,9 @@ def sweep(args) -> int:
     if args.urdf:
         urdf_text = files.read_text(args.urdf, limit=16 * 2**20)
     th = thresholds(args)
-    spec = SweepSpec(base.as_dict(), axes, th, {"zmp_margin": th.min_zmp_margin} if args.optimize else None,
+    from ..planners.optimize import ZMP_MARGIN
+
+    spec = SweepSpec(base.as_dict(), axes, th, {"zmp_margin": ZMP_MARGIN} if args.optimize else None,
                      args.simulate_runs, args.seed, urdf_text)
     sw.check_size(spec, args.max_points, n_jobs)
     if args.output:

@@ -35,6 +35,7 @@ import numpy as np
 
 from .. import joints
 from ..errors import InvalidInput, ModelError
+from ..interp import ClampedCubic
 from ..model import Robot, kk
 from .contact import DEFAULT_MU, contact_cone, cross, least_torque_split, transport
 
@@ -189,11 +190,9 @@ def table_motion(table):
     """(base, dbase, ddbase, q, dq, ddq) of a gait table: rates and accelerations of the
     clamped cubic spline through its samples (at rest at both ends), the curve ``robonova
     send`` resamples the table with."""
-    from scipy.interpolate import CubicSpline
-
     out = []
     for x in (table.base, table.joints):
-        cs = CubicSpline(table.t, x, axis=0, bc_type="clamped")
+        cs = ClampedCubic(table.t, x)
         out += [np.asarray(x, dtype=float), cs(table.t, 1), cs(table.t, 2)]
     return tuple(out)
 

@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import BudgetError, RobonovaError, UnsafeTable
+from ..interp import ClampedCubic
 from ..joints import NAMES as JOINT_NAMES
 from ..model import robot_data
 from ..model.calibration import Calibration
@@ -98,9 +99,7 @@ def plan_frames(table: GaitTable, calib: Calibration, rate: float | None = None,
     if t[-1] < table.t[-1] - 1e-9:
         t = np.append(t, table.t[-1])  # end exactly on the last row
     # a cubic through the table's samples (at rest at both ends, as every walk is)
-    from scipy.interpolate import CubicSpline
-
-    q = CubicSpline(table.t, q_table, axis=0, bc_type="clamped")(t) if len(table.t) > 3 else \
+    q = ClampedCubic(table.t, q_table)(t) if len(table.t) > 3 else \
         np.column_stack([np.interp(t, table.t, q_table[:, j]) for j in range(len(joints))])
     q[np.isclose(t, table.t[-1])] = q_table[-1]
     pulses = calib.to_pulses(list(joints), q, times=t)
