@@ -1,0 +1,32 @@
+"""The wheel holds every package of the source tree (the package list in pyproject.toml is explicit,
+because ``planners/`` and ``models/`` install under ``robonova``)."""
+
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def _source_packages() -> set[str]:
+    found = set()
+    for top, name in (("robonova", "robonova"), ("planners", "robonova.planners"), ("models", "robonova.models")):
+        for init in (ROOT / top).rglob("__init__.py"):
+            rel = init.parent.relative_to(ROOT / top)
+            found.add(".".join((name, *rel.parts)) if rel.parts else name)
+    return found
+
+
+def test_every_source_package_is_installed():
+    config = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]
+    listed = set(config["packages"])
+    assert _source_packages() - listed == set(), "add these to [tool.setuptools] packages"
+    assert listed - _source_packages() == set(), "these packages have no __init__.py"
+
+
+def test_every_data_file_is_installed():
+    config = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["package-data"]
+    for data in (ROOT / "robonova").rglob("*.toml"):
+        package = ".".join(("robonova", *data.parent.relative_to(ROOT / "robonova").parts))
+        assert any(Path(data.name).match(pattern) for pattern in config.get(package, [])), data
