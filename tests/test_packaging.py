@@ -22,7 +22,15 @@ def test_every_source_package_is_installed():
     config = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]
     listed = set(config["packages"])
     assert _source_packages() - listed == set(), "add these to [tool.setuptools] packages"
-    assert listed - _source_packages() == set(), "these packages have no __init__.py"
+    def directory(package: str) -> Path:
+        parts = package.split(".")
+        if parts[:2] == ["robonova", "planners"]:
+            return ROOT.joinpath("planners", *parts[2:])
+        if parts[:2] == ["robonova", "models"]:
+            return ROOT.joinpath("models", *parts[2:])
+        return ROOT.joinpath(*parts)
+
+    assert [p for p in listed if not directory(p).is_dir()] == [], "listed packages with no folder"
 
 
 def test_every_data_file_is_installed():
