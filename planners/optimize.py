@@ -10,34 +10,37 @@ instant's phase, hence its support polygon, does not change with the parameters)
 point-mass multibody ZMP inside the support polygon (the URDF's sole rectangles; the hull
 of both in double support) by the margin, at every instant; leg joints within their limits
 by a margin, joint speed within the servo's and the knee short of straight (reach), each
-joint's over all instants as one smooth, conservative bound of its minimum (``_ks_min``,
-at most 0.002 rad or rad/s conservative: far fewer rows for IPOPT); swing clearance,
+joint's over all instants as one smooth, conservative bound of its minimum (the
+Kreisselmeier-Steinhauser function, ``planners.problem.worst_function``: at most 0.002 rad or
+rad/s conservative, far fewer rows for IPOPT); joint torques under the servo's torque-speed
+line, the stance ankles short of saturation; swing clearance,
 feet apart at mid-swing and a whole fraction of the step per sample within the bus
 budget, as bounds. The support foot is fixed by construction of the splines.
 
 Every full step is the same motion relative to its support foot, so the problem holds the
 first half step, one full step per support side and the last half step, whatever the
-number of steps. The result is always verified on the final uniform table with Pinocchio.
+number of steps. The graph is ``planners.problem``'s, compiled to C once and cached
+(``planners.codegen``). The result is always verified on the final uniform table with Pinocchio.
 """
 
 from __future__ import annotations
 
 import math
-import os
 import time
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from ..errors import OptimizationError
-from ..model import robot_data
 from ..summary import Evaluation
 from . import plan as planner
-from . import walk
-from .casadi_model import LEG, SampleModel, SymbolicParams, sample_model, support_margins, task_at
-from .casadi_torque import torque_margins
+from . import problem
+from .casadi_model import SampleModel, sample_model
 from .params import GaitParams
+from .problem import SEND_PERIOD, TIMING
 from .reach import reach_margins
+
+GROUPS = ("zmp", "limits", "speed", "reach", "torque")  # the constraint groups of the graph, in its order
 
 OBJECTIVES = ("margin", "speed", "effort")
 #: the ZMP's default margin inside the support polygon (m): what the servos' lag behind their
@@ -46,24 +49,14 @@ OBJECTIVES = ("margin", "speed", "effort")
 ZMP_MARGIN = 0.015
 TORQUE_BUFFER = 0.03  # of the torque ratio kept in hand for the verification (the graph's point masses, the table's spline)
 REACH_BUFFER = 1e-4  # m inside the parameters' reach bounds
-#: the knee bent at least this (rad, 17°): the leg's smallest singular value is then about
-#: 6 mm/rad, above `robonova check`'s 5 mm/rad (docs/model.md, singularities), and the IK's
-#: derivatives stay finite (a straight knee is where they blow up)
-KNEE_MIN = 0.3
 SHAPE = ("body_height", "hip_rise", "foot_height", "foot_separation", "body_overshoot", "double_support_time",
          "weight_shift_time")
-TIMING = ("step_length", "step_time")
-#: collocation instants per phase: (double, single, double)
-POINTS = (3, 10, 3)
-EDGE = 1e-3  # fraction of a phase kept away from its ends (accelerations jump there)
-SPEED_SHARE = 0.95  # of the servo's top speed
 VERIFY_BUFFER = 0.0005  # m of ZMP margin kept in hand for the verification
 TIGHTEN = 3  # re-solves with the bounds tightened by what the verification found short
-#: a stance ankle's servo: its torque plus a frame's step of its target (kp |qd| SEND_PERIOD) under
-#: this share of the stall torque
-ANKLE_SHARE = 0.9
-#: the period send streams the ten leg servos at (its share of the bus, robot.toml [bus])
-SEND_PERIOD = 10 / (robot_data.load().bus.send_share * robot_data.load().bus.commands_per_s)
+#: the iterations the second start of a cold solve gets: this many times the first's, at
+#: least SECOND_START_MIN (the thesis's start runs out of 200 iterations otherwise: 20 s)
+SECOND_START_SHARE = 2
+SECOND_START_MIN = 20
 #: the second start of a cold solve: the shape that the shipped walks find best (docs/optimizer.md)
 REFERENCE_SHAPE = {"body_height": lambda p: 0.18, "hip_rise": lambda p: 0.0,
                    "double_support_time": lambda p: 0.6 * p.step_time, "weight_shift_time": lambda p: 0.5 * p.step_time}
@@ -111,20 +104,16 @@ class Result:
                 "rotational_inertia_in_solver": False}
 
 
-def _phase_instants():
-    """(phase index 0/1/2, fraction in the phase) of every collocation instant of a segment."""
-    out = []
-    for ph, n in enumerate(POINTS):
-        out += [(ph, EDGE + (1 - 2 * EDGE) * k / (n - 1)) for k in range(n)]
-    return out
-
-
 class Optimizer:
-    """Builds the CasADi problem once per robot and objective; ``solve`` can be called again
-    (warm: from the previous solution)."""
+    """Builds the problem once per robot and kind of walk (``planners.problem``, compiled to C
+    on first use and cached); ``solve`` can be called again: warm, from the previous solution,
+    with the solvers kept (one per mode: cold, warm, verbose), never re-created.
+
+    ``compile=False`` (or ``ROBONOVA_COMPILE=0``): CasADi's interpreter (the same results).
+    ``notify``: where the one-time compilation's lines go (default stderr)."""
 
     def __init__(self, robot_ff, limit_margin: float = 0.035, bounds: Bounds | None = None,
-                 max_torque_ratio: float = 0.8, servo=None):
+                 max_torque_ratio: float = 0.8, servo=None, compile: bool = True, notify=None):
         from ..model.robot_data import load
 
         self.robot = robot_ff
@@ -132,6 +121,8 @@ class Optimizer:
         self.bounds = bounds or Bounds()
         self.max_torque_ratio = max_torque_ratio
         self.servo = servo or load().servo
+        self.compile = compile
+        self.notify = notify
         self.model: SampleModel = sample_model(robot_ff, servo=self.servo)
         self._problems: dict[tuple, dict] = {}
         self._last: dict[int, dict] = {}
@@ -141,91 +132,10 @@ class Optimizer:
     # --- the problem --------------------------------------------------------------------
 
     def _graph(self, p0: GaitParams, names):
-        """The constraints as one graph: task splines at every collocation instant (SX) ->
-        the per-instant model mapped over the instants (one ``map`` node) -> constraint
-        groups (SX). Returns G(theta, fixed) -> (zmp, limits, speed, reach, qd_sq)."""
-        import casadi as ca
-
-        theta = {n: ca.SX.sym(n) for n in names}
-        fixed = {n: ca.SX.sym(n) for n in TIMING + ("margin", "torque_ratio") if n not in theta}
-        p = SymbolicParams(p0, **theta, **{k: v for k, v in fixed.items() if k in TIMING})
-        th_in = ca.vertcat(*[theta[n] for n in names])
-        fx_in = ca.vertcat(*fixed.values())
-        # one instant as a function of (kind, sig, phase start/length coefficients, fraction),
-        # mapped over every collocation instant
-        c = ca.SX.sym("c", 7)
-        kind, sig, a0, a1, b0, b1, frac = (c[i] for i in range(7))
-        tp, tds = p.step_time, p.double_support_time
-        tau = a0 * tp + a1 * tds + frac * (b0 * tp + b1 * tds)
-        (b, ls, rs), (bd, lsd, rsd), (bdd, lsdd, rsdd) = task_at(p, kind, sig, 0.0, tau)
-        one = ca.Function("walk_instant", [th_in, fx_in, c],
-                          [ca.vertcat(ls - b, rs - b), ca.vertcat(lsd - bd, rsd - bd),
-                           ca.vertcat(lsdd - bdd, rsdd - bdd), b, bdd, ls[:2], rs[:2]])
-        phase_coef = {0: (0, 0, 0, 0.5), 1: (0, 0.5, 1, -1), 2: (1, -0.5, 0, 0.5)}
-        C, where, contact = [], [], []
-        for kind_k, support in self._segments(p0):
-            sig_k = 1.0 if support == "left" else -1.0
-            for ph, frac_k in _phase_instants():
-                C.append([kind_k, sig_k, *phase_coef[ph], frac_k])
-                where.append((ph, support))
-                contact.append([1.0, 1.0] if ph != 1 else [float(support == "left"), float(support == "right")])
-        n = len(where)
-        C_dm = ca.DM(np.array(C).T)
-        contact_dm = ca.DM(np.array(contact).T)
-        task_map = one.map(n)
-        # constraints from the per-instant outputs
-        zmp_s, q_s, qd_s, c6_s = ca.SX.sym("zmp", 2, n), ca.SX.sym("q", 10, n), ca.SX.sym("qd", 10, n), ca.SX.sym("c6", 2, n)
-        tau_s = ca.SX.sym("tau", 10, n)
-        ls_s, rs_s = ca.SX.sym("ls", 2, n), ca.SX.sym("rs", 2, n)
-        margin = fixed["margin"]
-        lo = np.array([self.robot.lower[self.robot.joint_names.index(j)] for j in _LEGS])
-        hi = np.array([self.robot.upper[self.robot.joint_names.index(j)] for j in _LEGS])
-        vmax = SPEED_SHARE * float(self.robot.velocity_limit.min())
-        zmp_rows = []
-        for k, (ph, support) in enumerate(where):
-            zmp_rows += support_margins(zmp_s[:, k], ph != 1, support, {"left": ls_s[:, k], "right": rs_s[:, k]},
-                                        self.rect, margin)
-        # per joint over all instants, a Kreisselmeier-Steinhauser lower bound of the smallest
-        # slack (conservative by at most log(n) / KS_RHO): 10 rows a group instead of 10 n
-        g_lim = ca.vertcat(_ks_min(q_s - (lo + self.limit_margin)), _ks_min((hi - self.limit_margin) - q_s))
-        g_spd = ca.vertcat(_ks_min(vmax - qd_s), _ks_min(vmax + qd_s))
-        g_rch = _ks_min(np.cos(KNEE_MIN) - c6_s)  # the knee bent: away from its singularity
-        # torque: |tau| under the ratio of what the servo has at that speed, each joint's worst
-        # instant (in N·m; the graph's ratio leaves TORQUE_BUFFER for its approximation)
-        g_trq = _ks_min(torque_margins(tau_s, qd_s, self.servo, fixed["torque_ratio"]) * 0.25)
-        g_trq = ca.vertcat(g_trq, self._ankle_rows(tau_s, qd_s, np.array(contact).T) * 0.25)
-        effort = ca.sumsqr(tau_s / self.servo.stall_torque()) / (n * 10)
-        cons = ca.Function("walk_constraints", [zmp_s, q_s, qd_s, c6_s, tau_s, ls_s, rs_s, fx_in],
-                           [ca.vertcat(*zmp_rows), g_lim, g_spd, g_rch, g_trq, effort])
-        # the instants are independent: evaluated on up to 4 threads (same results as serial)
-        mapped = self.model.F.map(n, "thread", max(1, min(4, os.cpu_count() or 1)))
-        th_mx, fx_mx = ca.MX.sym("theta", th_in.shape[0]), ca.MX.sym("fixed", fx_in.shape[0])
-        x, xd, xdd, b, bdd, ls, rs = task_map(ca.repmat(th_mx, 1, n), ca.repmat(fx_mx, 1, n), C_dm)
-        zmp, _, q, qd, c6, tau_legs = mapped(x, xd, xdd, b, bdd, contact_dm)
-        out = cons(zmp, q, qd, c6, tau_legs, ls, rs, fx_mx)
-        G = ca.Function("walk", [th_mx, fx_mx], list(out), ["theta", "fixed"],
-                        ["zmp", "limits", "speed", "reach", "torque", "effort"])
-        return G, list(fixed)
-
-    def _ankle_rows(self, tau_s, qd_s, contact):
-        """Each ankle joint of a foot on the ground (contact (2, n)), over its instants: the
-        servo's torque plus what a frame's step of its target asks, kp |qd| / frame rate, under
-        ``ANKLE_SHARE`` of the stall torque (as KS lower bounds of the four sign rows). A stance
-        ankle that saturates cannot hold its foot's CoP: the foot rolls (docs/optimizer.md)."""
-        import casadi as ca
-
-        cap = ANKLE_SHARE * self.servo.stall_torque()
-        step = self.servo.position_gain * SEND_PERIOD
-        rows = []
-        for k, side in enumerate(("left", "right")):
-            on = np.flatnonzero(contact[k] > 0.5)
-            for name in ("ankle_pitch", "ankle_roll"):
-                j = LEG["left" if k == 0 else "right"].index(f"{side[0]}_{name}") + 5 * k
-                tau, qd = tau_s[j, on], qd_s[j, on]
-                for a in (1, -1):
-                    for b in (1, -1):
-                        rows.append(_ks_min(cap - a * tau - b * step * qd))
-        return ca.vertcat(*rows)
+        """G(theta, fixed) -> (zmp, limits, speed, reach, torque, effort) and the fixed
+        inputs' names (``planners.problem.build``)."""
+        return problem.build(self.robot, self.model.F, self.servo, self.rect, self.limit_margin, p0, names,
+                             compile=self.compile, notify=self.notify)
 
     def _build(self, p0: GaitParams, objective: str):
         import casadi as ca
@@ -235,39 +145,45 @@ class Optimizer:
             return self._problems[key]
         names = SHAPE + (TIMING if objective == "speed" else ())
         G, fixed_names = self._graph(p0, names)
-        opti = ca.Opti()
-        var = {n: opti.variable() for n in names}
-        margin = opti.variable()  # the smallest ZMP margin (maximised by "margin")
-        par = {n: opti.parameter() for n in [f for f in fixed_names if f != "margin"] + ["steps", "zmp_margin"]}
+        # x: the decision variables, then the smallest ZMP margin (maximised by "margin")
+        X = ca.MX.sym("x", len(names) + 1)
+        var = {n: X[i] for i, n in enumerate(names)}
+        margin = X[len(names)]
+        par_names = [f for f in fixed_names if f != "margin"] + ["steps", "zmp_margin"] + [f"ref_{n}" for n in names]
+        P = ca.MX.sym("p", len(par_names))
+        par = {n: P[i] for i, n in enumerate(par_names)}
         fixed = ca.vertcat(*[margin if f == "margin" else par[f] for f in fixed_names])
         g_zmp, g_lim, g_spd, g_rch, g_trq, effort = G(ca.vertcat(*[var[n] for n in names]), fixed)
-        for g in (g_zmp, g_lim, g_spd, g_rch, g_trq):
-            opti.subject_to(g >= 0)
-        for g in reach_margins(_Sym(var, par, p0), sqrt=ca.sqrt, hypot=lambda a, b: ca.sqrt(a * a + b * b)):
-            opti.subject_to(g >= REACH_BUFFER)  # the parameters' own reach bounds (planners.reach)
+        rows = [g_zmp, g_lim, g_spd, g_rch, g_trq]  # every row >= 0
+        # the parameters' own reach bounds (planners.reach)
+        rows += [g - REACH_BUFFER for g in reach_margins(_Sym(var, par, p0), sqrt=ca.sqrt,
+                                                         hypot=lambda a, b: ca.sqrt(a * a + b * b))]
         # bounds: reach, clearance, feet apart at mid-swing, phase lengths (with the step time)
         tp = var["step_time"] if "step_time" in var else par["step_time"]
         for n, (lo, hi) in self._boxes(p0, tp).items():
             if n in var:
-                opti.subject_to(var[n] >= lo)
-                opti.subject_to(var[n] <= hi)
-        opti.subject_to(tp - var["double_support_time"] >= self.bounds.min_single_support)
-        opti.subject_to(margin >= par["zmp_margin"])
+                rows += [var[n] - lo, hi - var[n]]
+        rows.append(tp - var["double_support_time"] - self.bounds.min_single_support)
+        rows.append(margin - par["zmp_margin"])
         scale = {n: (0.1 if n in ("double_support_time", "weight_shift_time", "step_time") else 0.01) for n in names}
-        ref = {n: opti.parameter() for n in names}
-        reg = sum(((var[n] - ref[n]) / scale[n]) ** 2 for n in names) * 1e-4
+        reg = sum(((var[n] - par[f"ref_{n}"]) / scale[n]) ** 2 for n in names) * 1e-4
         if objective == "margin":
             J = -margin / 0.001 + reg
         elif objective == "speed":
-            steps = par["steps"]
-            J = -((steps + 1) * var["step_length"] / ((steps + 2) * var["step_time"])) / 0.01 + reg
+            J = -((par["steps"] + 1) * var["step_length"] / ((par["steps"] + 2) * var["step_time"])) / 0.01 + reg
         else:
             J = effort / 0.01 + reg
-        opti.minimize(J)
-        prob = dict(opti=opti, var=var, par=par, ref=ref, margin=margin, G=G, fixed_names=fixed_names,
-                    g=dict(zmp=g_zmp, limits=g_lim, speed=g_spd, reach=g_rch, torque=g_trq), names=names)
+        g = ca.vertcat(*rows)
+        prob = dict(nlp=ca.Function("robonova_nlp", [X, P], [J, g], ["x", "p"], ["f", "g"]),
+                    groups=ca.Function("groups", [X, P], [g_zmp, g_lim, g_spd, g_rch, g_trq]),
+                    G=G, fixed_names=fixed_names, names=names, par_names=par_names, ng=g.shape[0], solvers={})
         self._problems[key] = prob
         return prob
+
+    def prepare(self, p0: GaitParams, objective: str = "margin") -> None:
+        """Build the problem of walks like ``p0`` now (compiling it on first use), not at the
+        first ``solve``."""
+        self._build(p0, objective)
 
     def model_margins(self, p: GaitParams) -> dict:
         """The solver's model evaluated at parameters ``p``: each constraint group's minimum."""
@@ -276,20 +192,23 @@ class Optimizer:
         fixed = [{"margin": 0.0, "torque_ratio": self.max_torque_ratio}.get(f) if f in ("margin", "torque_ratio")
                  else getattr(p, f) for f in prob["fixed_names"]]
         out = prob["G"](vals, fixed)
-        return {k: float(np.min(np.asarray(v))) for k, v in zip(("zmp", "limits", "speed", "reach", "torque"), out[:5])}
+        return {k: float(np.min(np.asarray(v))) for k, v in zip(GROUPS, out[:5])}
 
-    @staticmethod
-    def _segments(p0):
-        """(kind, support side) of the modelled segments. Each is modelled around its own
-        support foot at the origin: margins, limits and speeds do not change with where on
-        the floor a step is taken."""
-        first_support = "right" if p0.first_foot == "left" else "left"
-        other = "left" if first_support == "right" else "right"
-        segs = [(walk.START, first_support)]
-        if p0.steps > 0:  # a full step on each support side (the others repeat them)
-            segs += [(walk.FULL, other), (walk.FULL, first_support)]
-        segs.append((walk.END, other if p0.steps % 2 == 0 else first_support))
-        return segs
+    def _solver(self, prob, verbose: bool, warm: bool, max_iter: int):
+        """The IPOPT solver of a mode, created once (creating one costs a good part of a solve)."""
+        import casadi as ca
+
+        mode = (verbose, warm, max_iter)
+        if mode not in prob["solvers"]:
+            opts = {"ipopt.print_level": 5 if verbose else 0, "print_time": verbose, "ipopt.sb": "yes",
+                    "ipopt.max_iter": max_iter, "ipopt.tol": 1e-7, "ipopt.acceptable_tol": 1e-5,
+                    "ipopt.hessian_approximation": "limited-memory", "show_eval_warnings": False}
+            if warm:
+                opts.update({"ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-5,
+                             "ipopt.warm_start_bound_push": 1e-7, "ipopt.warm_start_mult_bound_push": 1e-7,
+                             "ipopt.warm_start_slack_bound_push": 1e-7})
+            prob["solvers"][mode] = ca.nlpsol(f"robonova_{'warm' if warm else 'cold'}", "ipopt", prob["nlp"], opts)
+        return prob["solvers"][mode]
 
     # --- solving ------------------------------------------------------------------------
 
@@ -297,10 +216,12 @@ class Optimizer:
               keep_best: bool = False, warm: bool = True, max_iter: int = 200) -> Result:
         """The best walk for ``objective`` from ``p0``, planned and verified on its final table.
 
-        Cold (``warm=False``, or no earlier solve), the problem is solved from two starts, the
-        given parameters and ``REFERENCE_SHAPE`` (the solver is local: with the torque rows, a
-        start such as the thesis's short double support can lead it to a worse optimum), and the
-        better verified result is kept. Each is then verified with Pinocchio on the uniform
+        Cold (``warm=False``, or no earlier solve), the problem is solved from two starts,
+        ``REFERENCE_SHAPE`` and the given parameters (the solver is local: with the torque rows,
+        a start such as the thesis's short double support can lead it to a worse optimum, or
+        none in 200 iterations), the second with ``SECOND_START_SHARE`` times the iterations
+        the first took (at least ``SECOND_START_MIN``) when the first succeeded, and the better
+        verified result is kept. Each is then verified with Pinocchio on the uniform
         table (every sample, the table's own torques); where the verified ZMP margin or torque
         ratio falls short of the request, the solver's own bounds are tightened by the shortfall
         and it re-solves warm, up to ``TIGHTEN`` times. Warm, it starts from the last solution.
@@ -316,13 +237,16 @@ class Optimizer:
         if guess is None:
             ref = self._inside_bounds({**start, **{n: f(p0) for n, f in REFERENCE_SHAPE.items()}}, p0)
             if max(abs(ref[n] - starts[0][n]) for n in ref) > 1e-6:
-                starts.append(ref)
+                starts.insert(0, ref)  # first: it converges in a few iterations
         best = None
+        budget = max_iter
         for s in starts:
-            result = self._solve_verified(prob, p0, s, guess, objective, zmp_margin, verbose, max_iter)
+            result = self._solve_verified(prob, p0, s, guess, objective, zmp_margin, verbose, budget)
             if best is None or _better(result, best, objective, zmp_margin, self.max_torque_ratio):
                 best = result
             guess = None
+            if result.success:  # the other start gets a few times the iterations this one took
+                budget = min(max_iter, max(SECOND_START_MIN, SECOND_START_SHARE * result.iterations))
         assert best is not None
         if not best.success and not keep_best:
             raise OptimizationError(f"no {objective} walk found ({best.status}, {best.iterations} iterations): "
@@ -374,44 +298,29 @@ class Optimizer:
         return result
 
     def _solve_once(self, prob, p0, start, guess, zmp_floor, ratio, verbose, max_iter):
-        opti, var, par = prob["opti"], prob["var"], prob["par"]
         initial = guess if guess is not None else start
-        for n, v in var.items():
-            opti.set_initial(v, initial[n])
-            opti.set_value(prob["ref"][n], initial[n])
-        for n in par:
-            if n in TIMING:
-                opti.set_value(par[n], getattr(p0, n))
-        opti.set_value(par["steps"], p0.steps)
-        opti.set_value(par["zmp_margin"], zmp_floor)
-        opti.set_value(par["torque_ratio"], ratio)
-        opti.set_initial(prob["margin"], guess["_margin"] if guess else 0.0)
-        mode = (verbose, guess is not None, max_iter)
-        if prob.get("mode") != mode:  # (re)creating the solver costs a second: only on change
-            opts = {"ipopt.print_level": 5 if verbose else 0, "print_time": verbose, "ipopt.sb": "yes",
-                    "ipopt.max_iter": max_iter, "ipopt.tol": 1e-7, "ipopt.acceptable_tol": 1e-5,
-                    "ipopt.hessian_approximation": "limited-memory", "show_eval_warnings": False}
-            if guess is not None:
-                opts.update({"ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-5,
-                             "ipopt.warm_start_bound_push": 1e-7, "ipopt.warm_start_mult_bound_push": 1e-7,
-                             "ipopt.warm_start_slack_bound_push": 1e-7})
-            opti.solver("ipopt", opts)
-            prob["mode"] = mode
+        names = prob["names"]
+        fixed = {"steps": p0.steps, "zmp_margin": zmp_floor, "torque_ratio": ratio,
+                 **{n: getattr(p0, n) for n in TIMING}, **{f"ref_{n}": initial[n] for n in names}}
+        p = [fixed[n] for n in prob["par_names"]]
+        x0 = [initial[n] for n in names] + [guess["_margin"] if guess else 0.0]
+        solver = self._solver(prob, verbose, guess is not None, max_iter)
         # the duals too: a cold solve must not inherit an earlier one's (results independent of history)
-        opti.set_initial(opti.lam_g, guess["_lam_g"] if guess is not None else 0)
+        lam_g0 = guess["_lam_g"] if guess is not None else np.zeros(prob["ng"])
         t0 = time.perf_counter()
-        try:
-            ok, value = True, opti.solve().value
-        except RuntimeError:
-            ok, value = False, opti.debug.value
-        stats = opti.stats()
+        res = solver(x0=x0, p=p, lbg=0, ubg=np.inf, lam_g0=lam_g0, lam_x0=0)
         solve_time = time.perf_counter() - t0
+        stats = solver.stats()
+        ok = bool(stats.get("success", False))
         status = str(stats.get("return_status", "unknown"))
         iterations = int(stats.get("iter_count", -1))
-        found = self._inside_bounds({n: float(value(v)) for n, v in var.items()}, p0)  # IPOPT's tolerance
-        found["_margin"] = float(value(prob["margin"]))
-        found["_lam_g"] = np.asarray(value(opti.lam_g)).ravel()
-        found["_J"] = float(value(opti.f))
+        x = np.asarray(res["x"]).ravel()
+        found = self._inside_bounds({n: float(x[i]) for i, n in enumerate(names)}, p0)  # IPOPT's tolerance
+        found["_margin"] = float(x[len(names)])
+        found["_lam_g"] = np.asarray(res["lam_g"]).ravel()
+        found["_J"] = float(res["f"])
+        value = {k: np.asarray(v).ravel() for k, v in zip(GROUPS, prob["groups"](x, p))}
+        value["margin"] = found["_margin"]
         return ok, status, iterations, solve_time, found, value
 
     def _boxes(self, p0, tp) -> dict:
@@ -449,9 +358,9 @@ class Optimizer:
         return tp / n
 
     def _blocking(self, prob, value, zmp_margin) -> str:
-        g = {k: np.asarray(value(v)).ravel() for k, v in prob["g"].items()}
+        g = {k: value[k] for k in GROUPS}
         worst = min(g, key=lambda k: g[k].min())
-        margin = float(value(prob["margin"]))
+        margin = value["margin"]
         if g["zmp"].min() < -1e-6 or margin < zmp_margin:
             best = margin + g["zmp"].min()
             return (f"the ZMP margin is the blocking constraint: the best point found keeps the ZMP "
@@ -462,9 +371,8 @@ class Optimizer:
     def _active(self, prob, value, found, p0) -> list:
         tol = 1e-5
         out = []
-        for k, v in prob["g"].items():
-            gv = np.asarray(value(v)).ravel()
-            n = int(np.sum(gv < tol))
+        for k in GROUPS:
+            n = int(np.sum(value[k] < tol))
             if n:
                 out.append(f"{k} ({n} at their bound)")
         box = self._boxes(p0, found.get("step_time", p0.step_time))
@@ -522,26 +430,6 @@ class _Sym:
         if name.startswith("_"):
             raise AttributeError(name)
         return self._var.get(name, self._par.get(name, getattr(self._p0, name)))
-
-
-KS_RHO = 2000.0  # per rad (or rad/s): conservative by at most log(64) / 2000 = 0.002
-
-
-def _ks_min(g):
-    """Per row of g (rows x instants), a smooth lower bound of the row's minimum:
-    m - log(sum(exp(-rho (g - m)))) / rho with m the row minimum (for the exponent's range;
-    the value and its gradient do not depend on m)."""
-    import casadi as ca
-
-    rows = []
-    for r in range(g.shape[0]):
-        row = g[r, :]
-        m = ca.mmin(row)
-        rows.append(m - ca.log(ca.sum2(ca.exp(-KS_RHO * (row - m)))) / KS_RHO)
-    return ca.vertcat(*rows)
-
-
-_LEGS = LEG["left"] + LEG["right"]  # the order of the instant model's q outputs
 
 
 def optimize(p: GaitParams, robot_ff, objective: str = "margin", zmp_margin: float = ZMP_MARGIN, verbose=False,

@@ -10,7 +10,7 @@ from robonova import ik
 from robonova.cli import main
 from robonova.kinematics.backend import casadi
 from robonova.planners import casadi_model as cm
-from robonova.planners import optimize, params, walk
+from robonova.planners import optimize, params, problem, walk
 
 THESIS = params.load_preset("thesis-2016").replace(steps=4)
 
@@ -188,9 +188,24 @@ def test_keep_best_writes_the_best_point(tmp_path, capsys, monkeypatch):
 
 def test_ks_bound_is_a_tight_lower_bound_of_the_minimum(rng):
     g = rng.uniform(-0.5, 2.0, (3, 64))
-    X = ca.SX.sym("g", 3, 64)
-    f = ca.Function("ks", [X], [optimize._ks_min(X)])
-    ks = np.array(f(g)).ravel()
+    ks = np.array(problem.worst_function(64).map(3)(g.T)).ravel()
     true_min = g.min(axis=1)
     assert np.all(ks <= true_min + 1e-12)
-    assert np.all(true_min - ks <= np.log(64) / optimize.KS_RHO + 1e-12)
+    assert np.all(true_min - ks <= np.log(64) / problem.KS_RHO + 1e-12)
+
+
+def test_compiled_and_interpreted_models_give_the_same_walk(robot_ff):
+    """The compiled graph (planners.codegen, from the cache) and CasADi's interpreter: the same
+    iterations, parameters and verified margins (docs/optimizer.md, "The compiled model")."""
+    from robonova.planners import codegen
+
+    assert codegen.compiler() is not None  # CI has a C compiler: the compiled path is what runs
+    p = params.load_preset("default").replace(steps=2)
+    fast = optimize.Optimizer(robot_ff).solve(p, warm=False)
+    slow = optimize.Optimizer(robot_ff, compile=False).solve(p, warm=False)
+    assert any(d.name.startswith("robonova_instant-") for d in codegen.cache_dir().iterdir())
+    assert fast.iterations == slow.iterations and fast.status == slow.status
+    for name in optimize.SHAPE:
+        assert getattr(fast.params, name) == pytest.approx(getattr(slow.params, name), abs=1e-6), name
+    for name in ("zmp_margin", "joint_limit_margin", "singular_margin", "peak_joint_speed", "peak_torque_ratio"):
+        assert fast.verified[name] == pytest.approx(slow.verified[name], abs=1e-6), name

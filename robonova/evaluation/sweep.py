@@ -158,6 +158,19 @@ def _context(urdf_text: str | None, optimize: bool) -> _Context:  # one per work
     return _Context(urdf_text, optimize)
 
 
+def _prepare(spec: SweepSpec, index: int) -> None:
+    """Build (and on first use compile, docs/optimizer.md) the optimiser's problem here, before
+    the workers start: local worker processes are forked from this one and inherit it, instead
+    of each compiling the same functions at once."""
+    try:
+        p = GaitParams(**{**spec.base, **spec.point(index)})
+    except ParameterError:
+        return  # that point becomes its own error row
+    ctx = _context(spec.urdf_text, True)
+    assert ctx.optimizer is not None
+    ctx.optimizer.prepare(p, (spec.optimize or {}).get("objective", "margin"))
+
+
 def evaluate_point(spec: SweepSpec, index: int) -> dict:
     """The result of grid point ``index`` (never raises for the point's own failures)."""
     values = spec.point(index)
@@ -222,6 +235,8 @@ def run(spec: SweepSpec, executor: Executor | None = None, done: Iterable[int] =
     ``on_result`` as it arrives). Without an executor the points run here, one after another."""
     todo = [i for i in range(spec.size) if i not in set(done)]
     out: list[dict] = []
+    if spec.optimize is not None and todo and executor is not None:
+        _prepare(spec, todo[0])
 
     def deliver(r):
         out.append(r)

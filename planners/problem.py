@@ -1,0 +1,219 @@
+"""The optimiser's constraints as one CasADi graph of mapped, compiled functions.
+
+theta (the decision variables), fixed (the other parameters) -> the task splines at every
+collocation instant (``walk_instant``, mapped) -> the instant model (``robonova_instant``:
+IK, CoM, ZMP, leg torques; mapped) -> the support-polygon rows (``support_left``,
+``support_right``, ``support_double``: one function per kind of support, each mapped over its
+instants) and each instant's joint slacks (``joint_slacks``: limits, speed, reach, torque,
+stance ankles; mapped) -> each joint's worst instant as one smooth lower bound
+(``worst_instant``). Every piece is an SX function compiled to C once
+(``planners.codegen``); the graph between them holds no per-instant Python loops.
+
+The collocation instants sit at fixed fractions of every phase (an instant's phase, hence its
+support polygon, does not change with the parameters). Every full step is the same motion
+relative to its support foot, so the graph holds the first half step, one full step per
+support side and the last half step, whatever the number of steps (docs/optimizer.md).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..model import robot_data
+from . import codegen, walk
+from .casadi_model import LEG, SymbolicParams, support_margins, task_at
+from .casadi_torque import torque_margins
+
+#: collocation instants per phase: (double, single, double)
+POINTS = (3, 10, 3)
+EDGE = 1e-3  # fraction of a phase kept away from its ends (accelerations jump there)
+SPEED_SHARE = 0.95  # of the servo's top speed
+#: the knee bent at least this (rad, 17°): the leg's smallest singular value is then about
+#: 6 mm/rad, above `robonova check`'s 5 mm/rad (docs/model.md, singularities), and the IK's
+#: derivatives stay finite (a straight knee is where they blow up)
+KNEE_MIN = 0.3
+#: a stance ankle's servo: its torque plus a frame's step of its target (kp |qd| SEND_PERIOD) under
+#: this share of the stall torque
+ANKLE_SHARE = 0.9
+#: the period send streams the ten leg servos at (its share of the bus, robot.toml [bus])
+SEND_PERIOD = 10 / (robot_data.load().bus.send_share * robot_data.load().bus.commands_per_s)
+KS_RHO = 2000.0  # per rad (or rad/s): conservative by at most log(64) / 2000 = 0.002
+TIMING = ("step_length", "step_time")
+_LEGS = LEG["left"] + LEG["right"]  # the order of the instant model's q outputs
+_MASKED = 1e3  # added to the slack of an instant a row does not hold (exp(-KS_RHO 1e3) is 0)
+#: (start, length) of each phase of a segment, as coefficients of (step time, double support)
+_PHASE = {0: (0, 0, 0, 0.5), 1: (0, 0.5, 1, -1), 2: (1, -0.5, 0, 0.5)}
+#: a point inside the instant model's domain (both soles 17 cm under the hips, moving slowly),
+#: where a compiled library is checked against it
+_F_PROBE = ([0.0, 0.033, -0.17, 0.0, -0.033, -0.17], [0.01] * 6, [0.02] * 6, [0.0, 0.0, 0.19], [0.0, 0.0, 0.1],
+            [1.0, 1.0])
+
+
+def phase_instants() -> list[tuple[int, float]]:
+    """(phase index 0/1/2, fraction in the phase) of every collocation instant of a segment."""
+    out = []
+    for ph, n in enumerate(POINTS):
+        out += [(ph, EDGE + (1 - 2 * EDGE) * k / (n - 1)) for k in range(n)]
+    return out
+
+
+def segments(p0) -> list[tuple[int, str]]:
+    """(kind, support side) of the modelled segments. Each is modelled around its own support
+    foot at the origin: margins, limits and speeds do not change with where on the floor a
+    step is taken."""
+    first_support = "right" if p0.first_foot == "left" else "left"
+    other = "left" if first_support == "right" else "right"
+    segs = [(walk.START, first_support)]
+    if p0.steps > 0:  # a full step on each support side (the others repeat them)
+        segs += [(walk.FULL, other), (walk.FULL, first_support)]
+    segs.append((walk.END, other if p0.steps % 2 == 0 else first_support))
+    return segs
+
+
+@dataclass(frozen=True)
+class Instants:
+    """The collocation instants of a problem: coefficients (7, n) of ``walk_instant``, each
+    instant's support ("left", "right" or "double") and contact flags (2, n)."""
+
+    coefficients: np.ndarray
+    support: tuple[str, ...]
+    contact: np.ndarray
+
+    @property
+    def n(self) -> int:
+        return len(self.support)
+
+
+def instants(p0) -> Instants:
+    C, support, contact = [], [], []
+    for kind, side in segments(p0):
+        sig = 1.0 if side == "left" else -1.0
+        for ph, frac in phase_instants():
+            C.append([kind, sig, *_PHASE[ph], frac])
+            support.append(side if ph == 1 else "double")
+            contact.append([1.0, 1.0] if ph != 1 else [float(side == "left"), float(side == "right")])
+    return Instants(np.array(C).T, tuple(support), np.array(contact).T)
+
+
+def task_function(p0, names):
+    """``walk_instant``(theta, fixed, c) -> (x, xd, xdd, base, base_dd, l_sole_xy, r_sole_xy):
+    one instant of a segment, c = (kind, side sign, phase start and length coefficients,
+    fraction in the phase). Returns the function and the fixed inputs' names."""
+    import casadi as ca
+
+    theta = {n: ca.SX.sym(n) for n in names}
+    fixed = {n: ca.SX.sym(n) for n in TIMING + ("margin", "torque_ratio") if n not in theta}
+    p = SymbolicParams(p0, **theta, **{k: v for k, v in fixed.items() if k in TIMING})
+    c = ca.SX.sym("c", 7)
+    kind, sig, a0, a1, b0, b1, frac = (c[i] for i in range(7))
+    tp, tds = p.step_time, p.double_support_time
+    tau = a0 * tp + a1 * tds + frac * (b0 * tp + b1 * tds)
+    (b, ls, rs), (bd, lsd, rsd), (bdd, lsdd, rsdd) = task_at(p, kind, sig, 0.0, tau)
+    th_in, fx_in = ca.vertcat(*theta.values()), ca.vertcat(*fixed.values())
+    f = ca.Function("walk_instant", [th_in, fx_in, c],
+                    [ca.vertcat(ls - b, rs - b), ca.vertcat(lsd - bd, rsd - bd), ca.vertcat(lsdd - bdd, rsdd - bdd),
+                     b, bdd, ls[:2], rs[:2]])
+    return f, list(fixed)
+
+
+def support_functions(rect: dict) -> dict:
+    """The support-polygon rows (>= 0 inside by the margin) of one instant, per kind of
+    support: ``support_left``/``support_right``(zmp, sole, margin) (the sole's rectangle),
+    ``support_double``(zmp, l_sole, r_sole, margin) (the hull of both)."""
+    import casadi as ca
+
+    zmp, ls, rs, m = ca.SX.sym("zmp", 2), ca.SX.sym("l_sole", 2), ca.SX.sym("r_sole", 2), ca.SX.sym("margin")
+    out = {"double": ca.Function("support_double", [zmp, ls, rs, m],
+                                 [ca.vertcat(*support_margins(zmp, True, "left", {"left": ls, "right": rs}, rect, m))])}
+    for side in ("left", "right"):
+        sole = ca.SX.sym("sole", 2)
+        out[side] = ca.Function(f"support_{side}", [zmp, sole, m],
+                                [ca.vertcat(*support_margins(zmp, False, side, {side: sole}, rect, m))])
+    return out
+
+
+def slack_function(lower, upper, limit_margin: float, speed: float, servo):
+    """``joint_slacks``(q, qd, c6, tau, contact, ratio) -> the rows of one instant, each >= 0
+    where it holds: joint limits (20), speed (20), the knee bent (2), torque under the ratio of
+    what the servo has at that speed (20, x 0.25), the stance ankles (16: torque plus a frame's
+    step of the target under ``ANKLE_SHARE`` of the stall torque, for each sign; +_MASKED where
+    that foot is in the air) and the instant's sum of squared torque ratios (1)."""
+    import casadi as ca
+
+    q, qd, tau = ca.SX.sym("q", 10), ca.SX.sym("qd", 10), ca.SX.sym("tau", 10)
+    c6, contact, ratio = ca.SX.sym("c6", 2), ca.SX.sym("contact", 2), ca.SX.sym("ratio")
+    rows = [q - (np.asarray(lower) + limit_margin), (np.asarray(upper) - limit_margin) - q, speed - qd, speed + qd,
+            np.cos(KNEE_MIN) - c6, torque_margins(tau, qd, servo, ratio) * 0.25]
+    cap, step = ANKLE_SHARE * servo.stall_torque(), servo.position_gain * SEND_PERIOD
+    for k, side in enumerate(("left", "right")):
+        for name in ("ankle_pitch", "ankle_roll"):
+            j = LEG[side].index(f"{side[0]}_{name}") + 5 * k
+            for a in (1, -1):
+                for b in (1, -1):
+                    rows.append(cap - a * tau[j] - b * step * qd[j] + (1 - contact[k]) * _MASKED)
+    rows.append(ca.sumsqr(tau / servo.stall_torque()))
+    return ca.Function("joint_slacks", [q, qd, c6, tau, contact, ratio], [ca.vertcat(*rows)])
+
+
+def worst_function(n: int):
+    """``worst_instant``(s (n)) -> the smooth minimum of one row's n instants,
+    m - log(sum(exp(-rho (s - m)))) / rho with m the row's minimum: a lower bound of it by at
+    most log(n) / rho (the value and its gradient do not depend on m, which only keeps the
+    exponents in range). Mapped over the rows: one small function, not one per row."""
+    import casadi as ca
+
+    s = ca.SX.sym("s", n)
+    m = ca.mmin(s)
+    return ca.Function("worst_instant", [s], [m - ca.log(ca.sum1(ca.exp(-KS_RHO * (s - m)))) / KS_RHO])
+
+
+def build(robot, model_F, servo, rect, limit_margin: float, p0, names, compile: bool = True, notify=None):
+    """G(theta, fixed) -> (zmp, limits, speed, reach, torque, effort) and the fixed inputs'
+    names (TIMING not in ``names``, then margin and torque_ratio)."""
+    import casadi as ca
+
+    at = instants(p0)
+    n = at.n
+    task, fixed_names = task_function(p0, names)
+    lo = np.array([robot.lower[robot.joint_names.index(j)] for j in _LEGS])
+    hi = np.array([robot.upper[robot.joint_names.index(j)] for j in _LEGS])
+    slacks = slack_function(lo, hi, limit_margin, SPEED_SHARE * float(robot.velocity_limit.min()), servo)
+    rows = slacks.size1_out(0) - 1
+    worst = worst_function(n)
+    sup = support_functions(rect)
+    pieces = [task, model_F, sup["left"], sup["right"], sup["double"], slacks, worst]
+    if compile:
+        probes = [None, _F_PROBE, None, None, None, None, None]
+        pieces = codegen.compiled(pieces, notify=notify, probes=probes)
+    task, F, sup_l, sup_r, sup_d, slacks, worst = pieces
+    sup = {"left": sup_l, "right": sup_r, "double": sup_d}
+
+    th, fx = ca.MX.sym("theta", len(names)), ca.MX.sym("fixed", len(fixed_names))
+    x, xd, xdd, b, bdd, ls, rs = task.map(n)(ca.repmat(th, 1, n), ca.repmat(fx, 1, n), ca.DM(at.coefficients))
+    model = F.map(n) if compile else F.map(n, "thread", 2)
+    zmp, _, q, qd, c6, tau = model(x, xd, xdd, b, bdd, ca.DM(at.contact))
+    margin, ratio = fx[fixed_names.index("margin")], fx[fixed_names.index("torque_ratio")]
+    # the support rows, each kind of support mapped over its instants, then put back in
+    # instant order (4 rows a single-support instant, 6 a double-support one)
+    parts, order = [], []
+    for kind in ("left", "right", "double"):
+        idx = [k for k, s in enumerate(at.support) if s == kind]
+        if not idx:
+            continue
+        m_k = ca.repmat(margin, 1, len(idx))
+        args = (zmp[:, idx], ls[:, idx], rs[:, idx], m_k) if kind == "double" else \
+            (zmp[:, idx], (ls if kind == "left" else rs)[:, idx], m_k)
+        parts.append(ca.vec(sup[kind].map(len(idx))(*args)))
+        width = 6 if kind == "double" else 4
+        order += [(k, r) for k in idx for r in range(width)]
+    position = {kr: i for i, kr in enumerate(order)}
+    g_zmp = ca.vertcat(*parts)[[position[kr] for kr in sorted(order)]]
+    S = slacks.map(n)(q, qd, c6, tau, ca.DM(at.contact), ca.repmat(ratio, 1, n))
+    ks = worst.map(rows)(S[:rows, :].T).T
+    effort = ca.sum2(S[rows, :]) / (n * 10)
+    g_trq = ca.vertcat(ks[42:62], ks[62:78] * 0.25)
+    G = ca.Function("walk", [th, fx], [g_zmp, ks[0:20], ks[20:40], ks[40:42], g_trq, effort], ["theta", "fixed"],
+                    ["zmp", "limits", "speed", "reach", "torque", "effort"])
+    return G, fixed_names
