@@ -148,3 +148,18 @@ def test_optimized_sweep_serial_equals_parallel():
     parallel = in_grid_order(spec, executors.local(2))
     assert serial == parallel
     assert all(r["status"] == "pass" and r["margins"]["zmp"] >= 0.005 for r in serial)
+
+
+def test_stance_knee_over_the_torque_line_fails_naming_joint_and_time(tmp_path, capsys):
+    # a 15 cm torso height: each stance knee needs about all its servo has at that speed
+    crouch = plan.plan(params.load_preset("default").replace(steps=1, body_height=0.15))
+    path = write(tmp_path, crouch)
+    assert main(["check", str(path)]) == 1
+    out = capsys.readouterr().out
+    i = int(abs(crouch.t - crouch.summary.peak_torque_ratio.t).argmin())
+    assert crouch.summary.peak_torque_ratio.joint == "r_knee" and crouch.summary.peak_torque_ratio.value > 1.0
+    assert crouch.phase[i] == "right"  # single support on the right foot: its stance knee
+    line = next(s for s in out.splitlines() if s.strip().startswith("FAIL torque: r_knee"))
+    assert f"at t = {crouch.t[i]:.3f} s" in line and "threshold 0.8" in line
+    # passes with a threshold above its peak: the torque is what failed it
+    assert main(["check", str(path), "--max-torque-ratio", "1.1"]) == 0

@@ -315,3 +315,32 @@ def test_cli_exit_codes_and_json_schema(walk, tmp_path, capsys, robot_ff):
 
 def test_errors_are_robonova_errors():
     assert issubclass(InvalidInput, RobonovaError)
+
+
+def test_sag_compensation_keeps_the_loaded_stance_leg_at_its_planned_length(walk, robot):
+    """Single support, the stance leg carrying the whole robot: the sole's height under the
+    torso (forward kinematics of the simulated joints) within 1 mm of the plan with the table's
+    sag-compensated targets, and 2-4 mm short of it with the planned angles sent as they are."""
+    m = robot.model
+    data = m.createData()
+    torso = m.getFrameId("torso")
+
+    def sole_height(q, side):
+        sole = m.getFrameId(f"{side[0]}_sole")
+        out = []
+        for row in q:
+            pin.framesForwardKinematics(m, data, robot.q(row))
+            out.append((data.oMf[torso].inverse() * data.oMf[sole]).translation[2])
+        return np.array(out)
+
+    errors = {}
+    for label, targets in (("compensated", None), ("as planned", walk.joints)):
+        _, tr = simulate(walk, FAST, targets=targets, return_trace=True)
+        for side in ("left", "right"):
+            rows = np.flatnonzero(walk.phase == side)  # that foot alone on the ground
+            k = np.searchsorted(tr.t, walk.t[rows])
+            errors[label, side] = sole_height(tr.joints[k], side) - sole_height(walk.joints[rows], side)
+    for side in ("left", "right"):
+        assert np.abs(errors["compensated", side]).max() < 0.001
+        assert np.abs(errors["as planned", side]).max() > 0.002
+        assert errors["as planned", side].mean() > 0.001  # the leg sags: the sole rides up towards the torso
