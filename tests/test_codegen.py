@@ -125,7 +125,7 @@ def test_two_processes_compiling_the_same_function_install_one_entry(cache):
         print(float(np.array(g(x))[0, 0]))
     """)
     procs = [subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                              text=True) for _ in range(3)]
+                              text=True, cwd=cache.parent) for _ in range(3)]
     outs = [p.communicate(timeout=120) for p in procs]
     assert [p.returncode for p in procs] == [0, 0, 0], [o[1] for o in outs]
     expected = float(np.sin(0.1) * 0.2)

@@ -3,6 +3,7 @@ because ``planners/`` and ``models/`` install under ``robonova``)."""
 
 from __future__ import annotations
 
+import subprocess
 import sys
 from pathlib import Path
 
@@ -43,3 +44,12 @@ def test_every_data_file_is_installed():
     for data in (ROOT / "robonova").rglob("*.toml"):
         package = ".".join(("robonova", *data.parent.relative_to(ROOT / "robonova").parts))
         assert any(Path(data.name).match(pattern) for pattern in config.get(package, [])), data
+
+
+def test_the_checkout_root_imports_the_whole_package():
+    # `python -m robonova` from a clone's root finds robonova/ there first: robonova.planners and
+    # robonova.models (beside it in the checkout, inside it when installed) must still import
+    out = subprocess.run([sys.executable, "-c", "import robonova.planners, robonova.models, robonova; "
+                          "print(robonova.URDF_PATH)"], cwd=ROOT, capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    assert Path(out.stdout.strip()).read_bytes() == (ROOT / "models" / "robonova.urdf").read_bytes()

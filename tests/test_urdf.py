@@ -29,10 +29,10 @@ def test_the_package_reads_the_one_committed_urdf():
     assert not list((ROOT / "robonova").rglob("*.urdf")), "a second URDF inside robonova/"
 
 
-def test_urdf_is_deterministic_across_processes():
+def test_urdf_is_deterministic_across_processes(tmp_path):
     # a fresh interpreter (no cached inputs, another hash seed) writes the committed bytes
     out = subprocess.run([sys.executable, "-m", "robonova", "urdf"], capture_output=True, check=True,
-                         env={**os.environ, "PYTHONHASHSEED": "12345"})
+                         env={**os.environ, "PYTHONHASHSEED": "12345"}, cwd=tmp_path)
     assert out.stdout == (ROOT / "models" / "robonova.urdf").read_bytes(), f"stale or not deterministic: {REGENERATE}"
 
 
