@@ -2,7 +2,7 @@
 
 parameters -> task splines (``planners.walk.relative``, the planner's own formulas on
 CasADi symbols) -> the analytic leg IK (``robonova.ik.leg_ik_expr``, the same formulas as
-``robonova.ik``) -> each link's CoM by the K-K chains (``robonova.kk``), with masses and
+``robonova.ik``) -> each link's CoM by the K-K chains (``robonova.model.kk``), with masses and
 CoMs read from the robot's URDF (Pinocchio) -> CoM -> its exact time derivatives (forward
 mode: the task splines' analytic rates pushed through the kinematics with ``jtimes``) ->
 the multibody ZMP of the links as point masses.

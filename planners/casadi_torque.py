@@ -10,7 +10,7 @@ with F_i = m_i (a_i - g) the force point mass i needs and w_foot the ground's wr
 leg's foot (zero for a swing leg, which carries only its own links). The ground's total
 wrench is the point masses' (sum F_i, sum p_i x F_i): equivalently the force at the
 point-mass ZMP plus the yaw couple there. Single support: the stance foot takes it. Double
-support: the least-torque split of ``robonova.torque`` without its contact-cone
+support: the least-torque split of ``robonova.dynamics.torque`` without its contact-cone
 inequalities (min sum (tau / stall)^2 over the 10 leg joints, the same tie-breaker and
 scaling), a 6 x 6 linear solve: smooth, and equal to the full split whenever no cone row is
 active, which holds at every double-support sample of the shipped walks.
@@ -87,7 +87,7 @@ def leg_torques(frames, masses, P, acc, leg_frames, soles, contact, qdd=None, ar
 
 def _least_torque(B_l, B_r, a_l, a_r, W_r, r, stall):
     """w_left (6) minimising sum ((a - B w) / stall)^2 over both legs, w_right = W_r - X w_left,
-    as ``robonova.torque.least_torque_split`` builds it (moments per MOMENT_SCALE, TIE)."""
+    as ``robonova.dynamics.contact.least_torque_split`` builds it (moments per MOMENT_SCALE, TIE)."""
     import casadi as ca
 
     S = ca.DM(np.r_[np.ones(3), np.full(3, MOMENT_SCALE)])
@@ -106,7 +106,7 @@ def _least_torque(B_l, B_r, a_l, a_r, W_r, r, stall):
 
 def torque_margins(tau, qd, servo, ratio: float = 0.8):
     """(20,) SX, >= 0 iff |tau_j| <= ratio x available_j for every joint, where available is
-    ``robonova.torque``'s: stall (1 - qd sign(tau) / no-load speed) - friction. Each sign's row
+    ``robonova.dynamics.torque``'s: stall (1 - qd sign(tau) / no-load speed) - friction. Each sign's row
     is the constraint when tau has that sign and slack otherwise, so the pair is exact."""
     import casadi as ca
 

@@ -31,7 +31,7 @@ POINTS = (3, 10, 3)
 EDGE = 1e-3  # fraction of a phase kept away from its ends (accelerations jump there)
 SPEED_SHARE = 0.95  # of the servo's top speed
 #: the knee bent at least this (rad, 17°): the leg's smallest singular value is then about
-#: 6 mm/rad, above `robonova check`'s 5 mm/rad (docs/model.md, singularities), and the IK's
+#: 6 mm/rad, above `robonova check`'s 5 mm/rad (docs/model.md, "Singularities"), and the IK's
 #: derivatives stay finite (a straight knee is where they blow up)
 KNEE_MIN = 0.3
 #: a stance ankle's servo: its torque plus a frame's step of its target (kp |qd| SEND_PERIOD) under

@@ -157,7 +157,7 @@ def test_cli_optimize_and_its_refusals(tmp_path, capsys, monkeypatch):
 
 
 def test_support_margins_equal_the_numpy_hull(rng, robot):
-    """The solver's polygon constraints give the same signed distance as robonova.support."""
+    """The solver's polygon constraints give the same signed distance as robonova.dynamics.support."""
     from robonova.dynamics.support import zmp_margin
 
     rect = {s: robot.sole_rectangle(s) for s in ("left", "right")}

@@ -1,4 +1,4 @@
-"""Joint torques (robonova.torque): statics by hand, Pinocchio's RNEA with external forces,
+"""Joint torques (robonova.dynamics.torque): statics by hand, Pinocchio's RNEA with external forces,
 the double-support split against an independent QP, the table entry point, servo targets."""
 
 import json

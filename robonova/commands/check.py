@@ -13,7 +13,7 @@ def register(sub) -> None:
     p = sub.add_parser("check", help="joint-limit, singularity, ZMP, speed, torque, bus and FK checks of gait tables",
                        description="Exit 0 when every table passes, 1 when one fails, 2 when one cannot be read.")
     p.add_argument("tables", nargs="+", help="gait tables (walk.csv with walk.json beside it)")
-    p.add_argument("--json", action="store_true", help="print the reports as JSON (schema robonova-check v1)")
+    p.add_argument("--json", action="store_true", help="print the reports as JSON (schema robonova-check v2)")
     p.add_argument("--urdf", help="the URDF the tables were planned with")
     add_threshold_arguments(p)
     p.set_defaults(func=check)

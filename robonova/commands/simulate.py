@@ -20,8 +20,10 @@ one line).
 A ``RunResult`` (``robonova.sim.metrics``) is a flat object in SI units (m, rad, s, N):
 walked, feet_flat, fell, fall_time, fall_cause, peak_tilt, peak_tilt_time,
 peak_tilt_direction, distance, planned_distance, yaw, lateral_drift, foot_slip,
-clamp_share, cop_rms, cop_rms_best, cop_lag, min_cop_margin, min_cop_margin_time,
-min_cop_margin_side, edge_share, load_threshold, reasons, ideal, simulated_time, params.
+clamp_share, cop_rms, cop_rms_best, cop_lag, support_margin, support_margin_time,
+min_cop_margin, min_cop_margin_time, min_cop_margin_side, edge_share, edge_share_double,
+edge_share_single, swing_load_share, load_threshold, reasons, ideal, simulated_time, params
+(docs/schemas.md).
 
 docs/simulation.md tells the model, the contact, the timestep and what a verdict means.
 """

@@ -14,7 +14,7 @@ the K-K chain (docs/model.md, eq. 2.64), computed for all samples at once.
   (the arm's IK is position only). Falls to 0 with the elbow straight (sin θ3 = 0) or the
   hand on the shoulder-pitch axis (eq. 2.70, 2.82).
 
-``explain`` names the analytic condition of docs/model.md (singularities) closest to holding for each sample.
+``explain`` names the analytic condition of docs/model.md, "Singularities", closest to holding for each sample.
 """
 
 from __future__ import annotations
@@ -87,7 +87,7 @@ def singular_margin(limb: str, q) -> np.ndarray:
 
 
 def explain(limb: str, q) -> tuple[np.ndarray, np.ndarray]:
-    """(labels, measures): the condition (docs/model.md, singularities) nearest to holding per sample.
+    """(labels, measures): the condition (docs/model.md, "Singularities") nearest to holding per sample.
 
     Measures are dimensionless, 0 when the condition holds: |sin θ6| (knee straight) for a
     leg; |sin θ3| (elbow straight) or the hand's distance to the shoulder-pitch axis over

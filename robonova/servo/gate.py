@@ -9,9 +9,9 @@ whole microseconds (exactly what the servos will be told):
   difference of consecutive commands over the frame period, against the no-load speed);
 - the frames, joined by straight lines (the servo moving from one command to the next),
   stay within ``tolerance`` of the table's targets at its samples;
-- its balance holds: the ZMP inside the support polygon by the check's margin (and the joint
-  torques within the servos' torque-speed line), unless the user accepts an unbalanced table
-  (``--unbalanced-ok``: the thesis's own walk fails these, and a researcher may still send it).
+- its balance holds: the ZMP inside the support polygon by the check's margin, unless the user
+  accepts an unbalanced table (``--unbalanced-ok``: the thesis's own walk fails it, and a
+  researcher may still send it). The joint torques are ``robonova check``'s, not the gate's.
 
 No flag overrides limits or speed. Each refusal names the joint, the time and the values
 (``UnsafeTable``). docs/servo-protocol.md, "The safety gate".
