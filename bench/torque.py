@@ -62,6 +62,19 @@ def point_mass_robot(robot):
     return robonova.Robot(m, m.createData(), robot.urdf_path, robot.urdf_text, True)
 
 
+def torque_function(robot):
+    """The optimiser's instant model, seen for its torques: (tau, qd, zmp) of
+    (x, xd, xdd, base, base_dd, contact)."""
+    import casadi as ca
+
+    from robonova.planners import casadi_model
+
+    G = casadi_model.sample_model(robot).F
+    ins = [ca.SX.sym(n, G.size1_in(i)) for i, n in enumerate(G.name_in())]
+    out = G(*ins)
+    return ca.Function("torques", ins, [out[5], out[3], out[0]])
+
+
 def casadi_along(F, p, t):
     h = plan.DIFF_STEP
     tasks = [walk.evaluate(p, np.clip(t + d, 0.0, p.duration)) for d in (-h, 0.0, h)]
@@ -98,7 +111,7 @@ def main():
     walks["fastest (default, 6 steps, speed)"] = optimize.Optimizer(robot).solve(
         params.load_preset("default").replace(steps=6), objective="speed").params
     print(f"\n(optimised walks solved in {time.perf_counter() - t0:.1f} s)")
-    F = casadi_torque.torque_model(robot)
+    F = torque_function(robot)
     pm_robot = point_mass_robot(robot)
     for name, p in walks.items():
         args, task = motion_arrays(p, walk.sample_times(p))
