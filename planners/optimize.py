@@ -64,7 +64,10 @@ REFERENCE_SHAPE = {"body_height": lambda p: 0.18, "hip_rise": lambda p: 0.0,
 
 @dataclass(frozen=True)
 class Bounds:
-    body_height: tuple = (0.12, 0.196)
+    # the legs kept 6 mm short of straight (0.1963 m): nearer, the effort objective's tall walks
+    # land the swing sole short behind its lagging servos and the CoP rolls onto the stance
+    # sole's edge at touchdown (the simulator; docs/optimizer.md)
+    body_height: tuple = (0.12, 0.19)
     hip_rise: tuple = (0.0, 0.02)
     foot_height: tuple = (0.01, 0.04)  # swing clearance >= 1 cm
     # the torso at least over the support foot: a sideways shift that lags its servos' targets

@@ -1,0 +1,53 @@
+"""The shipped walks stand up (the short version of bench/walks.py): every shipped preset but
+the thesis's own experiment, and `plan --optimize` of every preset under every objective at 2,
+4 and 6 steps, passes `robonova check` with its defaults (torque included), walks in MuJoCo with
+the feet flat, and walks in two drawn robustness runs (friction, cone, mass, gain, voltage,
+latency; seeded). bench/walks.py runs 100 robustness runs a walk."""
+
+from __future__ import annotations
+
+import pytest
+
+from robonova.evaluation.check import Thresholds, judge
+from robonova.planners import optimize, params, plan
+from robonova.sim import simulate
+from robonova.sim.robust import run_many
+from robonova.summary import evaluate
+
+RUNS = 2
+SEED = 1
+
+
+@pytest.fixture(scope="module")
+def optimizer(robot_ff):
+    return optimize.Optimizer(robot_ff)
+
+
+def verdicts(robot_ff, table):
+    report = judge(evaluate(robot_ff, table), Thresholds())
+    nominal = simulate(table)
+    robust = run_many(table, RUNS, SEED, jobs=2)
+    return report, nominal, robust
+
+
+@pytest.mark.parametrize("name", sorted(params.presets()))
+def test_shipped_preset(robot_ff, name):
+    table = plan.plan(params.load_preset(name), robot_ff, preset=name)
+    report, nominal, robust = verdicts(robot_ff, table)
+    if name == "thesis-2016":  # the thesis's own experiment, kept as it walked: it fails our checks
+        assert not report.ok and "zmp" in report.failed_checks()
+        return
+    assert report.ok, report.failed_checks()
+    assert nominal.walked and nominal.feet_flat, nominal.reasons
+    assert robust.share_walked == 1.0, [r.reasons for r in robust.runs]
+
+
+@pytest.mark.parametrize("steps", (2, 4, 6))
+@pytest.mark.parametrize("objective", optimize.OBJECTIVES)
+@pytest.mark.parametrize("name", sorted(params.presets()))
+def test_optimized_walk(robot_ff, optimizer, name, objective, steps):
+    r = optimizer.solve(params.load_preset(name).replace(steps=steps), objective, warm=False)
+    report, nominal, robust = verdicts(robot_ff, r.table)
+    assert report.ok, report.failed_checks()
+    assert nominal.walked and nominal.feet_flat, nominal.reasons
+    assert robust.share_walked == 1.0, [r.reasons for r in robust.runs]
