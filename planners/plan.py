@@ -31,9 +31,25 @@ def joints_from_task(task: walk.TaskSamples, rest=None) -> np.ndarray:
             i = e.index or 0
             raise OutOfReach(
                 f"{side} leg out of reach at t = {task.t[i]:.3f} s by {e.excess * 1000:.1f} mm "
-                f"(sole {np.round(sole_in_torso[i], 4).tolist()} m from the torso); lower body_height "
-                "or step_length", side=side, t=float(task.t[i]), excess=e.excess) from e
+                f"(sole {np.round(sole_in_torso[i], 4).tolist()} m from the torso); {_reach_hint(side, sole_in_torso[i])}",
+                side=side, t=float(task.t[i]), excess=e.excess) from e
     return q
+
+
+def _reach_hint(side: str, sole) -> str:
+    """Which parameters to lower for a sole out of reach: those that place it where it is
+    farthest from below its hip (forward: step_length; sideways: hip_half_width and
+    body_overshoot; down: body_height)."""
+    from ..model.kk import LENGTHS
+
+    x, y, _ = (float(v) for v in sole)
+    aside = abs(y - (LENGTHS["l6"] if side == "left" else -LENGTHS["l6"]))
+    if aside > abs(x) and aside > 0.02:
+        return (f"the sole is {aside * 1000:.0f} mm aside of its hip: lower hip_half_width or body_overshoot "
+                "(or body_height)")
+    if abs(x) > 0.02:
+        return f"the sole is {abs(x) * 1000:.0f} mm ahead of or behind its hip: lower step_length (or body_height)"
+    return "lower body_height"
 
 
 def joint_motion(p: GaitParams, t: np.ndarray, h: float = DIFF_STEP):

@@ -11,6 +11,7 @@ never leaves a mismatched pair unnoticed: see ``robonova.table``.
 
 from __future__ import annotations
 
+import math
 import os
 import tempfile
 from collections.abc import Callable, Iterator
@@ -58,6 +59,51 @@ def read_text(path, limit: int = MAX_READ, error: Callable[[str, str], RobonovaE
     if "\x00" in text:
         raise make(str(path), f"not text (a NUL byte at {text.index(chr(0))})")
     return text
+
+
+def read_csv(path, limit: int = MAX_READ, error: Callable[..., RobonovaError] | None = None,
+             max_rows: int | None = None) -> list[list[str]]:
+    """The rows of the CSV file at ``path`` (``read_text``, then parsed); a malformed file or
+    one of more than ``max_rows`` rows is refused by ``error(path, reason, line=...)``
+    (default ``InvalidInput`` naming the file and the line)."""
+    import csv
+    import io
+
+    make = error or (lambda p, reason, line=None: InvalidInput(f"{p}{'' if line is None else f', line {line}'}: {reason}"))
+    text = read_text(path, limit, lambda p, reason: make(p, reason))
+    reader = csv.reader(io.StringIO(text))
+    rows: list[list[str]] = []
+    try:
+        for row in reader:
+            rows.append(row)
+            if max_rows is not None and len(rows) > max_rows:
+                raise make(str(path), f"more than {max_rows} rows: not a file robonova reads", line=reader.line_num)
+    except csv.Error as e:
+        raise make(str(path), f"not a CSV file ({e})", line=reader.line_num) from None
+    return rows
+
+
+def to_json(obj, **kwargs) -> str:
+    """``obj`` as JSON text that is JSON: NaN and infinities become null (never a bare NaN),
+    NumPy scalars and arrays plain numbers and lists."""
+    import json
+
+    return json.dumps(_finite(obj), allow_nan=False, **kwargs)
+
+
+def _finite(o):
+    if isinstance(o, bool) or o is None or isinstance(o, (str, int)):
+        return o
+    if isinstance(o, float):
+        return o if math.isfinite(o) else None
+    if isinstance(o, dict):
+        return {k: _finite(v) for k, v in o.items()}
+    if isinstance(o, (list, tuple)):
+        return [_finite(v) for v in o]
+    try:  # NumPy scalars and arrays, without importing NumPy here
+        return _finite(o.tolist())
+    except AttributeError:
+        return o
 
 
 def check_writable(path, what: str = "output") -> Path:

@@ -158,6 +158,8 @@ def parse_joint_values(items, flag: str) -> dict[str, float]:
             values[name] = float(value)
         except ValueError:
             raise InvalidInput(f"{flag} {item!r}: {value!r} is not a number of radians") from None
+        if not math.isfinite(values[name]):
+            raise InvalidInput(f"{flag} {item!r}: {value!r} is not a finite number of radians")
     return values
 
 

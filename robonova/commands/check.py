@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import sys
 
 from ..errors import RobonovaError
@@ -63,9 +62,10 @@ def check(args) -> int:
             reports.append({"file": str(path), "ok": False, "error": str(e)})
             print(f"robonova check: error: {e}", file=sys.stderr)
     if args.json:
-        json.dump({"schema": SCHEMA, "version": SCHEMA_VERSION, "thresholds": th.as_dict(),
-                   "ok": all(r["ok"] for r in reports), "tables": reports}, sys.stdout, indent=2)
-        print()
+        from ..files import to_json
+
+        print(to_json({"schema": SCHEMA, "version": SCHEMA_VERSION, "thresholds": th.as_dict(),
+                       "ok": all(r["ok"] for r in reports), "tables": reports}, indent=2))
     else:
         for r in reports:
             if "error" not in r:

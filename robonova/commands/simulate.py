@@ -28,7 +28,6 @@ docs/simulation.md tells the model, the contact, the timestep and what a verdict
 
 from __future__ import annotations
 
-import json
 import sys
 from dataclasses import asdict
 
@@ -134,12 +133,12 @@ def simulate(args) -> int:
         print(f"wrote {args.html}", file=sys.stderr)
     mode = "ideal" if args.ideal else "sent"
     if args.json:
-        json.dump({"schema": SCHEMA, "version": SCHEMA_VERSION, "table": str(args.table), "mode": mode,
-                   "criteria": asdict(criteria), "sim_params": params.as_dict(), "nominal": result.to_json(),
-                   "robustness": None if robust is None else robust.to_json(),
-                   "min_walked": args.min_walked if robust is not None else None, "ok": ok},
-                  sys.stdout, indent=2)
-        print()
+        from ..files import to_json
+
+        print(to_json({"schema": SCHEMA, "version": SCHEMA_VERSION, "table": str(args.table), "mode": mode,
+                       "criteria": asdict(criteria), "sim_params": params.as_dict(), "nominal": result.to_json(),
+                       "robustness": None if robust is None else robust.to_json(),
+                       "min_walked": args.min_walked if robust is not None else None, "ok": ok}, indent=2))
     else:
         how = "its rows played directly" if args.ideal else "as `robonova send` streams it"
         verdict = "WALKED" if result.walked else "DID NOT WALK"

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import csv
-import json
 import sys
 import time
 
@@ -99,10 +98,9 @@ def sweep(args) -> int:
     if args.output:
         print(f"wrote {args.output}: {len(results_file.rows)} of {total} points", file=sys.stderr)
     if args.json:
-        json.dump(_clean({"schema": "robonova-sweep", "version": 2, "base": base.as_dict(),
-                          "axes": {a.name: list(a.values) for a in axes}, "thresholds": th.as_dict(),
-                          "resumed_points": sorted(done), "results": results}), sys.stdout, indent=2, allow_nan=False)
-        print()
+        print(files.to_json({"schema": "robonova-sweep", "version": 2, "base": base.as_dict(),
+                             "axes": {a.name: list(a.values) for a in axes}, "thresholds": th.as_dict(),
+                             "resumed_points": sorted(done), "results": results}, indent=2))
     elif not args.output:
         w = csv.writer(sys.stdout, lineterminator="\n")
         w.writerow(sw.header(spec))
@@ -112,13 +110,3 @@ def sweep(args) -> int:
           f"{f' (and {len(done)} resumed from {args.output})' if done else ''}", file=sys.stderr)
     return 0
 
-
-def _clean(o):
-    """JSON without NaN or infinity: such a figure is null."""
-    if isinstance(o, float):
-        return o if o == o and abs(o) != float("inf") else None
-    if isinstance(o, dict):
-        return {k: _clean(v) for k, v in o.items()}
-    if isinstance(o, (list, tuple)):
-        return [_clean(v) for v in o]
-    return o

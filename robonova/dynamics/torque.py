@@ -28,7 +28,6 @@ in every case. ratio = |tau| / available (inf if available <= 0).
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 
 import numpy as np
@@ -90,7 +89,9 @@ class TorqueProfile:
                 "max_violation_N": float(self.violation.max(initial=0.0))}
 
     def to_json(self) -> str:
-        return json.dumps(self.summary(), indent=2)
+        from ..files import to_json
+
+        return to_json(self.summary(), indent=2)
 
 
 def _servo(servo):

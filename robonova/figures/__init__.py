@@ -8,6 +8,7 @@ sweep's (first column ``point``).
 from __future__ import annotations
 
 import csv
+import io
 from pathlib import Path
 
 from ..errors import TableError
@@ -22,15 +23,14 @@ __all__ = ["FORMATS", "check_output", "kind_of", "plot_file", "plot_gait", "plot
 
 def kind_of(path) -> str:
     """"gait", "record" or "sweep": which figure the CSV file at ``path`` is for."""
+    from ..files import MAX_READ, read_text
     from ..servo.record import COLUMNS as RECORD_COLUMNS
 
+    text = read_text(path, MAX_READ, error=lambda p, reason: TableError(p, reason))
     try:
-        with open(path, newline="", encoding="utf-8") as f:
-            header = next(csv.reader(f), [])
-    except OSError as e:
-        raise TableError(path, f"cannot read it ({e.strerror})") from e
-    except (UnicodeDecodeError, csv.Error) as e:
-        raise TableError(path, f"not a CSV file ({e})") from e
+        header = next(csv.reader(io.StringIO(text[:text.find("\n") + 1 or None])), [])
+    except csv.Error as e:
+        raise TableError(path, f"not a CSV file ({e})", line=1) from None
     if tuple(header) == RECORD_COLUMNS:
         return "record"
     if header and header[0] == "point":

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-import csv
+import math
 
 import numpy as np
 
@@ -14,14 +14,8 @@ UNIT = {"zmp": ("mm", 1000.0), "joint_limit": ("rad", 1.0), "singular": ("m/rad"
 
 
 def plot_sweep(path, out, margin: str = "zmp"):
-    with open(path, newline="", encoding="utf-8") as f:
-        rows = list(csv.DictReader(f))
-    if not rows:
-        raise TableError(path, "no sweep results")
-    header = list(rows[0])
+    header, rows = read_sweep(path, margin)
     params = header[1:header.index("status")]
-    if not params:
-        raise TableError(path, "no swept parameter columns", line=1)
     col = COLUMN[margin]
     unit, scale = UNIT[margin]
     value = np.array([float(r[col]) * scale if r[col] else np.nan for r in rows])
@@ -54,6 +48,45 @@ def plot_sweep(path, out, margin: str = "zmp"):
     save(fig, out)
     plt.close(fig)
     return out
+
+
+def read_sweep(path, margin: str = "zmp") -> tuple[list[str], list[dict[str, str]]]:
+    """(header, rows as {column: cell}) of a sweep's CSV, every cell the figure uses checked:
+    ``TableError`` names the file, the line and the column of the first bad one."""
+    from ..evaluation.sweep import MAX_AXIS
+    from ..files import read_csv
+
+    rows = read_csv(path, error=lambda p, reason, line=None: TableError(p, reason, line=line), max_rows=MAX_AXIS + 1)
+    if not rows or not rows[0] or rows[0][0] != "point":
+        raise TableError(path, "not a sweep's results (the first column must be point)", line=1)
+    header = rows[0]
+    col = COLUMN.get(margin)
+    if col is None:
+        raise TableError(path, f"no margin {margin!r}; one of {', '.join(COLUMN)}")
+    for need in ("status", col):
+        if need not in header:
+            raise TableError(path, f"no {need} column (is it a sweep's results?)", line=1)
+    params = header[1:header.index("status")]
+    if not params:
+        raise TableError(path, "no swept parameter columns", line=1)
+    if len(rows) < 2:
+        raise TableError(path, "no sweep results", line=2)
+    out = []
+    for line, row in enumerate(rows[1:], start=2):
+        if len(row) != len(header):
+            raise TableError(path, f"{len(row)} cells, expected {len(header)}", line=line)
+        r = dict(zip(header, row))
+        for c in (*params, col):
+            if c == col and r[c] == "":
+                continue  # a point that could not be planned
+            try:
+                v = float(r[c])
+            except ValueError:
+                raise TableError(path, f"{r[c]!r} is not a number", line=line, column=c) from None
+            if not math.isfinite(v):
+                raise TableError(path, f"{r[c]!r} is not a finite number", line=line, column=c)
+        out.append(r)
+    return header, out
 
 
 def _edges(v):
