@@ -56,6 +56,10 @@ class GaitParams:
         validate(self)
 
     def replace(self, **changes) -> GaitParams:
+        unknown = sorted(set(changes) - set(NAMES))
+        if unknown:
+            raise ParameterError(unknown[0], changes[unknown[0]], f"one of the gait parameters ({', '.join(NAMES)})",
+                                 "" if len(unknown) == 1 else f" (also unknown: {', '.join(unknown[1:])})")
         return replace(self, **changes)
 
     def as_dict(self) -> dict:

@@ -79,6 +79,12 @@ def plan_evaluated(p: GaitParams, robot_ff: Robot | None = None,
                    preset: str | None = None) -> tuple[GaitTable, Evaluation]:
     """Plan the parametrized walk of ``p``: the gait table (with its summary) and the
     evaluation the summary was made from (evaluated once)."""
+    from ..errors import InvalidInput
+
+    if not isinstance(p, GaitParams):
+        raise InvalidInput(f"p must be GaitParams (robonova.planners.params), not {type(p).__name__}")
+    if robot_ff is not None and not (isinstance(robot_ff, Robot) and robot_ff.free_flyer):
+        raise InvalidInput("robot_ff must be a free-flyer Robot: robonova.load(free_flyer=True)")
     robot_ff = robot_ff or load(free_flyer=True)
     t = walk.sample_times(p)
     task, q, dq, ddq, db, ddb = joint_motion(p, t)

@@ -8,6 +8,7 @@ it never shows a traceback for these.
 
     RobonovaError
     ├── InvalidInput, ConfigError, ParameterError, TableError, LimitError, ModelError
+    │   └── UnknownName                 (of InvalidInput) a name that does not exist; also a KeyError
     ├── Unreachable                     a limb target out of reach (the IK)
     ├── PulseRangeError                 a joint value the servo cannot take (the calibration)
     ├── UnsafeTable                     a table `send` refuses: limits, speed, resampling, balance
@@ -32,6 +33,13 @@ class RobonovaError(Exception):
 
 class InvalidInput(RobonovaError, ValueError):
     """An argument has the wrong shape, type or a non-finite value."""
+
+
+class UnknownName(InvalidInput, KeyError):
+    """A joint, limb, frame, side or servo name that does not exist (also a ``KeyError``, for
+    code that looks names up). Its message is the plain sentence, not a quoted key."""
+
+    __str__ = Exception.__str__
 
 
 class Unreachable(RobonovaError, ValueError):

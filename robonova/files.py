@@ -29,7 +29,7 @@ def read_bytes(path, limit: int = MAX_READ, error: Callable[[str, str], Robonova
     """The bytes of ``path``, at most ``limit`` of them; ``error(path, reason)`` builds the
     exception (default ``InvalidInput``)."""
     make = error or (lambda p, reason: InvalidInput(f"{p}: {reason}"))
-    path = Path(path)
+    path = as_path(path)
     try:
         if path.is_dir():
             raise make(str(path), "is a folder, not a file")
@@ -42,6 +42,15 @@ def read_bytes(path, limit: int = MAX_READ, error: Callable[[str, str], Robonova
     if len(data) > limit:
         raise make(str(path), f"larger than {_size(limit)}: not a file robonova reads")
     return data
+
+
+def as_path(path, what: str = "path") -> Path:
+    """``path`` as a ``Path``: a str or os.PathLike, else an ``InvalidInput`` (not a TypeError)."""
+    if isinstance(path, Path):
+        return path
+    if not isinstance(path, (str, os.PathLike)) or isinstance(path, bytes):
+        raise InvalidInput(f"{what} must be a file path (str or pathlib.Path), not {path!r}")
+    return Path(path)
 
 
 def _size(n: int) -> str:

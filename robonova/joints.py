@@ -25,9 +25,11 @@ KINDS: dict[str, tuple[str, ...]] = {"arm": ARM, "leg": LEG}
 
 def limb_joints(limb: str) -> tuple[str, ...]:
     """The joints of ``"left_leg"``, ``"right_arm"``, ... in chain order."""
-    side, _, kind = limb.partition("_")
+    side, _, kind = limb.partition("_") if isinstance(limb, str) else ("", "", "")
     if side not in PREFIX or kind not in KINDS:
-        raise KeyError(f"no limb {limb!r}; limbs: {', '.join(LIMBS)}")
+        from .errors import UnknownName
+
+        raise UnknownName(f"no limb {limb!r}; limbs: {', '.join(LIMBS)}")
     return tuple(f"{PREFIX[side]}_{j}" for j in KINDS[kind])
 
 

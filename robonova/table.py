@@ -74,6 +74,10 @@ class GaitTable:
         return float(self.t[-1] - self.t[0])
 
     def joint(self, name: str) -> np.ndarray:
+        if name not in JOINT_NAMES:
+            from .errors import UnknownName
+
+            raise UnknownName(f"no joint {name!r}; joints: {', '.join(JOINT_NAMES)}")
         return self.joints[:, JOINT_NAMES.index(name)]
 
     def sole(self, side: str) -> np.ndarray:
@@ -108,7 +112,12 @@ def sidecar(path) -> Path:
 def write(table: GaitTable, path) -> tuple[Path, Path]:
     """Write ``path`` (CSV) and its ``.json`` sidecar as a pair: each atomically, the sidecar
     recording the CSV's sha256 (``read`` refuses a pair that does not match)."""
-    path = Path(path)
+    from .errors import InvalidInput
+    from .files import as_path
+
+    if not isinstance(table, GaitTable):
+        raise InvalidInput(f"table must be a GaitTable, not {type(table).__name__}")
+    path = as_path(path, "a gait table's path")
     text = table.to_csv()
     meta = {"format": FORMAT, "version": VERSION, "columns": list(COLUMNS),
             "sample_period": table.sample_period, **table.meta, "csv_sha256": _sha256(text)}
@@ -138,7 +147,9 @@ def read(path, model_hash: str | None = None, require_meta: bool = True) -> Gait
     double/left/right), that time increases at a uniform step, and, with ``model_hash``,
     that the table was planned for that URDF. Raises ``TableError`` naming file, line, column.
     """
-    path = Path(path)
+    from .files import as_path
+
+    path = as_path(path, "a gait table's path")
     text = read_text(path, error=lambda p, reason: TableError(p, reason))
     rows = []
     reader = csv.reader(io.StringIO(text))

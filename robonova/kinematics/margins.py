@@ -35,9 +35,14 @@ _END = {"leg": "{p}_sole", "arm": "{p}_hand"}
 
 
 def _joint_matrix(q) -> np.ndarray:
-    q = np.asarray(q, dtype=float)
-    if q.shape[-1] != len(JOINT_NAMES):
+    try:
+        q = np.asarray(q, dtype=float)
+    except (TypeError, ValueError):
+        raise InvalidInput(f"joint values must be numbers of shape (..., {len(JOINT_NAMES)})") from None
+    if q.ndim == 0 or q.shape[-1] != len(JOINT_NAMES):
         raise InvalidInput(f"expected joint values of shape (..., {len(JOINT_NAMES)}), got {q.shape}")
+    if not np.all(np.isfinite(q)):
+        raise InvalidInput(f"joint values must be finite (first non-finite at index {int(np.argmin(np.isfinite(q).ravel()))})")
     return np.atleast_2d(q)
 
 

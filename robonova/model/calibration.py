@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import datafile, joints
-from ..errors import ConfigError, PulseRangeError
+from ..errors import ConfigError, InvalidInput, PulseRangeError, UnknownName
 from . import robot_data
 
 CALIBRATION_DIR = datafile.data_path("calibration")
@@ -45,7 +45,7 @@ class Calibration:
         for s in self.servos:
             if s.joint == joint:
                 return s
-        raise KeyError(joint)
+        raise UnknownName(f"no joint {joint!r} in calibration {self.name}; joints: {', '.join(s.joint for s in self.servos)}")
 
     @property
     def ids(self) -> dict[str, int]:
@@ -65,8 +65,8 @@ class Calibration:
         Raises ``PulseRangeError`` naming the first joint and time out of range.
         """
         servo = servo or robot_data.load().servo
-        q = np.asarray(q, dtype=float)
         maps = [self[j] for j in joints]
+        q = _values(q, len(maps), "joint values")
         direction = np.array([m.direction for m in maps])
         offset = np.array([m.offset_deg() for m in maps])
         angle = direction * np.degrees(q) + offset
@@ -84,12 +84,22 @@ class Calibration:
     def from_pulses(self, joints: list[str], pulses, servo: robot_data.Servo | None = None):
         """Joint values (rad) for pulses (µs): the inverse of ``to_pulses``."""
         servo = servo or robot_data.load().servo
-        p = np.asarray(pulses, dtype=float)
         maps = [self[j] for j in joints]
+        p = _values(pulses, len(maps), "pulses")
         direction = np.array([m.direction for m in maps])
         offset = np.array([m.offset_deg() for m in maps])
         angle = (p - servo.pulse_center_us) / servo.us_per_deg
         return np.radians((angle - offset) / direction)
+
+
+def _values(values, n: int, what: str) -> np.ndarray:
+    try:
+        a = np.asarray(values, dtype=float)
+    except (TypeError, ValueError):
+        raise InvalidInput(f"{what} must be numbers, one per joint") from None
+    if a.ndim == 0 or a.shape[-1] != n:
+        raise InvalidInput(f"{what} of shape {a.shape} for {n} joints: the last axis must have one per joint")
+    return a
 
 
 def available() -> list[str]:

@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 
 from .. import joints
-from ..errors import InvalidInput, ModelError
+from ..errors import InvalidInput, ModelError, UnknownName
 from . import kk
 
 URDF_PATH = Path(str(resources.files("robonova.models").joinpath("robonova.urdf")))
@@ -89,8 +89,8 @@ class Robot:
         return {j: (float(lo), float(hi)) for j, lo, hi in zip(self.joint_names, self.lower, self.upper)}
 
     def frame_id(self, frame: str) -> int:
-        if not self.model.existFrame(frame):
-            raise InvalidInput(f"no frame named {frame!r} in {self.urdf_path}")
+        if not isinstance(frame, str) or not self.model.existFrame(frame):
+            raise UnknownName(f"no frame named {frame!r} in {self.urdf_path}")
         return self.model.getFrameId(frame)
 
     # --- configurations -----------------------------------------------------------------
@@ -100,20 +100,23 @@ class Robot:
 
         With a free-flyer, ``base_position`` (..., 3) places the upright torso in the world.
         """
-        joints = np.asarray(joints, dtype=float)
-        if joints.shape[-1] != len(self.joint_names):
-            raise InvalidInput(f"expected {len(self.joint_names)} joint values, got shape {joints.shape}")
+        joints = _numbers(joints, "joint values", len(self.joint_names))
         q = np.zeros(joints.shape[:-1] + (self.model.nq,))
         q[..., self._qidx] = joints
         if self.free_flyer:
             q[..., 6] = 1.0  # identity quaternion (x, y, z, w)
             if base_position is not None:
-                q[..., :3] = base_position
+                b = _numbers(base_position, "base_position", 3)
+                try:
+                    q[..., :3] = b
+                except ValueError:
+                    raise InvalidInput(f"base_position of shape {b.shape} does not match joint values of shape "
+                                       f"{joints.shape}") from None
         return q
 
     def v(self, joint_velocities, base_velocity=None) -> np.ndarray:
         """Pinocchio velocities (or accelerations) from joint rates; the torso upright."""
-        dq = np.asarray(joint_velocities, dtype=float)
+        dq = _numbers(joint_velocities, "joint velocities", len(self.joint_names))
         v = np.zeros(dq.shape[:-1] + (self.model.nv,))
         v[..., self._vidx] = dq
         if self.free_flyer and base_velocity is not None:
@@ -151,7 +154,7 @@ class Robot:
     def com_jacobian(self, joints) -> np.ndarray:
         """d com / d q_joints (3 x 18), contract order."""
         pin = _pin()
-        J = np.asarray(pin.jacobianCenterOfMass(self.model, self.data, self.q(joints)))[:, self._vidx]
+        J = np.asarray(pin.jacobianCenterOfMass(self.model, self.data, self.q(_one(joints))))[:, self._vidx]
         m0, _ = self._root_inertia()
         return J * (self.mass - m0) / self.mass
 
@@ -165,7 +168,7 @@ class Robot:
     def frame_jacobian(self, joints, frame: str) -> np.ndarray:
         """6 x 18 geometric Jacobian of ``frame`` (LOCAL_WORLD_ALIGNED: linear rows first)."""
         pin = _pin()
-        q = self.q(joints)
+        q = self.q(_one(joints))
         fid = self.frame_id(frame)
         J = pin.computeFrameJacobian(self.model, self.data, q, fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
         return np.asarray(J)[:, self._vidx]
@@ -199,11 +202,35 @@ class Robot:
         Read from the URDF: the bottom face of the foot link's box collision geometry,
         which must lie in the sole plane.
         """
+        if side not in SOLE_FRAMES:
+            raise UnknownName(f"side must be 'left' or 'right', not {side!r}")
         return self._sole_rectangles[side].copy()
 
     @cached_property
     def _sole_rectangles(self) -> dict:
         return _sole_rectangles(self.urdf_text, str(self.urdf_path))
+
+
+def _numbers(values, what: str, n: int) -> np.ndarray:
+    """``values`` as finite floats of shape (n,) or (N, n), else an ``InvalidInput`` naming them."""
+    try:
+        a = np.asarray(values, dtype=float)
+    except (TypeError, ValueError):
+        raise InvalidInput(f"{what} must be numbers of shape ({n},) or (N, {n})") from None
+    if a.ndim not in (1, 2) or a.shape[-1] != n:
+        raise InvalidInput(f"expected {n} {what} (shape ({n},) or (N, {n})), got shape {a.shape}")
+    if not np.all(np.isfinite(a)):
+        i = int(np.argmin(np.isfinite(a).ravel()))
+        raise InvalidInput(f"{what} must be finite numbers: {a.ravel()[i]} at index {i}")
+    return a
+
+
+def _one(joints) -> np.ndarray:
+    """One configuration's joint values (18,): the Jacobians take one at a time."""
+    a = np.asarray(joints, dtype=object)
+    if a.ndim != 1:
+        raise InvalidInput(f"expected one configuration of {len(JOINT_NAMES)} joint values, got shape {a.shape}")
+    return joints
 
 
 def _sole_rectangles(urdf_text: str, where: str) -> dict[str, np.ndarray]:
@@ -236,11 +263,11 @@ def _sole_rectangles(urdf_text: str, where: str) -> dict[str, np.ndarray]:
 
 def load(urdf_path=None, free_flyer: bool = False) -> Robot:
     """The Robonova-I model from ``urdf_path`` (default: the shipped URDF)."""
-    from ..files import read_text
+    from ..files import as_path, read_text
 
     if isinstance(free_flyer, str) or not isinstance(free_flyer, bool):
         raise InvalidInput(f"free_flyer must be True or False, not {free_flyer!r}")
-    path = Path(URDF_PATH if urdf_path is None else urdf_path)
+    path = as_path(URDF_PATH if urdf_path is None else urdf_path, "urdf_path")
     text = read_text(path, limit=16 * 2**20, error=lambda p, reason: ModelError(f"{p}: {reason}"))
     return from_text(text, free_flyer, path)
 
