@@ -20,6 +20,7 @@ from .errors import (
     PlanningError,
     RobonovaError,
     TableError,
+    UnknownName,
     Unreachable,
 )
 from .kinematics import ik, margins
@@ -44,6 +45,7 @@ __all__ = [
     "RobonovaError",
     "TableError",
     "URDF_PATH",
+    "UnknownName",
     "Unreachable",
     "ik",
     "joints",
