@@ -124,8 +124,9 @@ class LimitError(RobonovaError, ValueError):
 
     def __init__(self, joint, value, lower, upper, when=""):
         self.joint, self.value, self.lower, self.upper = joint, value, lower, upper
+        shown = f"{value:.4f}" if abs(value) < 1e4 else f"{value:.4g}"
         super().__init__(
-            f"{joint} = {value:.4f} rad{when} is outside its limits "
+            f"{joint} = {shown} rad{when} is outside its limits "
             f"[{lower:.4f}, {upper:.4f}] rad"
         )
 

@@ -3,6 +3,7 @@
 import os
 import signal
 import threading
+import time
 
 import numpy as np
 import pytest
@@ -150,7 +151,13 @@ def test_sigterm_and_sighup_stop_at_a_frame_boundary(tmp_path, capsys, walk, sig
     path = write(tmp_path, walk)
     frames = sender.plan_frames(walk, CALIB)
     with BusEmulator(ids=IDS, real_timing=True, pulses=start_pulses(walk)) as em:
-        threading.Timer(0.5, lambda: os.kill(os.getpid(), sig)).start()
+        def stop_mid_walk():  # once the walk streams (a loaded machine may take a while to get there)
+            deadline = time.monotonic() + 60
+            while len(frames_sent(list(em.log))) < 18 + 10 and time.monotonic() < deadline:
+                time.sleep(0.01)
+            os.kill(os.getpid(), sig)
+
+        threading.Thread(target=stop_mid_walk, daemon=True).start()
         code = main(["send", str(path), "--port", em.path, "--no-ramp", "--release-on-exit"])
         log = list(em.log)
     err = capsys.readouterr().err

@@ -106,11 +106,11 @@ def add_threshold_arguments(p) -> None:
     from ..evaluation.check import Thresholds
 
     d = Thresholds()
-    p.add_argument("--min-limit-margin", type=number(), default=d.min_limit_margin, metavar="RAD",
+    p.add_argument("--min-limit-margin", type=number(-1.0, 1.0, unit="rad"), default=d.min_limit_margin, metavar="RAD",
                    help=f"smallest distance to a joint limit (default {d.min_limit_margin} rad)")
-    p.add_argument("--min-singular", type=number(), default=d.min_singular, metavar="M_PER_RAD",
+    p.add_argument("--min-singular", type=number(-1.0, 1.0, unit="m/rad"), default=d.min_singular, metavar="M_PER_RAD",
                    help=f"smallest singular value of a moving limb's Jacobian (default {d.min_singular})")
-    p.add_argument("--min-zmp-margin", type=number(), default=d.min_zmp_margin, metavar="M",
+    p.add_argument("--min-zmp-margin", type=number(-0.1, 0.1, unit="m"), default=d.min_zmp_margin, metavar="M",
                    help=f"smallest distance of the ZMP inside the support polygon (default {d.min_zmp_margin} m)")
     p.add_argument("--max-torque-ratio", type=number(0.0, 100.0, above=True), default=d.max_torque_ratio,
                    metavar="SHARE", help="largest share of the torque a servo has at its joint's speed that a joint "

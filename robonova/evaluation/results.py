@@ -13,6 +13,7 @@ from __future__ import annotations
 import csv
 import io
 import json
+import math
 import os
 from pathlib import Path
 
@@ -39,7 +40,10 @@ class ResultsFile:
         """Read the rows a same-fingerprint earlier run left, or start the file over."""
         meta = self._sidecar()
         if meta.get("fingerprint") == self.spec.fingerprint() and self.path.exists():
-            self.rows = self._read_rows()
+            try:
+                self.rows = self._read_rows()
+            except TableError:  # damaged past reading (binary, not UTF-8): its points are computed again
+                self.rows = {}
             self.resumed = len(self.rows)
         if not self.rows:
             write_text(self.path, _line(header(self.spec)))
@@ -82,13 +86,36 @@ class ResultsFile:
         rows = list(csv.reader(io.StringIO(text)))
         if not rows or rows[0] != header(self.spec):
             return {}
-        n = len(rows[0])
         out = {}
         for row in rows[1:]:
-            if len(row) != n or not row[0].isdigit() or int(row[0]) >= self.spec.size:
-                continue  # a row cut short by an interruption
-            out[int(row[0])] = row
+            if self._row_ok(row):
+                out[int(row[0])] = row
+            # else: a row cut short by an interruption, or damaged: its point is computed again
         return out
+
+    def _row_ok(self, row: list[str]) -> bool:
+        """Whether ``row`` is one this sweep wrote: its grid index, that point's parameters, a
+        status and numbers where numbers go."""
+        spec = self.spec
+        cols = header(spec)
+        if len(row) != len(cols) or not row[0].isascii() or not row[0].isdigit() or int(row[0]) >= spec.size:
+            return False
+        point = spec.point(int(row[0]))
+        if row[1:1 + len(spec.axes)] != [str(point[a.name]) for a in spec.axes]:
+            return False
+        cell = dict(zip(cols, row))
+        if cell["status"] not in ("pass", "fail", "error") or cell["bus_fits"] not in ("", "true", "false"):
+            return False
+        for c in ("zmp_margin", "joint_limit_margin", "singular_margin", "peak_joint_speed", "peak_torque_ratio",
+                  "walked", "walked_flat"):
+            if cell[c] == "":
+                continue
+            try:
+                if not math.isfinite(float(cell[c])):
+                    return False
+            except ValueError:
+                return False
+        return True
 
     def _rewrite(self, complete: bool) -> None:
         text = _line(header(self.spec)) + "".join(_line(self.rows[k]) for k in sorted(self.rows))

@@ -234,6 +234,15 @@ def _one(joints) -> np.ndarray:
 
 
 def _sole_rectangles(urdf_text: str, where: str) -> dict[str, np.ndarray]:
+    try:
+        return _read_sole_rectangles(urdf_text, where)
+    except ET.ParseError as e:
+        raise ModelError(f"{where}: not valid XML ({e})") from None
+    except (ValueError, IndexError) as e:  # a size or origin that is not three numbers
+        raise ModelError(f"{where}: a foot's sole plate box has a bad size or origin ({e})") from None
+
+
+def _read_sole_rectangles(urdf_text: str, where: str) -> dict[str, np.ndarray]:
     root = ET.fromstring(urdf_text)
     out = {}
     for side, p in (("left", "l"), ("right", "r")):
