@@ -112,6 +112,19 @@ def test_unbalanced_tables_need_the_flag(tmp_path, capsys):
     assert "80 " in capsys.readouterr().out
 
 
+def test_a_joint_over_its_torque_needs_the_flag(tmp_path, capsys):
+    # crouched lower, the stance knee needs more than 0.8 of what its servo has (its ZMP is fine)
+    low = plan.plan(params.load_preset("default").replace(steps=0, body_height=0.15))
+    assert low.summary.min_zmp_margin.value > 0.01 and low.summary.peak_torque_ratio.value > 1.0
+    path = write(tmp_path, low)
+    code, out, err = refused(capsys, ["send", str(path), "--dry-run"])
+    assert code == 2 and out == "" and err.count("\n") == 1
+    assert "l_knee needs" in err and "its servo has at that speed (the check's bound is 0.80)" in err
+    assert "--unbalanced-ok" in err
+    assert main(["send", str(path), "--dry-run", "--unbalanced-ok"]) == 0
+    assert "80 " in capsys.readouterr().out
+
+
 def test_a_mute_servo_is_caught_before_the_first_move_even_without_ramp(tmp_path, capsys, walk):
     path = write(tmp_path, walk)
     mute = CALIB["r_knee"].id

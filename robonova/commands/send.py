@@ -40,8 +40,8 @@ def register(sub) -> None:
                    help="refuse a table whose frames at the sent rate depart from it by more than this "
                         f"(default {np.degrees(RESAMPLE_TOLERANCE):g}°)")
     p.add_argument("--unbalanced-ok", action="store_true",
-                   help="send a table that fails its balance checks (ZMP outside the support polygon's margin): "
-                        "the robot may tip")
+                   help="send a table that fails its balance checks (the ZMP outside the support polygon's margin, "
+                        "or a joint needing more torque than the check allows): the robot may tip")
     p.add_argument("--urdf", help="the URDF the table was planned with")
     p.set_defaults(func=send)
 
@@ -59,14 +59,16 @@ def send(args) -> int:
         raise InvalidInput("give --port PORT to send, or --dry-run to print the frames")
     if args.record:
         files.check_writable(args.record, "--record")
-        files.refuse_overwrite(args.record, [args.table, gait_table.sidecar(args.table)], "--record")
+        files.refuse_overwrite(args.record, [args.table, gait_table.sidecar(args.table), args.urdf,
+                                             args.calibration], "--record")
     calib = calibration.load(args.calibration)
     robot = load(args.urdf, free_flyer=True)
     table = gait_table.read(args.table, model_hash=robot.hash)
     plan = sender.plan_frames(table, calib, rate=args.rate, read=bool(args.record),
                               reads_per_frame=args.read_per_frame)
     gate.check(plan, table, calib, robot, tolerance=np.radians(args.resample_tolerance),
-               balance=not args.unbalanced_ok, min_zmp_margin=Thresholds().min_zmp_margin)
+               balance=not args.unbalanced_ok, min_zmp_margin=Thresholds().min_zmp_margin,
+               max_torque_ratio=Thresholds().max_torque_ratio)
     info = (f"{len(plan.t)} frames at {plan.rate:.2f} frames/s ({int(plan.moving.sum())} moving servos"
             f"{_reads(plan)}): bus use {plan.bus_use:.0%} "
             f"of {protocol.COMMANDS_PER_S:.1f} commands/s, at most {plan.max_rate:.2f} frames/s; "

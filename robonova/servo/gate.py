@@ -9,8 +9,8 @@ whole microseconds (exactly what the servos will be told):
   difference of consecutive commands over the frame period, against the no-load speed);
 - the frames, joined by straight lines (the servo moving from one command to the next),
   stay within ``tolerance`` of the table's targets at its samples;
-- its balance holds: the ZMP inside the support polygon by the check's margin (and the joint
-  torques within the servos' torque-speed line), unless the user accepts an unbalanced table
+- its balance holds: the ZMP inside the support polygon by the check's margin, and no joint
+  needs more than the check's share of the torque its servo has at that speed, unless the user accepts an unbalanced table
   (``--unbalanced-ok``: the thesis's own walk fails these, and a researcher may still send it).
 
 No flag overrides limits or speed. Each refusal names the joint, the time and the values
@@ -88,8 +88,23 @@ def check_balance(robot, table: GaitTable, min_zmp_margin: float) -> None:
                           None, float(table.t[k]), float(m[k]), min_zmp_margin)
 
 
+def check_torque(robot, table: GaitTable, max_torque_ratio: float) -> None:
+    """No joint needs more than ``max_torque_ratio`` of the torque its servo has at that
+    instant's speed (the torque-speed line, docs/torque.md): the check's torque test."""
+    from ..dynamics.torque import torque_profile_from_table
+
+    p = torque_profile_from_table(robot, table, strict=False)
+    k, j = np.unravel_index(np.argmax(p.ratio), p.ratio.shape)
+    ratio = float(min(p.ratio[k, j], 1e9))
+    if ratio > max_torque_ratio:
+        raise UnsafeTable("balance", f"{NAMES[j]} needs {abs(p.tau[k, j]):.3f} N·m at t = {table.t[k]:.3f} s, "
+                          f"{ratio:.2f} of the {p.available[k, j]:.3f} N·m its servo has at that speed (the check's "
+                          f"bound is {max_torque_ratio:.2f}): the servo may give way; re-plan it, or send it anyway "
+                          "with --unbalanced-ok", NAMES[j], float(table.t[k]), ratio, max_torque_ratio)
+
+
 def check(frames, table: GaitTable, calib: Calibration, robot, tolerance: float = RESAMPLE_TOLERANCE,
-          balance: bool = True, min_zmp_margin: float = 0.005) -> None:
+          balance: bool = True, min_zmp_margin: float = 0.005, max_torque_ratio: float = 0.8) -> None:
     """Every check of the gate, in the order a user fixes them; raises ``UnsafeTable``."""
     if not (np.isfinite(tolerance) and tolerance > 0):
         raise UnsafeTable("resampling", f"the resampling tolerance must be > 0, not {tolerance}")
@@ -102,3 +117,4 @@ def check(frames, table: GaitTable, calib: Calibration, robot, tolerance: float 
     check_resampling(frames, q_sent, table, tolerance)
     if balance:
         check_balance(robot, table, min_zmp_margin)
+        check_torque(robot, table, max_torque_ratio)
