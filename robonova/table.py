@@ -36,6 +36,8 @@ from .summary import Summary
 
 #: the most samples a table may hold (an hour at 50 Hz; bounded before anything is allocated)
 MAX_SAMPLES = 200_000
+#: the longest walk a table may hold (s): what is sent, simulated or previewed is bounded by it
+MAX_DURATION = 3600.0
 FORMAT = "robonova-gait-table"
 VERSION = 2  # 2: the target_ columns
 PHASES = ("double", "left", "right")
@@ -208,6 +210,9 @@ def read(path, model_hash: str | None = None, require_meta: bool = True) -> Gait
         i = int(np.argmax(bad))
         raise TableError(path, f"time step {dt[i]:.6g} s differs from the table's {dt[0]:.6g} s "
                          "(the sample period must be uniform)", line=i + 3, column="t")
+    if t[-1] - t[0] > MAX_DURATION:
+        raise TableError(path, f"the walk lasts {t[-1] - t[0]:.6g} s, more than {MAX_DURATION:g} s: not a gait table "
+                         "robonova plays", line=n + 1, column="t")
     meta: dict[str, Any] = {}
     side = sidecar(path)
     if side.exists():

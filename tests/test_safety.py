@@ -279,3 +279,36 @@ def test_check_writable_names_the_path_given():
     with pytest.raises(InvalidInput, match=r"^-o nodir/x.csv: no folder nodir$"):
         files.check_writable("nodir/x.csv", "-o")
     assert os.path.basename(str(files.check_writable("x.csv"))) == "x.csv"
+
+
+@pytest.mark.parametrize("argv,victim", [
+    (["plan", "--config", "{d}/g.csv", "-o", "{d}/g.csv"], "g.csv"),
+    (["plan", "--urdf", "{d}/r.json", "-o", "{d}/r.csv"], "r.json"),  # the sidecar of -o is the URDF
+    (["sweep", "--param", "steps=0:0:1", "--config", "{d}/s.json", "-o", "{d}/s.csv"], "s.json"),
+    (["urdf", "--masses", "{d}/m.toml", "-o", "{d}/m.toml"], "m.toml"),
+    (["urdf", "--robot-data", "{d}/m.toml", "-o", "{d}/m.toml"], "m.toml"),
+    (["urdf", "--calibration", "{d}/m.toml", "-o", "{d}/m.toml"], "m.toml"),
+    (["send", "{d}/w.csv", "--dry-run", "--record", "{d}/w.json"], "w.json"),
+    (["send", "{d}/w.csv", "--dry-run", "--calibration", "{d}/m.toml", "--record", "{d}/m.toml"], "m.toml"),
+    (["simulate", "{d}/w.csv", "--calibration", "{d}/m.toml", "--html", "{d}/m.toml"], "m.toml"),
+    (["simulate", "{d}/w.csv", "--html", "{d}/w.csv"], "w.csv"),
+    (["preview", "{d}/w.csv", "--html", "{d}/w.json"], "w.json"),
+    (["plot", "{d}/w.csv", "--urdf", "{d}/w.png", "-o", "{d}/w.png"], "w.png"),
+])
+def test_no_command_overwrites_its_input(tmp_path, capsys, walk, argv, victim):
+    gait_table.write(walk, tmp_path / "w.csv")
+    for name in ("m.toml", "g.csv", "r.json", "s.json", "w.png", "gait.toml"):
+        (tmp_path / name).write_text("step_length = 0.02\n", encoding="utf-8")
+    before = {p.name: p.read_bytes() for p in tmp_path.iterdir()}
+    code, _, err = cli(capsys, [a.format(d=tmp_path) for a in argv])
+    assert code == 2 and "is an input of this command" in err and victim in err, err
+    assert {p.name: p.read_bytes() for p in tmp_path.iterdir()} == before
+
+
+def test_a_table_lasting_more_than_an_hour_is_refused_before_send_or_simulate(tmp_path, capsys, walk):
+    # uniform, finite and a matching pair, but 41 samples 100 s apart: hours of frames or of simulation
+    slow = walk.__class__(**{**walk.__dict__, "t": walk.t * 2000.0})
+    gait_table.write(slow, tmp_path / "slow.csv")
+    for argv in (["send", "{p}", "--dry-run", "--unbalanced-ok"], ["simulate", "{p}"], ["check", "{p}"]):
+        code, out, err = cli(capsys, [a.format(p=tmp_path / "slow.csv") for a in argv])
+        assert code == 2 and "the walk lasts 4000 s, more than 3600 s" in err, err

@@ -109,7 +109,8 @@ def simulate(args) -> int:
     n_jobs = jobs(args)
     if args.html:
         files.check_writable(args.html, "--html")
-        files.refuse_overwrite(args.html, [args.table, gait_table.sidecar(args.table)], "--html")
+        files.refuse_overwrite(args.html, [args.table, gait_table.sidecar(args.table), args.urdf, args.calibration],
+                               "--html")
     robot = load(args.urdf)
     table = gait_table.read(args.table, model_hash=robot.hash)
     calib = calibration.load(args.calibration)

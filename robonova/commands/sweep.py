@@ -62,8 +62,11 @@ def sweep(args) -> int:
     if args.output:
         if not str(args.output).lower().endswith(".csv"):
             raise InvalidInput(f"-o {args.output}: a sweep's results are a .csv file")
-        files.check_writable(args.output, "-o")
-        files.refuse_overwrite(args.output, [args.config, args.urdf], "-o")
+        from ..evaluation.results import sidecar
+
+        for f in (args.output, sidecar(args.output)):
+            files.check_writable(f, "-o")
+            files.refuse_overwrite(f, [args.config, args.urdf], "-o")
     results_file = ResultsFile(args.output, spec).open() if args.output else None
     done = results_file.done() if results_file else set()
     total = spec.size

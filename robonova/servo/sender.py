@@ -94,6 +94,11 @@ def plan_frames(table: GaitTable, calib: Calibration, rate: float | None = None,
         raise RobonovaError(f"--rate must be > 0 frames/s, not {rate}")
     elif rate > max_rate:
         raise BudgetError(rate, max_rate, round(per_frame, 2), COMMANDS_PER_S)
+    from ..table import MAX_SAMPLES
+
+    if table.duration * rate > MAX_SAMPLES:  # bounded before the frames are allocated
+        raise RobonovaError(f"{table.duration:.6g} s at {rate:.2f} frames/s would be {table.duration * rate:.0f} frames, "
+                            f"more than {MAX_SAMPLES}: not a walk robonova sends")
     n = int(np.floor(table.duration * rate + 1e-9))
     t = table.t[0] + np.arange(n + 1) / rate
     if t[-1] < table.t[-1] - 1e-9:
