@@ -231,11 +231,12 @@ def write_text(path, text: str) -> None:
 def write_pair(first: tuple[Path, str], second: tuple[Path, str]) -> None:
     """Write two files, each atomically, ``first`` then ``second``.
 
-    Both are written to temporary files before either is renamed. If the second rename fails,
-    the first is rolled back to its old content (or removed if it was new), so an error leaves
-    the old pair or the new pair, never a mix. A kill between the two renames can still leave
-    a mix: ``robonova.table`` records the first file's hash in the second and refuses a pair
-    that does not match.
+    Both are written to temporary files (unnamed where the system allows) before either is
+    renamed. If the second rename fails, the first is rolled back to its old content (kept in
+    memory) or removed if it was new, so an error leaves the old pair or the new pair, never a
+    mix, and no temporary file. A kill between the two renames can still leave a mix (and no
+    temporary file): ``robonova.table`` records the first file's hash in the second and
+    refuses a pair that does not match.
     """
     (p1, t1), (p2, t2) = first, second
     p1, p2 = Path(p1), Path(p2)
@@ -248,27 +249,23 @@ def write_pair(first: tuple[Path, str], second: tuple[Path, str]) -> None:
                 f.write(text)
                 f.flush()
                 os.fsync(f.fileno())
-        backup = None
-        if p1.exists():  # keep the old first file until the second is in place
-            backup = p1.with_name(f".{p1.name}.{os.urandom(6).hex()}.old")
-            os.link(p1, backup)
+        # the old first file, kept in memory (not as a file a kill could leave behind) until the
+        # second is in place
+        old = p1.read_bytes() if p1.is_file() else None
         try:
             temps[0].install()
             _fail_between_hook()
             temps[1].install()
         except BaseException:
-            if backup is not None:
-                os.replace(backup, p1)
-                backup = None
+            if old is not None:
+                with atomic_open(p1, "wb") as f:
+                    f.write(old)
             else:
                 try:
                     p1.unlink()
                 except FileNotFoundError:
                     pass
             raise
-        finally:
-            if backup is not None:
-                os.unlink(backup)
     finally:
         for tmp in temps:
             tmp.discard()

@@ -312,3 +312,30 @@ def test_a_table_lasting_more_than_an_hour_is_refused_before_send_or_simulate(tm
     for argv in (["send", "{p}", "--dry-run", "--unbalanced-ok"], ["simulate", "{p}"], ["check", "{p}"]):
         code, out, err = cli(capsys, [a.format(p=tmp_path / "slow.csv") for a in argv])
         assert code == 2 and "the walk lasts 4000 s, more than 3600 s" in err, err
+
+
+KILLED_WRITE = """
+import os, signal, sys
+import numpy as np
+from robonova import files, table
+from robonova.planners import params, plan
+
+path = sys.argv[1]
+walk = plan.plan(params.load_preset("default").replace(steps=0))
+table.write(walk, path)
+files._fail_between_hook = lambda: os.kill(os.getpid(), signal.SIGKILL)
+table.write(walk.__class__(**{**walk.__dict__, "joints": walk.joints + 1e-3, "targets": None}), path)
+"""
+
+
+def test_a_run_killed_between_the_two_files_leaves_no_temporary_file_and_a_refused_pair(tmp_path):
+    import signal
+    import subprocess
+    import sys
+
+    run = subprocess.run([sys.executable, "-c", KILLED_WRITE, str(tmp_path / "walk.csv")], cwd=tmp_path,
+                         capture_output=True, text=True, timeout=300)
+    assert run.returncode == -signal.SIGKILL, run.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["walk.csv", "walk.json"]
+    with pytest.raises(TableError, match="does not match its sidecar walk.json"):
+        gait_table.read(tmp_path / "walk.csv")
