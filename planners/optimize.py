@@ -31,7 +31,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..errors import OptimizationError
+from ..errors import InvalidInput, OptimizationError
 from ..summary import Evaluation
 from . import plan as planner
 from . import problem
@@ -104,6 +104,13 @@ class Result:
                 "rotational_inertia_in_solver": False}
 
 
+
+def _finite(name: str, value, lo: float, hi: float) -> None:
+    """An ``InvalidInput`` naming ``name`` unless ``value`` is a finite number in [lo, hi]."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
+            or not lo <= value <= hi:
+        raise InvalidInput(f"{name} = {value!r} must be a finite number in [{lo:g}, {hi:g}]")
+
 class Optimizer:
     """Builds the problem once per robot and kind of walk (``planners.problem``, compiled to C
     on first use and cached); ``solve`` can be called again: warm, from the previous solution,
@@ -116,6 +123,8 @@ class Optimizer:
                  max_torque_ratio: float = 0.8, servo=None, compile: bool = True, notify=None):
         from ..model.robot_data import load
 
+        _finite("limit_margin", limit_margin, 0.0, 0.5)
+        _finite("max_torque_ratio", max_torque_ratio, 0.0, 100.0)
         self.robot = robot_ff
         self.limit_margin = limit_margin
         self.bounds = bounds or Bounds()
@@ -228,6 +237,9 @@ class Optimizer:
         """
         if objective not in OBJECTIVES:
             raise OptimizationError(f"unknown objective {objective!r}; objectives: {', '.join(OBJECTIVES)}")
+        _finite("zmp_margin", zmp_margin, -0.05, 0.05)
+        if not isinstance(p0, GaitParams):
+            raise InvalidInput(f"p0 must be GaitParams, not {type(p0).__name__}")
         prob = self._build(p0, objective)
         guess = self._last.get(id(prob)) if warm else None
         start = {n: getattr(p0, n) for n in prob["names"]}

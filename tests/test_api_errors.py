@@ -105,3 +105,28 @@ def test_a_table_names_an_unknown_joint():
     t = plan.plan(p)
     refused(lambda: t.joint("tail"), "no joint 'tail'", robonova.UnknownName)
     assert t.joint("l_knee").shape == (len(t),)
+
+
+@pytest.mark.parametrize("kwargs,needle", [
+    ({"min_zmp_margin": float("nan")}, "threshold min_zmp_margin = nan must be a finite number"),
+    ({"min_singular": float("inf")}, "threshold min_singular = inf"),
+    ({"min_limit_margin": "x"}, "threshold min_limit_margin = 'x'"),
+    ({"max_torque_ratio": 0.0}, "max_torque_ratio = 0.0 must be > 0"),
+])
+def test_thresholds_refuse_non_finite_values(kwargs, needle):
+    from robonova.evaluation.check import Thresholds
+
+    refused(lambda: Thresholds(**kwargs), needle, robonova.InvalidInput)
+
+
+def test_the_optimiser_refuses_non_finite_settings_before_building():
+    from robonova.planners.optimize import Optimizer
+
+    ff = robonova.load(free_flyer=True)
+    refused(lambda: Optimizer(ff, limit_margin=float("nan")), "limit_margin = nan must be a finite number",
+            robonova.InvalidInput)
+    refused(lambda: Optimizer(ff, max_torque_ratio=float("inf")), "max_torque_ratio = inf", robonova.InvalidInput)
+    opt = Optimizer.__new__(Optimizer)  # solve's argument checks come before any graph is built
+    refused(lambda: Optimizer.solve(opt, params.load_preset("default"), zmp_margin=float("nan")),
+            "zmp_margin = nan must be a finite number", robonova.InvalidInput)
+    refused(lambda: Optimizer.solve(opt, "walk"), "p0 must be GaitParams", robonova.InvalidInput)

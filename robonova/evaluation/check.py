@@ -50,8 +50,8 @@ class Thresholds:
 
     def __post_init__(self):
         for name, v in asdict(self).items():
-            if not np.isfinite(v):
-                raise InvalidInput(f"threshold {name} = {v} must be a finite number")
+            if isinstance(v, bool) or not isinstance(v, (int, float, np.floating, np.integer)) or not np.isfinite(v):
+                raise InvalidInput(f"threshold {name} = {v!r} must be a finite number")
         if not self.max_torque_ratio > 0:
             raise InvalidInput(f"threshold max_torque_ratio = {self.max_torque_ratio} must be > 0")
 
