@@ -405,6 +405,10 @@ class Optimizer:
             raise OptimizationError(f"verification failed: a joint leaves its limits by {-v['joint_limit_margin']:.4f} rad")
         if not v["bus_fits"]:
             raise OptimizationError("verification failed: the table's sample rate does not fit the bus")
+        speed = float(self.robot.velocity_limit.min())
+        if v["peak_joint_speed"] > speed:  # the largest step between samples, as check and send measure it
+            raise OptimizationError(f"verification failed: a joint steps at {v['peak_joint_speed']:.2f} rad/s between "
+                                    f"samples, faster than the servos' {speed:.2f} rad/s")
         if v["peak_torque_ratio"] > self.max_torque_ratio:
             raise OptimizationError(
                 f"verification failed: {v['peak_torque_joint']} needs {v['peak_torque_ratio']:.3f} of the torque its "
