@@ -29,6 +29,7 @@ from .errors import (
     PlanningError,
     RobonovaError,
     TableError,
+    UnknownName,
     Unreachable,
 )
 from .kinematics import ik, margins
@@ -53,6 +54,7 @@ __all__ = [
     "RobonovaError",
     "TableError",
     "URDF_PATH",
+    "UnknownName",
     "Unreachable",
     "ik",
     "joints",

@@ -30,7 +30,6 @@ docs/simulation.md tells the model, the contact, the timestep and what a verdict
 
 from __future__ import annotations
 
-import json
 import sys
 from dataclasses import asdict
 
@@ -112,7 +111,8 @@ def simulate(args) -> int:
     n_jobs = jobs(args)
     if args.html:
         files.check_writable(args.html, "--html")
-        files.refuse_overwrite(args.html, [args.table, gait_table.sidecar(args.table)], "--html")
+        files.refuse_overwrite(args.html, [args.table, gait_table.sidecar(args.table), args.urdf, args.calibration],
+                               "--html")
     robot = load(args.urdf)
     table = gait_table.read(args.table, model_hash=robot.hash)
     calib = calibration.load(args.calibration)
@@ -136,12 +136,12 @@ def simulate(args) -> int:
         print(f"wrote {args.html}", file=sys.stderr)
     mode = "ideal" if args.ideal else "sent"
     if args.json:
-        json.dump({"schema": SCHEMA, "version": SCHEMA_VERSION, "table": str(args.table), "mode": mode,
-                   "criteria": asdict(criteria), "sim_params": params.as_dict(), "nominal": result.to_json(),
-                   "robustness": None if robust is None else robust.to_json(),
-                   "min_walked": args.min_walked if robust is not None else None, "ok": ok},
-                  sys.stdout, indent=2)
-        print()
+        from ..files import to_json
+
+        print(to_json({"schema": SCHEMA, "version": SCHEMA_VERSION, "table": str(args.table), "mode": mode,
+                       "criteria": asdict(criteria), "sim_params": params.as_dict(), "nominal": result.to_json(),
+                       "robustness": None if robust is None else robust.to_json(),
+                       "min_walked": args.min_walked if robust is not None else None, "ok": ok}, indent=2))
     else:
         how = "its rows played directly" if args.ideal else "as `robonova send` streams it"
         verdict = "WALKED" if result.walked else "DID NOT WALK"
