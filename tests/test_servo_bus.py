@@ -6,16 +6,19 @@ against a robot (like pyserial's own tests with a port argument).
 
 import csv
 import os
+import re
 import signal
+import tempfile
 import threading
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from robonova import table as gait_table
 from robonova.cli import main
-from robonova.model import calibration
+from robonova.model import calibration, load
 from robonova.planners import params, plan
 from robonova.servo import protocol as P
 from robonova.servo import sender
@@ -42,8 +45,8 @@ def table_file(tmp_path, short_table):
 
 
 def start_pulses(table):
-    """Emulated servos standing exactly at the table's first row."""
-    pulses = CALIB.to_pulses(list(CALIB.ids), table.joints[0])
+    """Emulated servos standing exactly at the table's first row (its servo targets)."""
+    pulses = CALIB.to_pulses(list(CALIB.ids), table.commanded[0])
     return {CALIB[j].id: int(p) for j, p in zip(CALIB.ids, pulses)}
 
 
@@ -127,13 +130,52 @@ def test_port_missing_and_busy(emu):
             ServoBus.open(emu.path)
 
 
-@pytest.mark.skipif(os.geteuid() == 0, reason="root may open any file: no permission error to provoke")
-def test_permission_denied(tmp_path):
-    f = tmp_path / "tty"
-    f.write_text("")
-    f.chmod(0)
-    with pytest.raises(PortError, match="permission denied"):
-        ServoBus.open(str(f))
+PERMISSION_DENIED = "cannot open it: permission denied (add yourself to the dialout group, or run as a user who may use it)"
+
+
+def _open_as(port: str, uid: int | None) -> str:
+    """``ServoBus.open(port)``'s PortError message, in this process or (``uid``) in a forked
+    child that gave up root for that user first."""
+    if uid is None:
+        with pytest.raises(PortError) as e:
+            ServoBus.open(port)
+        return str(e.value)
+    r, w = os.pipe()
+    pid = os.fork()
+    if pid == 0:  # the child: drop root, try the port, report, leave without pytest's cleanup
+        code = 1
+        try:
+            os.close(r)
+            os.setgroups([])
+            os.setgid(uid)
+            os.setuid(uid)
+            try:
+                ServoBus.open(port).close()
+                os.write(w, b"opened")
+            except PortError as e:
+                os.write(w, str(e).encode())
+            code = 0
+        finally:
+            os._exit(code)
+    os.close(w)
+    with os.fdopen(r, "rb") as f:
+        message = f.read().decode()
+    assert os.waitpid(pid, 0)[1] == 0
+    return message
+
+
+def test_permission_denied():
+    """A port its user may not open (a dialout device to a user outside the group): one
+    PortError naming it. Root may open any file, so as root (CI) the open runs in a forked
+    child that became nobody: the same EACCES a user meets, from the real open(2)."""
+    root = os.geteuid() == 0
+    with tempfile.TemporaryDirectory(dir="/tmp") as d:
+        Path(d).chmod(0o755)
+        port = Path(d) / "ttyAMA0"
+        port.write_text("")
+        port.chmod(0o600 if root else 0)  # root's own file to nobody, or nobody's file at all
+        message = _open_as(str(port), 65534 if root else None)
+    assert message == f"{port}: {PERMISSION_DENIED}"
 
 
 def test_permission_denied_message(monkeypatch):
@@ -164,16 +206,38 @@ def test_budget_refusal_names_the_maximum(short_table, table_file, capsys):
 
 
 def test_out_of_range_pulse_refused_before_the_first_byte(short_table, tmp_path, emu, capsys):
-    q = short_table.joints.copy()
-    q[3, 10] = np.radians(179)  # l_knee: 2490 µs with the default calibration
-    path = tmp_path / "bad.csv"
-    gait_table.write(short_table.__class__(**{**short_table.__dict__, "joints": q}), path)
-    assert main(["send", str(path), "--port", emu.path]) == 2
-    err = capsys.readouterr().err
-    assert "l_knee (servo 7)" in err and "outside the servo's 550..2450 µs" in err
+    """A table inside the joints' limits whose pulses leave the servo's range (a calibration
+    whose zero offset puts the knee's crouch past 2450 µs) is refused before any byte."""
+    knee = short_table.commanded[:, 10]
+    k = int(np.argmax(knee))
+    zero = (2460 - 1500) / 10 - np.degrees(knee[k])  # the deepest knee target at 2460 µs
+    text = calibration.CALIBRATION_DIR.joinpath("default.toml").read_text()
+    text, n = re.subn(r"(l_knee +=.*zero_deg = )-80\.0", rf"\g<1>{zero:.4f}", text)
+    assert n == 1
+    shifted = tmp_path / "shifted.toml"
+    shifted.write_text(text)
+    with pytest.raises(calibration.PulseRangeError) as e:  # what the servo map makes of the knee's targets
+        calibration.load(shifted).to_pulses(["l_knee"], knee[:, None], times=short_table.t)
+    assert "l_knee (servo 7)" in str(e.value) and "outside the servo's 550..2450 µs" in str(e.value)
+    path = tmp_path / "walk.csv"
+    gait_table.write(short_table, path)
+    assert main(["send", str(path), "--port", emu.path, "--calibration", str(shifted)]) == 2
+    assert capsys.readouterr().err == f"robonova send: error: {e.value}\n"
     assert emu.frames == 0
 
 
+def test_joint_outside_its_limits_refused_before_the_first_byte(short_table, tmp_path, emu, capsys):
+    """The gate's first check: a table row outside the joint's limits (the URDF's, which the
+    default servo map's range sets), refused before any byte, naming joint, time and limits."""
+    q = short_table.joints.copy()
+    q[3, 10] = np.radians(179)  # l_knee: past its 150° limit (and 2490 µs with the default map)
+    path = tmp_path / "bad.csv"
+    gait_table.write(short_table.__class__(**{**short_table.__dict__, "joints": q}), path)
+    assert main(["send", str(path), "--port", emu.path]) == 2
+    lo, hi = load().limits()["l_knee"]
+    assert capsys.readouterr().err == ("robonova send: error: the table: l_knee = 3.1241 rad at t = 0.150 s is outside "
+                                       f"its limits [{lo:.4f}, {hi:.4f}] rad\n")
+    assert emu.frames == 0
 def test_dry_run_prints_time_id_hex(table_file, capsys):
     assert main(["send", str(table_file), "--dry-run"]) == 0
     lines = capsys.readouterr().out.splitlines()
@@ -204,7 +268,11 @@ def test_ramp_starts_where_the_robot_is(short_table, table_file):
         moves = [(f[1], (f[2] << 8) | f[3]) for _, f in em.log if f[1] <= P.MAX_ID]
         knee = CALIB["l_knee"].id
         knee_moves = [p for i, p in moves if i == knee]
-        first = CALIB.to_pulses(["l_knee"], [short_table.joints[0, 10]])[0]
+        # the ramp ends at the first frame the walk sends: the table's servo targets (its
+        # angles plus the stance knee's sag, 1.3° here), not its planned angles
+        first = sender.plan_frames(short_table, CALIB).pulses[0, 10]
+        assert first == CALIB.to_pulses(["l_knee"], [short_table.commanded[0, 10]])[0]
+        assert first != CALIB.to_pulses(["l_knee"], [short_table.joints[0, 10]])[0]
         assert first != 1500 and first in knee_moves
         ramp = knee_moves[:knee_moves.index(first) + 1]
         # from 1500 µs, in small steps (no jump), to the table's first row
@@ -240,9 +308,20 @@ def test_bus_hangs_up_mid_walk(short_table, table_file, tmp_path, capsys):
 
 
 def test_closed_line_mid_walk(short_table, table_file, capsys):
+    """The emulator closes its end after 40 frames: the 41st command's read fails (EIO) and
+    send stops with one line naming the port, that command's servo and walk time; exit 1."""
+    plan_ = sender.plan_frames(short_table, CALIB)
+    # read every servo back (18), set each once (18), then the frames from t = 0.05 s
+    sent = [(int(i), None) for i in plan_.ids] + [(i, None) for i, _ in plan_.commands(0)]
+    sent += [(i, float(plan_.t[k])) for k in range(1, len(plan_.t)) for i, _ in plan_.commands(k)]
+    servo, t = sent[40]
     with BusEmulator(ids=IDS, pulses=start_pulses(short_table), faults=Faults(hangup_after=40, hangup="close")) as em:
         assert main(["send", str(table_file), "--port", em.path, "--no-ramp"]) == 1
-    assert "error" in capsys.readouterr().err
+        port = em.path
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 2 and err[0].startswith("33 frames at 20.00 frames/s")
+    assert err[1] == f"robonova send: error: {port} servo {servo} at t = {t:.3f} s: the line went down (the port " \
+                     "closed, or the adapter was unplugged)"
 
 
 def test_ctrl_c_stops_at_a_frame_boundary_and_exits_130(short_table, table_file, capsys):

@@ -89,21 +89,31 @@ def test_bus_budget_numbers():
 
 @pytest.mark.parametrize("name", ["default", "thesis-2016"])
 def test_calibration_both_ways(name, rng):
+    """Inside what both the model's limits and the servos' pulse range allow (the thesis's
+    offsets cover less than the model's limits), rad -> µs -> rad loses at most half a pulse;
+    one pulse past either end of a servo's range is refused."""
     calib = calibration.load(name)
     joints = list(robonova.JOINT_NAMES)
     lim = robonova.load().limits()
-    lo = np.array([lim[j][0] for j in joints])
-    hi = np.array([lim[j][1] for j in joints])
-    q = lo + (hi - lo) * rng.uniform(0.05, 0.95, (50, 18))
-    q = np.array([[max(lo[j], min(hi[j], v)) for j, v in enumerate(row)] for row in q])
-    try:
-        pulses = calib.to_pulses(joints, q)
-    except calibration.PulseRangeError:
-        assert name == "thesis-2016"  # the thesis's offsets are not the model's limits
-        return
-    assert pulses.dtype.kind == "i"
+    half_pulse = np.radians(0.05)  # 10 µs/°: half a µs is 0.05°
+    ranges = [calib.servo_range(j) for j in joints]
+    lo = np.array([max(lim[j][0], r[0] + half_pulse) for j, r in zip(joints, ranges)])
+    hi = np.array([min(lim[j][1], r[1] - half_pulse) for j, r in zip(joints, ranges)])
+    assert np.all(hi - lo > np.radians(20)), [j for j, a, b in zip(joints, lo, hi) if b - a <= np.radians(20)]
+    q = lo + (hi - lo) * rng.uniform(0.0, 1.0, (200, 18))
+    q = np.vstack([q, lo, hi])  # both ends of the representable range too
+    pulses = calib.to_pulses(joints, q)
+    assert pulses.dtype.kind == "i" and pulses.min() >= 550 and pulses.max() <= 2450
     back = calib.from_pulses(joints, pulses)
-    assert np.abs(back - q).max() <= np.radians(0.05) + 1e-12  # half a pulse: 0.05°
+    assert np.abs(back - q).max() <= half_pulse + 1e-12
+    # one pulse (0.1°) past either end of each servo's range is refused, naming the joint
+    for j, (a, b) in zip(joints, ranges):
+        for v in (a - np.radians(0.1), b + np.radians(0.1)):
+            with pytest.raises(calibration.PulseRangeError, match=f"{j} .servo {calib[j].id}."):
+                calib.to_pulses([j], [v])
+    if name == "thesis-2016":  # why the model's whole range is not the test's: the offsets differ
+        full = [lim[j] for j in joints]
+        assert any(r[0] > f[0] + 1e-9 or r[1] < f[1] - 1e-9 for r, f in zip(ranges, full))
 
 
 def test_calibration_eq_3_1_and_refusal():

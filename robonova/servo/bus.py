@@ -16,6 +16,9 @@ from . import protocol as P
 
 #: garbage tolerated before an echo before the bus counts as broken
 MAX_GARBAGE = 64
+#: what a read or write that fails means, whatever the words of the OS or pyserial (EIO, "device
+#: reports readiness to read but returned no data", ...), which race with each other
+LINE_DOWN = "the line went down (the port closed, or the adapter was unplugged)"
 
 
 def open_serial(port: str, timeout: float = 0.02):
@@ -77,7 +80,7 @@ class ServoBus:
             try:
                 chunk = self.ser.read(max(1, self.ser.in_waiting or 1))
             except (serial.SerialException, OSError) as e:
-                raise BusError(self.port, f"the line went down ({e})", servo, self.t) from e
+                raise BusError(self.port, LINE_DOWN, servo, self.t) from e
             if chunk:
                 buf += chunk
                 yield buf
@@ -93,7 +96,7 @@ class ServoBus:
             self.ser.write(frame)
             self.bytes_sent += len(frame)
         except (serial.SerialException, OSError) as e:
-            raise BusError(self.port, f"cannot write ({e})", servo, self.t) from e
+            raise BusError(self.port, f"cannot write: {LINE_DOWN}", servo, self.t) from e
         deadline = time.monotonic() + self.timeout
         if not self.echo:
             got = b""
