@@ -5,6 +5,10 @@ foot_separation, body_overshoot, double_support_time and weight_shift_time (the 
 sideways-shift timing: shape freedom beyond the thesis's splines); with
 ``objective="speed"`` also step_length and step_time.
 
+Objectives: ``margin``, the largest smallest ZMP margin; ``speed``, the fastest walk; ``effort``,
+the least torque effort, the mean squared torque ratio (tau / stall torque)^2 of the ten leg
+joints over the instants (``planners.problem``'s ``effort`` output; docs/optimizer.md).
+
 Constraints at collocation instants placed at fixed fractions of every phase (so that an
 instant's phase, hence its support polygon, does not change with the parameters): the
 point-mass multibody ZMP inside the support polygon (the URDF's sole rectangles; the hull

@@ -109,7 +109,7 @@ def add_threshold_arguments(p) -> None:
     p.add_argument("--min-limit-margin", type=number(), default=d.min_limit_margin, metavar="RAD",
                    help=f"smallest distance to a joint limit (default {d.min_limit_margin} rad)")
     p.add_argument("--min-singular", type=number(), default=d.min_singular, metavar="M_PER_RAD",
-                   help=f"smallest singular value of a moving limb's Jacobian (default {d.min_singular})")
+                   help=f"smallest singular value of a moving limb's Jacobian (default {d.min_singular} m/rad)")
     p.add_argument("--min-zmp-margin", type=number(), default=d.min_zmp_margin, metavar="M",
                    help=f"smallest distance of the ZMP inside the support polygon (default {d.min_zmp_margin} m)")
     p.add_argument("--max-torque-ratio", type=number(0.0, 100.0, above=True), default=d.max_torque_ratio,
@@ -129,8 +129,8 @@ def add_optimize_arguments(p) -> None:
                    help="refine the gait parameters under ZMP, limit, speed, torque and bus constraints")
     g.add_argument("--objective", choices=("margin", "speed", "effort"), default="margin",
                    help="margin (default): the largest smallest ZMP margin at your step length and time; "
-                        "speed: the fastest walk meeting the margins; effort: the least joint torque (the mean "
-                        "squared torque of the leg joints, over the stall torque)")
+                        "speed: the fastest walk meeting the margins; effort: the least torque effort, the mean "
+                        "squared torque ratio (tau / stall torque)^2 of the ten leg joints over the walk")
     from ..planners.optimize import ZMP_MARGIN
 
     g.add_argument("--zmp-margin", type=number(0.0, 0.05, unit="m"), default=ZMP_MARGIN, metavar="M",

@@ -15,7 +15,8 @@ def register(sub) -> None:
                    help="noise before every N-th echo (0: never)")
     p.add_argument("--corrupt-every", type=number(0, 10**9, integer=True), default=0, metavar="N",
                    help="a bad echo checksum every N-th frame (0: never)")
-    p.add_argument("--hangup-after", type=number(0, 10**9, integer=True), metavar="N", help="go silent after N frames")
+    p.add_argument("--hangup-after", type=number(0, 10**9, integer=True), metavar="N",
+                   help="go silent after N frames (default: never)")
     p.add_argument("--serve-for", type=number(0.0, 1e7, unit="s"), metavar="S",
                    help="stop after S seconds (default: until Ctrl-C)")
     p.set_defaults(func=emulate)

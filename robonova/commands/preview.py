@@ -17,12 +17,12 @@ def register(sub) -> None:
     p.add_argument("--pose", action="append", default=[], metavar="JOINT=RAD",
                    help="a static pose instead of a table (repeat; other joints 0)")
     p.add_argument("--speed", type=number(0.01, 100.0), default=1.0, metavar="X",
-                   help="playback speed (1 = the table's real time)")
+                   help="playback speed (default 1: the table's real time)")
     p.add_argument("--once", action="store_true", help="play once instead of looping")
     p.add_argument("--hide", action="append", default=[], choices=OVERLAYS,
                    help="leave out an overlay (repeat): " + ", ".join(OVERLAYS))
     p.add_argument("--serve-for", type=number(0.0, 1e6, unit="s"), metavar="S",
-                   help="live mode: stop serving after S seconds")
+                   help="live mode: stop serving after S seconds (default: until Ctrl-C)")
     p.add_argument("--urdf", help="the URDF the table was planned with")
     p.set_defaults(func=preview)
 

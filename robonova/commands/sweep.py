@@ -20,13 +20,14 @@ def register(sub) -> None:
                                    "and -o to resume an interrupted sweep.")
     add_gait_arguments(p)
     p.add_argument("--param", action="append", required=True, metavar="NAME=START:STOP:COUNT",
-                   help="a grid axis over a gait parameter (repeat for more axes)")
+                   help="a grid axis over a gait parameter, COUNT values from START to STOP in its SI unit (NAME as the gait "
+                        "flags spell it, e.g. step_length=0.01:0.04:4; repeat for more axes)")
     p.add_argument("--optimize", action="store_true", help="optimise every point (see `robonova plan --optimize`)")
     p.add_argument("--simulate-runs", type=number(0, 10_000, integer=True), default=0, metavar="N",
                    help="also play each planned point N times on the simulated robot with drawn friction, mass, "
-                        "servo gain, voltage and latency: the share that walked and the worst run")
+                        "servo gain, voltage and latency: the share that walked and the worst run (default 0: none)")
     p.add_argument("--seed", type=number(0, 2**63 - 1, integer=True), default=0, metavar="S",
-                   help="seed of the simulated runs' draws (per point: results do not depend on the executor)")
+                   help="seed of the simulated runs' draws (default 0; per point: results do not depend on the executor)")
     add_jobs_argument(p, "points")
     p.add_argument("--scheduler", metavar="ADDRESS",
                    help='an existing Dask cluster (tcp://host:8786) to compute the points on (pip install "robonova[dask]")')
