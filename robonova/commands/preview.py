@@ -10,6 +10,7 @@ from .args import number, parse_joint_values
 
 def register(sub) -> None:
     from ..preview import OVERLAYS
+    from ..preview.camera import DEFAULT_VIEW, DESCRIPTIONS, VIEWS
 
     p = sub.add_parser("preview", help="see a walk or a pose in 3-D: meshcat in the browser, or --html FILE")
     p.add_argument("table", nargs="?", help="a gait table (walk.csv)")
@@ -21,6 +22,9 @@ def register(sub) -> None:
     p.add_argument("--once", action="store_true", help="play once instead of looping")
     p.add_argument("--hide", action="append", default=[], choices=OVERLAYS,
                    help="leave out an overlay (repeat): " + ", ".join(OVERLAYS))
+    p.add_argument("--view", choices=VIEWS, default=DEFAULT_VIEW,
+                   help=f"the camera (default {DEFAULT_VIEW}; the page's menu switches it): "
+                        + "; ".join(f"{v}: {DESCRIPTIONS[v]}" for v in VIEWS))
     p.add_argument("--serve-for", type=number(0.0, 1e6, unit="s"), metavar="S",
                    help="live mode: stop serving after S seconds (default: until Ctrl-C)")
     p.add_argument("--urdf", help="the URDF the table was planned with")
@@ -61,9 +65,10 @@ def preview(args) -> int:
             if not lo <= v <= hi:
                 print(f"warning: {name} = {v} rad is outside its limits [{lo:.3f}, {hi:.3f}]", file=sys.stderr)
     if args.html:
-        out = pv.html(table, args.html, robot, pose=pose, overlays=overlays, speed=args.speed, loop=not args.once)
+        out = pv.html(table, args.html, robot, pose=pose, overlays=overlays, speed=args.speed, loop=not args.once,
+                      view=args.view)
         print(f"wrote {out}", file=sys.stderr)
         return 0
     pv.live(table, robot, pose=pose, overlays=overlays, speed=args.speed, loop=not args.once,
-            serve_for=args.serve_for)
+            serve_for=args.serve_for, view=args.view)
     return 0

@@ -11,31 +11,39 @@ import time
 from pathlib import Path
 
 from ..table import GaitTable
+from .camera import DEFAULT_VIEW, VIEWS
 from .recorder import SceneRecorder
 from .scene import OVERLAYS, ROBOT_NODE, Preview
 
-__all__ = ["OVERLAYS", "ROBOT_NODE", "Preview", "SceneRecorder", "html", "live"]
+__all__ = ["DEFAULT_VIEW", "OVERLAYS", "ROBOT_NODE", "VIEWS", "Preview", "SceneRecorder", "html", "live"]
 
 
-def html(table: GaitTable | None, path, robot_ff, pose=None, overlays=OVERLAYS, speed=1.0, loop=True) -> Path:
-    """Write one self-contained HTML page (no network, no server) of a table or a pose."""
+def html(table: GaitTable | None, path, robot_ff, pose=None, overlays=OVERLAYS, speed=1.0, loop=True,
+         view: str = DEFAULT_VIEW) -> Path:
+    """Write one self-contained HTML page (no network, no server) of a table or a pose, opening
+    on ``view``; its menu (or ``page.html#view=top``) switches views."""
+    import base64
+
     from ..files import write_text
+    from .camera import page_script
 
     rec = SceneRecorder()
-    p = Preview(robot_ff, window=rec, overlays=overlays)
+    p = Preview(robot_ff, window=rec, overlays=overlays, view=view)
     if table is not None:
         p.animate(table, speed=speed, loop=loop)
     else:
         p.show_pose(pose)
-    write_text(path, rec.html(title=f"robonova: {Path(path).stem}"))
+    animations = {k: base64.b64encode(v).decode() for k, v in p.animations.items()} or None
+    controls, script = page_script(view, p.view_commands(), animations)
+    write_text(path, rec.html(title=f"robonova: {Path(path).stem}", controls=controls, script=script))
     return Path(path)
 
 
 def live(table: GaitTable | None, robot_ff, pose=None, overlays=OVERLAYS, speed=1.0, loop=True,
-         serve_for: float | None = None, out=print) -> str | None:
-    """Serve the scene with meshcat's server; print the URL; keep serving until Ctrl-C or
-    ``serve_for`` seconds (no browser needed: nothing waits for one)."""
-    p = Preview(robot_ff, overlays=overlays)
+         serve_for: float | None = None, out=print, view: str = DEFAULT_VIEW) -> str | None:
+    """Serve the scene with meshcat's server, seen from ``view``; print the URL; keep serving
+    until Ctrl-C or ``serve_for`` seconds (no browser needed: nothing waits for one)."""
+    p = Preview(robot_ff, overlays=overlays, view=view)
     if table is not None:
         p.animate(table, speed=speed, loop=loop)
     else:

@@ -25,7 +25,7 @@ def meshcat_modules():
 class _Node:
     object: bytes | None = None
     transform: bytes | None = None
-    properties: list = field(default_factory=list)
+    properties: dict = field(default_factory=dict)  # name -> command: the last value set, as meshcat's server
     animation: bytes | None = None
     children: dict = field(default_factory=dict)
 
@@ -61,11 +61,11 @@ class SceneRecorder:
             return
         node = self._find(path)
         if kind == "set_object":
-            node.object, node.properties = packed, []
+            node.object, node.properties = packed, {}
         elif kind == "set_transform":
             node.transform = packed
         elif kind == "set_property":
-            node.properties.append(packed)
+            node.properties[data["property"]] = packed
         elif kind == "set_animation":
             node.animation = packed
 
@@ -78,12 +78,14 @@ class SceneRecorder:
     def commands(self) -> list[bytes]:
         out = []
         for n in self._walk():
-            out += ([n.object] if n.object else []) + n.properties + ([n.transform] if n.transform else [])
+            out += ([n.object] if n.object else []) + list(n.properties.values()) + ([n.transform] if n.transform else [])
             if n.animation:
                 out.append(n.animation)
         return out
 
-    def html(self, title: str = "robonova preview") -> str:
+    def html(self, title: str = "robonova preview", controls: str = "", script: str = "") -> str:
+        """The page; ``controls`` (HTML) over the viewer, ``script`` (JS, with ``viewer``) run
+        once the scene is loaded."""
         meshcat, _, _, _ = meshcat_modules()
         js = (Path(meshcat.__file__).parent / "viewer" / "dist" / "main.min.js").read_text(encoding="utf-8")
         cmds = "\n".join(
@@ -96,11 +98,13 @@ class SceneRecorder:
 </head>
 <body>
 <div id="meshcat-pane"></div>
+{controls}
 <script>{js}</script>
 <script>
 var viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));
 (async () => {{
 {cmds}
+{script}
 document.title = {title!r} + " (ready)";
 }})();
 </script>
