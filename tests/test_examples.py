@@ -43,9 +43,11 @@ def assert_table(path: Path, robot):
     return table, meta
 
 
-def test_every_example_is_tested():
+def test_every_example_is_tested_and_in_the_readme():
     tested = set(re.findall(r'run_example\("([a-z_]+\.py)"', Path(__file__).read_text()))
     assert {p.name for p in EXAMPLES.glob("*.py")} == tested
+    readme = (EXAMPLES.parent / "README.md").read_text(encoding="utf-8")
+    assert all(f"python examples/{name}" in readme for name in tested)
 
 
 def test_plan_and_optimize(tmp_path, robot_ff):
