@@ -25,7 +25,8 @@ def meshcat_modules():
 class _Node:
     object: bytes | None = None
     transform: bytes | None = None
-    properties: dict = field(default_factory=dict)  # name -> command: the last value set, as meshcat's server
+    # name -> command: the last value set (what meshcat's server leaves, replaying them all in order)
+    properties: dict = field(default_factory=dict)
     animation: bytes | None = None
     children: dict = field(default_factory=dict)
 
