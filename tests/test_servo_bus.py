@@ -360,7 +360,20 @@ def test_send_port_errors_are_one_line(table_file, capsys):
     assert len(err) == 2 and "/dev/robonova-missing: cannot open it: no such port" in err[1]
 
 
-@pytest.mark.skipif("ROBONOVA_TEST_PORT" not in os.environ, reason="set ROBONOVA_TEST_PORT to test a real bus")
-def test_real_port_answers():
-    with ServoBus.open(os.environ["ROBONOVA_TEST_PORT"]) as bus:
-        assert 550 <= bus.read_position(CALIB["l_knee"].id) <= 2450
+@pytest.fixture
+def knee_port():
+    """ROBONOVA_TEST_PORT (a real bus), or else an emulator with the left knee at 1620 µs."""
+    if "ROBONOVA_TEST_PORT" in os.environ:
+        yield os.environ["ROBONOVA_TEST_PORT"], None
+        return
+    with BusEmulator(ids=IDS, pulses={CALIB["l_knee"].id: 1620}) as em:
+        yield em.path, 1620
+
+
+def test_port_answers(knee_port):
+    """The left knee's servo answers a position read within its range (exactly where the
+    emulator holds it; anywhere in 550..2450 µs on a robot)."""
+    port, expected = knee_port
+    with ServoBus.open(port) as bus:
+        pulse = bus.read_position(CALIB["l_knee"].id)
+    assert 550 <= pulse <= 2450 and (expected is None or pulse == expected)
