@@ -25,19 +25,20 @@ from robonova.servo.record import write_record
 
 out = Path(sys.argv[1] if len(sys.argv) > 1 else ".")
 out.mkdir(parents=True, exist_ok=True)
-robot = load(free_flyer=True)
-table = plan.plan(params.load_preset("default").replace(steps=0), robot, preset="default")  # 2 s: two half steps
-gait_table.write(table, out / "walk.csv")
-preview.html(table, out / "walk.html", robot, view="follow")  # no server, no network: one file
-print(f"wrote walk.csv and walk.html ({(out / 'walk.html').stat().st_size / 1e6:.1f} MB): {table.duration:.1f} s, "
-      f"{table.summary.distance * 100:.0f} cm")
-
-calib = calibration.load("default")
-frames = sender.plan_frames(table, calib, read=True)  # resampled for the bus, one servo read back a frame
-gate.check(frames, table, calib, robot)  # limits, speed, resampling, balance: raises UnsafeTable
+# the emulator starts (in its own process) while this one plans
 emulator = subprocess.Popen([sys.executable, "-m", "robonova", "emulate", "--serve-for", "120"],
                             stdout=subprocess.PIPE, text=True)
 try:
+    robot = load(free_flyer=True)
+    table = plan.plan(params.load_preset("default").replace(steps=0), robot, preset="default")  # 2 s: two half steps
+    gait_table.write(table, out / "walk.csv")
+    preview.html(table, out / "walk.html", robot, view="follow")  # no server, no network: one file
+    print(f"wrote walk.csv and walk.html ({(out / 'walk.html').stat().st_size / 1e6:.1f} MB): {table.duration:.1f} s, "
+          f"{table.summary.distance * 100:.0f} cm")
+
+    calib = calibration.load("default")
+    frames = sender.plan_frames(table, calib, read=True)  # resampled for the bus, one servo read back a frame
+    gate.check(frames, table, calib, robot)  # limits, speed, resampling, balance: raises UnsafeTable
     port = emulator.stdout.readline().strip()  # it prints its pseudo-terminal's path
     print(f"emulator on {port}; sending {len(frames.t)} frames at {frames.rate:.1f} frames/s")
     # the emulator shares the CPU with this script: more patience than a real bus needs
