@@ -63,10 +63,9 @@ def send(args) -> int:
     calib = calibration.load(args.calibration)
     robot = load(args.urdf, free_flyer=True)
     table = gait_table.read(args.table, model_hash=robot.hash)
-    plan = sender.plan_frames(table, calib, rate=args.rate, read=bool(args.record),
-                              reads_per_frame=args.read_per_frame)
-    gate.check(plan, table, calib, robot, tolerance=np.radians(args.resample_tolerance),
-               balance=not args.unbalanced_ok, min_zmp_margin=Thresholds().min_zmp_margin)
+    plan = gate.prepare(table, calib, robot, rate=args.rate, read=bool(args.record),
+                        reads_per_frame=args.read_per_frame, tolerance=np.radians(args.resample_tolerance),
+                        balance=not args.unbalanced_ok, min_zmp_margin=Thresholds().min_zmp_margin)
     info = (f"{len(plan.t)} frames at {plan.rate:.2f} frames/s ({int(plan.moving.sum())} moving servos"
             f"{_reads(plan)}): bus use {plan.bus_use:.0%} "
             f"of {protocol.COMMANDS_PER_S:.1f} commands/s, at most {plan.max_rate:.2f} frames/s; "

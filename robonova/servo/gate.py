@@ -102,3 +102,15 @@ def check(frames, table: GaitTable, calib: Calibration, robot, tolerance: float 
     check_resampling(frames, q_sent, table, tolerance)
     if balance:
         check_balance(robot, table, min_zmp_margin)
+
+
+def prepare(table: GaitTable, calib: Calibration, robot, rate: float | None = None, read: bool = False,
+            reads_per_frame: int | None = None, tolerance: float = RESAMPLE_TOLERANCE, balance: bool = True,
+            min_zmp_margin: float = 0.005):
+    """The frames ``send`` streams for ``table`` (``sender.plan_frames``), through every check
+    of the gate: what ``robonova send`` and ``robonova tune``'s Send both call."""
+    from .sender import plan_frames
+
+    frames = plan_frames(table, calib, rate=rate, read=read, reads_per_frame=reads_per_frame)
+    check(frames, table, calib, robot, tolerance=tolerance, balance=balance, min_zmp_margin=min_zmp_margin)
+    return frames

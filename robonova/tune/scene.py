@@ -1,0 +1,109 @@
+"""The tuner's 3-D scene: ``robonova.preview``'s robot and overlays, replayed by the page.
+
+The robot's meshes, the grid and the camera are set up once by ``robonova.preview.Preview``
+into a ``SceneRecorder`` (``base``: meshcat commands, sent to the page once). For every new
+walk the page gets (``walk``) the static overlays as meshcat commands (footprints, trails,
+support polygons, the CoM and ZMP markers: drawn by ``Preview`` itself) and the walk as
+arrays the page plays at the table's real time: each visual's placement per sample (what
+Pinocchio's ``MeshcatVisualizer.display`` would send, 16 floats column-major), the CoM and
+ZMP per sample, the support polygon shown at each sample. Building meshcat's own
+``Animation`` takes a second for a 4-step walk; these arrays take milliseconds
+(docs/tuner.md, "The scene").
+"""
+
+from __future__ import annotations
+
+import base64
+
+import numpy as np
+
+from ..preview import OVERLAYS, Preview, SceneRecorder
+from ..preview.recorder import meshcat_modules
+from ..table import GaitTable
+
+
+class _LoggingRecorder(SceneRecorder):
+    """A ``SceneRecorder`` that also keeps the commands sent while ``log`` is a list."""
+
+    def __init__(self):
+        super().__init__()
+        self.log: list[bytes] | None = None
+
+    def send(self, command) -> None:
+        super().send(command)
+        if self.log is not None:
+            _, _, _, umsgpack = meshcat_modules()
+            self.log.append(umsgpack.packb(command.lower()))
+
+
+def _b64(data: bytes) -> str:
+    return base64.b64encode(data).decode("ascii")
+
+
+class Scene:
+    """The robot and its overlays for the tuner's page (not thread-safe: one caller at a time)."""
+
+    def __init__(self, robot_ff, overlays=OVERLAYS):
+        import pinocchio as pin
+
+        self.robot = robot_ff
+        self.recorder = _LoggingRecorder()
+        self.preview = Preview(robot_ff, window=self.recorder, overlays=overlays)
+        viz = self.preview.viz
+        self._pin = pin
+        self._model, self._data = viz.model, viz.model.createData()
+        self._geom, self._geom_data = viz.visual_model, pin.GeometryData(viz.visual_model)
+        self.paths = ["/meshcat/" + viz.getViewerNodeName(g, pin.GeometryType.VISUAL)
+                      for g in viz.visual_model.geometryObjects]
+        self._scale = [np.diag([*g.meshScale, 1.0]) for g in viz.visual_model.geometryObjects]
+
+    def base(self) -> list[str]:
+        """The scene without a walk (meshes, grid, camera): meshcat commands, base64 msgpack."""
+        return [_b64(c) for c in self.recorder.commands() if not _is_overlay(c)]
+
+    def placements(self, table: GaitTable) -> np.ndarray:
+        """(N, G, 16) float32: each visual's world placement per sample, column-major."""
+        pin = self._pin
+        out = np.empty((len(table), len(self.paths), 16), dtype=np.float32)
+        for i in range(len(table)):
+            pin.forwardKinematics(self._model, self._data, self.robot.q(table.joints[i], table.base[i]))
+            pin.updateGeometryPlacements(self._model, self._data, self._geom, self._geom_data)
+            for g, s in enumerate(self._scale):
+                out[i, g] = (self._geom_data.oMg[g].homogeneous @ s).T.ravel()
+        return out
+
+    def walk(self, table: GaitTable) -> dict:
+        """What the page needs to show and replay ``table`` (JSON-ready)."""
+        p = self.preview
+        show = set(p.overlays)
+        self.recorder.log = log = []
+        try:
+            p.vis["/overlays"].delete()
+            p.add_static_overlays(table)
+            if "com" in show:
+                p._marker("/overlays/com/point", 0.006, 0xD32F2F)
+                p._marker("/overlays/com/ground", 0.004, 0xD32F2F)
+            if "zmp" in show:
+                p._marker("/overlays/zmp/point", 0.005, 0x6A1B9A)
+            hulls, current = p._support_polygons(table) if "support" in show else ([], None)
+            for k, h in enumerate(hulls):
+                p._line(f"/overlays/support/polygon_{k}", np.column_stack([h, np.full(len(h), 0.002)]), 0xF9A825,
+                        width=3)
+        finally:
+            self.recorder.log = None
+        return {
+            "overlays": [_b64(c) for c in log],
+            "sample_period": table.sample_period,
+            "samples": len(table),
+            "paths": self.paths,
+            "placements": _b64(self.placements(table).tobytes()),
+            "com": np.round(table.com, 6).tolist() if "com" in show else None,
+            "zmp": np.round(table.zmp, 6).tolist() if "zmp" in show else None,
+            "support": None if current is None else [int(k) for k in current],
+            "polygons": len(hulls),
+        }
+
+
+def _is_overlay(packed: bytes) -> bool:
+    _, _, _, umsgpack = meshcat_modules()
+    return str(umsgpack.unpackb(packed).get("path", "")).startswith("/overlays")

@@ -1,0 +1,339 @@
+// robonova tune: the page. Sliders -> POST /api/plan (one in flight, the latest values next)
+// -> readouts; then GET /api/walk -> the scene, replayed at the table's real time.
+// docs/tuner.md tells the endpoints.
+"use strict";
+
+const boot = JSON.parse(document.querySelector('meta[name="robonova-boot"]').content);
+const $ = (id) => document.getElementById(id);
+
+// what tests and bench/tune.py read
+const tune = window.tune = {
+  ready: false, revision: 0, sceneRevision: 0, sceneDigest: "", planned: 0, errors: 0,
+  lastLatencyMs: null, lastError: "", readouts: {}, inputAt: null,
+};
+
+async function api(path, body) {
+  const opts = { headers: { "X-Robonova-Token": boot.token }, cache: "no-store" };
+  if (body !== undefined) {
+    opts.method = "POST";
+    opts.headers["Content-Type"] = "application/json";
+    opts.body = JSON.stringify(body);
+  }
+  const r = await fetch(path, opts);
+  let data = {};
+  try { data = await r.json(); } catch (e) { data = { error: `${r.status} ${r.statusText}` }; }
+  return { ok: r.ok, status: r.status, data };
+}
+
+function setMessage(text, error) {
+  const m = $("message");
+  m.textContent = text || "";
+  m.className = "message" + (error ? " error" : "");
+}
+
+// --- sliders ------------------------------------------------------------------------------
+
+let config = null;
+const fields = {};  // name -> {kind, range, number, select, auto, box}
+
+function fmt(v, step) {
+  if (v === null || v === undefined) return "";
+  const d = step >= 1 ? 0 : Math.max(0, Math.ceil(-Math.log10(step)) + 1);
+  return Number(v).toFixed(d).replace(/(\.\d*?)0+$/, "$1").replace(/\.$/, "");
+}
+
+function buildSliders() {
+  const form = $("sliders");
+  for (const p of config.parameters) {
+    const box = document.createElement("div");
+    box.className = "param";
+    box.id = "param-" + p.name;
+    const unit = p.unit && p.unit !== "side" ? ` [${p.unit}]` : "";
+    const bounds = p.lo !== null ? ` ${p.lo}…${p.hi}${p.unit === "m" || p.unit === "s" ? " " + p.unit : ""}` : "";
+    box.innerHTML = `<label title="${p.meaning}"><span class="name">${p.name}${p.symbol ? " (" + p.symbol + ")" : ""}</span>` +
+      `<span class="unit">${unit}${bounds}</span></label><div class="row"></div>`;
+    const row = box.querySelector(".row");
+    const f = { kind: p.kind, box, step: p.step, optional: p.optional };
+    if (p.kind === "side") {
+      const s = document.createElement("select");
+      s.name = p.name;
+      for (const side of ["left", "right"]) s.add(new Option(side, side));
+      s.addEventListener("change", changed);
+      row.appendChild(s);
+      f.select = s;
+    } else {
+      const r = document.createElement("input");
+      r.type = "range"; r.name = p.name; r.min = p.slider[0]; r.max = p.slider[1]; r.step = p.step;
+      r.setAttribute("aria-label", p.name);
+      const n = document.createElement("input");
+      n.type = "number"; n.step = p.step; n.name = p.name + "-number";
+      n.setAttribute("aria-label", p.name + " value");
+      r.addEventListener("input", () => { n.value = r.value; f.unset = false; if (f.auto) f.auto.checked = false; changed(); });
+      n.addEventListener("input", () => { r.value = n.value; f.unset = false; if (f.auto) f.auto.checked = false; changed(); });
+      row.appendChild(r); row.appendChild(n);
+      f.range = r; f.number = n;
+      if (p.optional) {
+        const a = document.createElement("label");
+        a.className = "auto";
+        a.innerHTML = '<input type="checkbox"> t_p / 2';
+        f.auto = a.querySelector("input");
+        f.auto.addEventListener("change", () => { f.unset = f.auto.checked; changed(); });
+        row.appendChild(a);
+      }
+    }
+    fields[p.name] = f;
+    form.appendChild(box);
+  }
+}
+
+function setValues(values) {
+  for (const [name, v] of Object.entries(values)) {
+    const f = fields[name];
+    if (!f) continue;
+    if (f.select) { f.select.value = v; continue; }
+    if (v === null) {
+      f.unset = true;
+      if (f.auto) f.auto.checked = true;
+      continue;
+    }
+    f.unset = false;
+    if (f.auto) f.auto.checked = false;
+    f.range.value = v;
+    f.number.value = fmt(v, f.step / 100);
+  }
+}
+
+function values() {
+  const out = {};
+  for (const [name, f] of Object.entries(fields)) {
+    if (f.select) out[name] = f.select.value;
+    else if (f.unset) out[name] = null;
+    else {
+      const v = f.number.value.trim() === "" ? NaN : Number(f.number.value);
+      out[name] = Number.isFinite(v) ? v : f.number.value;
+    }
+  }
+  return out;
+}
+
+function markBad(message) {
+  for (const [name, f] of Object.entries(fields)) {
+    f.box.classList.toggle("bad", !!message && message.includes(`parameter ${name} `));
+  }
+}
+
+// --- planning: one request in flight, the latest values next --------------------------------
+
+let seq = 0, inFlight = false, again = false;
+
+function changed() {
+  tune.inputAt = performance.now();
+  if (inFlight) { again = true; return; }
+  plan();
+}
+
+async function plan() {
+  inFlight = true;
+  again = false;
+  const mySeq = ++seq;
+  const started = tune.inputAt;
+  const { ok, data } = await api("/api/plan", { values: values(), seq: mySeq });
+  inFlight = false;
+  if (again) { plan(); }
+  if (ok) {
+    show(data);
+    markBad("");
+    setMessage(data.ok ? "" : "this walk fails a check (red)", false);
+  } else {
+    tune.errors += 1;
+    tune.lastError = data.error || "error";
+    markBad(tune.lastError);
+    setMessage("error: " + tune.lastError + " (the last good walk is shown)", true);
+  }
+  if (started !== null) tune.lastLatencyMs = performance.now() - started;
+  tune.planned += 1;
+}
+
+function show(state) {
+  tune.revision = state.revision;
+  const box = $("readouts");
+  box.innerHTML = "";
+  for (const r of state.readouts) {
+    const d = document.createElement("div");
+    d.className = "readout" + (r.fail ? " fail" : "");
+    d.id = "readout-" + r.key;
+    d.innerHTML = `<div class="label">${r.label}</div><div class="value">${r.value.toFixed(r.digits)} ` +
+      `<small>${r.unit}</small></div><div class="detail">${r.detail}</div>`;
+    box.appendChild(d);
+    tune.readouts[r.key] = { value: r.value, fail: r.fail };
+  }
+  const ul = $("failures");
+  ul.innerHTML = "";
+  for (const f of state.failures) {
+    const li = document.createElement("li");
+    li.textContent = f;
+    ul.appendChild(li);
+  }
+  $("status").textContent = `walk ${state.revision}: ${state.samples} samples, ${state.duration.toFixed(2)} s` +
+    (state.ok ? ", passes check" : ", FAILS check");
+  loadWalk();
+}
+
+// --- the scene ----------------------------------------------------------------------------
+
+const viewer = new MeshCat.Viewer($("scene"));
+const splitPath = (p) => p.split("/").filter((x) => x.length > 0);
+let walk = null, walkLoading = false, t0 = performance.now(), lastFrame = -1;
+
+function b64bytes(s) {
+  const bin = atob(s);
+  const out = new Uint8Array(bin.length);
+  for (let i = 0; i < bin.length; i++) out[i] = bin.charCodeAt(i);
+  return out;
+}
+
+function digest(parts) {  // FNV-1a over the walk's commands and placements: "did the scene change"
+  let h = 0x811c9dc5;
+  for (const s of parts) for (let i = 0; i < s.length; i += 7) { h ^= s.charCodeAt(i); h = Math.imul(h, 0x01000193) >>> 0; }
+  return h.toString(16);
+}
+
+async function loadWalk() {
+  if (walkLoading || tune.sceneRevision === tune.revision) return;
+  walkLoading = true;
+  const { ok, data } = await api("/api/walk");
+  walkLoading = false;
+  if (!ok) return;
+  for (const c of data.overlays) viewer.handle_command_bytearray(b64bytes(c));
+  const bytes = b64bytes(data.placements);
+  walk = {
+    ...data,
+    paths: data.paths.map(splitPath),
+    m: new Float32Array(bytes.buffer, bytes.byteOffset, bytes.byteLength / 4),
+  };
+  t0 = performance.now();
+  lastFrame = -1;
+  tune.sceneRevision = data.revision;
+  tune.sceneDigest = digest([data.placements, ...data.overlays]);
+  if (tune.sceneRevision !== tune.revision) loadWalk();
+}
+
+const translation = (x, y, z) => [1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, x, y, z, 1];
+
+function frame(now) {
+  requestAnimationFrame(frame);
+  if (!walk) return;
+  const n = walk.samples;
+  const i = Math.floor((now - t0) / 1000 / walk.sample_period) % n;
+  if (i === lastFrame) return;
+  const G = walk.paths.length;
+  for (let g = 0; g < G; g++) viewer.set_transform(walk.paths[g], walk.m.subarray((i * G + g) * 16, (i * G + g + 1) * 16));
+  if (walk.com) {
+    const c = walk.com[i];
+    viewer.set_transform(["overlays", "com", "point"], translation(c[0], c[1], c[2]));
+    viewer.set_transform(["overlays", "com", "ground"], translation(c[0], c[1], 0.001));
+  }
+  if (walk.zmp) {
+    const z = walk.zmp[i];
+    viewer.set_transform(["overlays", "zmp", "point"], translation(z[0], z[1], 0.001));
+  }
+  if (walk.support && (lastFrame < 0 || walk.support[i] !== walk.support[lastFrame])) {
+    for (let k = 0; k < walk.polygons; k++) {
+      viewer.set_property(["overlays", "support", "polygon_" + k], "visible", k === walk.support[i]);
+    }
+  }
+  lastFrame = i;
+  tune.frame = i;
+  viewer.set_dirty();
+}
+
+// --- the buttons --------------------------------------------------------------------------
+
+function busy(on, what) {
+  for (const id of ["opt-margin", "opt-speed", "simulate", "save"]) $(id).disabled = on;
+  $("status").textContent = on ? what + "…" : $("status").textContent;
+}
+
+async function optimise(objective) {
+  busy(true, "optimising (" + objective + ")");
+  setMessage("optimising: " + objective, false);
+  const { ok, data } = await api("/api/optimize", { objective });
+  busy(false);
+  if (!ok) { setMessage("error: " + data.error, true); return; }
+  setValues(data.values);
+  show(data);
+  const o = data.optimizer;
+  $("result").textContent = `optimised (${o.objective}): ${o.status} in ${o.iterations} iterations, ` +
+    `${o.solve_time.toFixed(2)} s; verified ZMP margin ${(o.verified_zmp_margin * 1000).toFixed(1)} mm\n` +
+    `active: ${o.active.join(", ") || "none"}`;
+  setMessage("the sliders moved to the optimum", false);
+}
+
+async function simulate() {
+  busy(true, "simulating");
+  setMessage("simulating (MuJoCo)…", false);
+  const { ok, data } = await api("/api/simulate", {});
+  busy(false);
+  if (!ok) { setMessage("error: " + data.error, true); return; }
+  const verdict = data.walked ? "WALKED" : "DID NOT WALK";
+  $("result").textContent = `simulated walk ${data.revision} (as robonova send streams it): ${verdict}, feet ` +
+    `${data.feet_flat ? "flat" : "NOT flat"}; ${(data.distance * 100).toFixed(1)} of ` +
+    `${(data.planned_distance * 100).toFixed(1)} cm, peak tilt ${data.peak_tilt_deg.toFixed(1)}°` +
+    (data.fell ? `; fell at t = ${data.fall_time.toFixed(2)} s: ${data.fall_cause}` : "") +
+    (data.reasons.length ? "\n" + data.reasons.join("; ") : "");
+  setMessage("", false);
+  tune.simulated = data;
+}
+
+async function save() {
+  const { ok, data } = await api("/api/save", { name: $("save-name").value });
+  if (!ok) { setMessage("error: " + data.error, true); return; }
+  $("result").textContent = "wrote " + data.wrote.join(", ");
+  setMessage("saved", false);
+  tune.saved = data;
+}
+
+async function send() {
+  const { ok, data } = await api("/api/send", {});
+  if (!ok) { setMessage("error: " + data.error, true); return; }
+  $("result").textContent = "sending: " + data.message;
+  pollSend();
+}
+
+async function stop() {
+  const { data } = await api("/api/stop", {});
+  $("result").textContent = data.error || ("send " + data.state + ": " + data.message);
+}
+
+async function pollSend() {
+  const { data } = await api("/api/send");
+  $("result").textContent = "send " + data.state + ": " + data.message;
+  if (data.state === "sending") setTimeout(pollSend, 250);
+}
+
+// --- start --------------------------------------------------------------------------------
+
+async function start() {
+  const [c, scene, state] = await Promise.all([api("/api/config"), api("/api/scene"), api("/api/state")]);
+  config = c.data;
+  $("preset").textContent = "preset " + config.preset;
+  buildSliders();
+  for (const cmd of scene.data.commands) viewer.handle_command_bytearray(b64bytes(cmd));
+  setValues(state.data.values);
+  show(state.data);
+  if (!config.serial) {
+    $("send").disabled = true; $("stop").disabled = true;
+    $("send-group").title = "Send needs robonova tune --serial PORT";
+  }
+  $("opt-margin").onclick = () => optimise("margin");
+  $("opt-speed").onclick = () => optimise("speed");
+  $("simulate").onclick = simulate;
+  $("save").onclick = save;
+  $("send").onclick = send;
+  $("stop").onclick = stop;
+  $("reset").onclick = () => { setValues(config.base); changed(); };
+  requestAnimationFrame(frame);
+  tune.ready = true;
+}
+
+start().catch((e) => { setMessage("error: " + e, true); });
