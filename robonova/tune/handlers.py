@@ -60,7 +60,7 @@ class Guard:
 
 
 class Static(Guard, tornado.web.StaticFileHandler):
-    def initialize(self, path, tune=None, **kw):  # type: ignore[override]
+    def initialize(self, path, tune=None, **kw):
         self.tune = tune
         super().initialize(path, **kw)
 

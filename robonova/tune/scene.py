@@ -55,7 +55,8 @@ class Scene:
         self._geom, self._geom_data = viz.visual_model, pin.GeometryData(viz.visual_model)
         self.paths = ["/meshcat/" + viz.getViewerNodeName(g, pin.GeometryType.VISUAL)
                       for g in viz.visual_model.geometryObjects]
-        self._scale = [np.diag([*g.meshScale, 1.0]) for g in viz.visual_model.geometryObjects]
+        self._scale = [None if np.allclose(g.meshScale, 1.0) else np.diag([*g.meshScale, 1.0])
+                       for g in viz.visual_model.geometryObjects]
 
     def base(self) -> list[str]:
         """The scene without a walk (meshes, grid, camera): meshcat commands, base64 msgpack."""
@@ -69,14 +70,16 @@ class Scene:
             pin.forwardKinematics(self._model, self._data, self.robot.q(table.joints[i], table.base[i]))
             pin.updateGeometryPlacements(self._model, self._data, self._geom, self._geom_data)
             for g, s in enumerate(self._scale):
-                out[i, g] = (self._geom_data.oMg[g].homogeneous @ s).T.ravel()
+                m = self._geom_data.oMg[g].homogeneous
+                out[i, g] = (m if s is None else m @ s).T.ravel()
         return out
 
     def walk(self, table: GaitTable) -> dict:
         """What the page needs to show and replay ``table`` (JSON-ready)."""
         p = self.preview
         show = set(p.overlays)
-        self.recorder.log = log = []
+        log: list[bytes] = []
+        self.recorder.log = log
         try:
             p.vis["/overlays"].delete()
             p.add_static_overlays(table)

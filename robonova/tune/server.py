@@ -145,7 +145,7 @@ def make_app(tune: Tune):
         (r"/api/stop", h.Stop, t),
         (r"/static/meshcat/(main\.min\.js)", h.Static, {"path": str(viewer), "tune": tune}),
         (r"/static/(.*)", h.Static, {"path": str(STATIC), "tune": tune}),
-    ], compress_response=True)
+    ], compress_response=True, log_function=lambda handler: None)  # the page's requests are not news
 
 
 class TuneServer:

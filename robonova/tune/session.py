@@ -15,6 +15,7 @@ import json
 import math
 import re
 import threading
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -43,6 +44,7 @@ class Planned:
     table: GaitTable
     evaluation: Evaluation
     report: Report
+    elapsed: float = 0.0  # s, planning and judging it
 
 
 def parameter_info() -> list[dict]:
@@ -163,11 +165,12 @@ class Session:
         return self.plan_params(self.params_for(values))
 
     def plan_params(self, p: GaitParams) -> Planned:
+        t0 = time.perf_counter()
         table, ev = planner.plan_evaluated(p, self.robot, preset=self.preset)
         report = judge(ev, self.thresholds)
         with self._lock:
             self._revision += 1
-            self.current = Planned(self._revision, p, table, ev, report)
+            self.current = Planned(self._revision, p, table, ev, report, time.perf_counter() - t0)
             return self.current
 
     def state(self, planned: Planned | None = None) -> dict:
@@ -176,7 +179,8 @@ class Session:
         return {"revision": planned.revision, "values": planned.params.as_dict(),
                 "readouts": readouts(planned, self.thresholds), "ok": planned.report.ok,
                 "failures": [f.message for f in planned.report.failures],
-                "samples": len(planned.table), "duration": planned.table.duration}
+                "samples": len(planned.table), "duration": planned.table.duration,
+                "server_ms": planned.elapsed * 1000}
 
     # --- optimising -----------------------------------------------------------------------
 

@@ -151,6 +151,7 @@ async function plan() {
     setMessage("error: " + tune.lastError + " (the last good walk is shown)", true);
   }
   if (started !== null) tune.lastLatencyMs = performance.now() - started;
+  if (ok) tune.lastServerMs = data.server_ms;
   tune.planned += 1;
 }
 
@@ -222,7 +223,9 @@ const translation = (x, y, z) => [1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, x, y, z, 1
 
 function frame(now) {
   requestAnimationFrame(frame);
-  if (!walk) return;
+  // no new frame while a walk is being planned: a software renderer's frame (100 ms and more
+  // in headless Chromium) would hold the answer's readouts back
+  if (!walk || inFlight || walkLoading) return;
   const n = walk.samples;
   const i = Math.floor((now - t0) / 1000 / walk.sample_period) % n;
   if (i === lastFrame) return;
@@ -244,6 +247,7 @@ function frame(now) {
   }
   lastFrame = i;
   tune.frame = i;
+  tune.frameRevision = tune.sceneRevision;  // the new walk is on screen
   viewer.set_dirty();
 }
 
