@@ -356,12 +356,12 @@ def browser():
 def test_the_page_moves_the_step_length_and_shows_the_new_walk(browser, server, client):
     from PIL import Image
 
-    page = browser.new_page(viewport={"width": 1200, "height": 800})
+    page = browser.new_page(viewport={"width": 900, "height": 640})
     errors: list[str] = []
     page.on("pageerror", lambda e: errors.append(str(e)))
     requests: list[str] = []
     page.on("request", lambda r: requests.append(r.url))
-    page.goto(f"http://127.0.0.1:{server.port}/")
+    page.goto(f"http://127.0.0.1:{server.port}/", wait_until="domcontentloaded")
     page.wait_for_function("window.tune && tune.ready && tune.sceneRevision === tune.revision", timeout=30000)
     before = page.evaluate("({r: tune.revision, speed: tune.readouts.walk_speed.value, "
                            "zmp: tune.readouts.zmp.value, digest: tune.sceneDigest})")

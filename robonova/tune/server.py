@@ -145,7 +145,8 @@ def make_app(tune: Tune):
         (r"/api/stop", h.Stop, t),
         (r"/static/meshcat/(main\.min\.js)", h.Static, {"path": str(viewer), "tune": tune}),
         (r"/static/(.*)", h.Static, {"path": str(STATIC), "tune": tune}),
-    ], compress_response=True, log_function=lambda handler: None)  # the page's requests are not news
+    ],  # gzip where the network is slower than compressing (850 kB of viewer script); not on loopback
+        compress_response=tune.token_required, log_function=lambda handler: None)  # requests are not news
 
 
 class TuneServer:

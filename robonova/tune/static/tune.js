@@ -227,7 +227,8 @@ function frame(now) {
   // in headless Chromium) would hold the answer's readouts back
   if (!walk || inFlight || walkLoading) return;
   const n = walk.samples;
-  const i = Math.floor((now - t0) / 1000 / walk.sample_period) % n;
+  // (requestAnimationFrame's time is the frame's start: it may precede t0, set since)
+  const i = Math.floor(Math.max(0, now - t0) / 1000 / walk.sample_period) % n;
   if (i === lastFrame) return;
   const G = walk.paths.length;
   for (let g = 0; g < G; g++) viewer.set_transform(walk.paths[g], walk.m.subarray((i * G + g) * 16, (i * G + g + 1) * 16));
