@@ -321,6 +321,18 @@ def test_send_applies_send_gate(short_server, tmp_path, capsys):
         c.call("/api/plan", {"values": SHORT})
 
 
+def test_send_to_a_port_that_cannot_be_opened_is_one_line(robot_ff, tmp_path, capsys):
+    missing = str(tmp_path / "no-such-port")
+    session = Session(robot_ff, overrides=SHORT, out_dir=tmp_path)
+    with TuneServer(Tune(session, sending=Sending(missing, robot_ff)), "127.0.0.1", 0) as s:
+        status, reply = Client(s).call("/api/send", {})
+    path = tmp_path / "w.csv"
+    gait_table.write(session.current.table, path)
+    code, _, err = cli(["send", str(path), "--port", missing], capsys)
+    assert status == 400 and code == 2 and missing in reply["error"]
+    assert err.strip().splitlines()[-1] == f"robonova send: error: {reply['error']}"
+
+
 def test_simulate_judges_the_walk_as_simulate_does(short_server, tmp_path, capsys):
     s, _ = short_server
     c = Client(s)

@@ -63,18 +63,23 @@ class Sending:
             if self.busy:
                 raise InvalidInput("a walk is being sent: stop it first")
             frames = gate.prepare(table, self.calib, self.robot, min_zmp_margin=Thresholds().min_zmp_margin)
+            try:  # a port that cannot be opened is refused here, with send's one line
+                bus = self._open()
+            except OSError as e:
+                raise InvalidInput(f"{self.port}: {e.strerror or e}") from None
             self._stop.clear()
             self.status = Status("sending", len(frames.t), None,
                                  f"{len(frames.t)} frames at {frames.rate:.2f} frames/s, bus use {frames.bus_use:.0%}",
                                  revision)
-            self._thread = threading.Thread(target=self._run, args=(frames,), name="robonova-tune-send", daemon=True)
+            self._thread = threading.Thread(target=self._run, args=(bus, frames), name="robonova-tune-send",
+                                            daemon=True)
             self._thread.start()
             return self.status.as_dict()
 
-    def _run(self, frames) -> None:
+    def _run(self, bus, frames) -> None:
         status = self.status
         try:
-            with self._open() as bus:
+            with bus:
                 result = sender.send(bus, frames, self.calib, stop=self._stop)
         except RobonovaError as e:
             status.state, status.message = "failed", str(e)
