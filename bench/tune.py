@@ -5,9 +5,10 @@ Serves the tuner in this process (127.0.0.1, a free port), opens its page in hea
 Chromium (Playwright driving the distribution's /usr/bin/chromium), then moves the
 step-length slider N times (default 20), each once the previous walk is on screen, and prints
 the time from the slider's input event to the new readouts in the page (median, 90th
-percentile, best), the server's share (planning and judging the walk) and the time until the
-new walk's scene replays. Target: <= 100 ms for the default preset's 4-step walk. The machine's
-load average is printed too: the figures are only comparable on a quiet machine.
+percentile, best), the server's share (planning and judging the walk), its CPU time (which a
+busy machine does not stretch), and the time until the new walk's scene replays. Target:
+<= 100 ms for the default preset's 4-step walk. The machine's load average is printed too:
+the figures are only comparable on a quiet machine.
 """
 
 from __future__ import annotations
@@ -41,7 +42,7 @@ def main(argv=None) -> int:
     print(f"walk: preset {args.preset}, {p.steps} steps, {len(session.current.table)} samples, "
           f"{p.duration:.2f} s; load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs")
     w, h = (int(x) for x in args.size.split("x"))
-    latencies, server, scene = [], [], []
+    latencies, server, cpu, scene = [], [], [], []
     with TuneServer(Tune(session), "127.0.0.1", 0) as srv, sync_playwright() as pw:
         browser = pw.chromium.launch(executable_path=args.chromium, headless=True,
                                      args=["--enable-unsafe-swiftshader", "--use-angle=swiftshader"])
@@ -58,11 +59,12 @@ def main(argv=None) -> int:
             page.wait_for_function("tune.frameRevision === tune.revision", timeout=60000,
                                    polling=5)
             t_scene = time.perf_counter() - t0
-            got = page.evaluate("[tune.lastLatencyMs, tune.lastServerMs]")
+            got = page.evaluate("[tune.lastLatencyMs, tune.lastServerMs, tune.lastServerCpuMs]")
             if k < 3:  # warm-up: the first plans and scenes
                 continue
             latencies.append(got[0])
             server.append(got[1])
+            cpu.append(got[2])
             scene.append(t_scene * 1000)
         browser.close()
     shutil.rmtree(out, ignore_errors=True)
@@ -75,6 +77,7 @@ def main(argv=None) -> int:
     print(f"{len(latencies)} step-length moves in headless Chromium ({w}x{h}):")
     print(line("slider input -> readouts updated", latencies))
     print(line("  of which planning + judging (server)", server))
+    print(line("    its CPU time (the planning thread's)", cpu))
     print(line("slider input -> new walk replaying", scene))
     target = statistics.median(latencies) <= 100
     print(f"target <= 100 ms (median): {'met' if target else 'NOT met'}")

@@ -44,7 +44,8 @@ class Planned:
     table: GaitTable
     evaluation: Evaluation
     report: Report
-    elapsed: float = 0.0  # s, planning and judging it
+    elapsed: float = 0.0  # s, planning and judging it (wall time)
+    cpu: float = 0.0  # s, the same in this thread's CPU time (what a busy machine does not stretch)
 
 
 def parameter_info() -> list[dict]:
@@ -165,12 +166,13 @@ class Session:
         return self.plan_params(self.params_for(values))
 
     def plan_params(self, p: GaitParams) -> Planned:
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.thread_time()
         table, ev = planner.plan_evaluated(p, self.robot, preset=self.preset)
         report = judge(ev, self.thresholds)
         with self._lock:
             self._revision += 1
-            self.current = Planned(self._revision, p, table, ev, report, time.perf_counter() - t0)
+            self.current = Planned(self._revision, p, table, ev, report, time.perf_counter() - t0,
+                                   time.thread_time() - c0)
             return self.current
 
     def state(self, planned: Planned | None = None) -> dict:
@@ -180,7 +182,7 @@ class Session:
                 "readouts": readouts(planned, self.thresholds), "ok": planned.report.ok,
                 "failures": [f.message for f in planned.report.failures],
                 "samples": len(planned.table), "duration": planned.table.duration,
-                "server_ms": planned.elapsed * 1000}
+                "server_ms": planned.elapsed * 1000, "server_cpu_ms": planned.cpu * 1000}
 
     # --- optimising -----------------------------------------------------------------------
 

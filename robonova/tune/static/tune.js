@@ -151,7 +151,7 @@ async function plan() {
     setMessage("error: " + tune.lastError + " (the last good walk is shown)", true);
   }
   if (started !== null) tune.lastLatencyMs = performance.now() - started;
-  if (ok) tune.lastServerMs = data.server_ms;
+  if (ok) { tune.lastServerMs = data.server_ms; tune.lastServerCpuMs = data.server_cpu_ms; }
   tune.planned += 1;
 }
 
