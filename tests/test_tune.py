@@ -396,6 +396,16 @@ def test_the_page_moves_the_step_length_and_shows_the_new_walk(browser, server, 
     shot = Image.open(io.BytesIO(page.locator("#scene").screenshot())).convert("RGB")
     pixels = np.asarray(shot, dtype=float)
     assert pixels.std() > 10 and len(np.unique(pixels.reshape(-1, 3), axis=0)) > 200
+    # Optimise (margin): the sliders move to the optimum, sent back as the optimiser gave them
+    page.locator('input[name="step_length-number"]').fill("0.03")
+    page.wait_for_function(f"tune.revision > {after['r']}", timeout=30000)
+    height = page.input_value('input[name="body_height-number"]')
+    page.click("#opt-margin")
+    page.wait_for_function("document.getElementById('result').textContent.includes('active: ')", timeout=120000)
+    state = client.call("/api/state")[1]
+    assert page.input_value('input[name="body_height-number"]') != height
+    assert page.evaluate("values()") == state["values"]  # every digit: touching a slider keeps the optimum
+    assert page.evaluate("tune.revision") == state["revision"]
     assert not errors
     assert all(u.startswith(f"http://127.0.0.1:{server.port}/") or u.startswith("data:") for u in requests)
     page.close()

@@ -149,6 +149,7 @@ class Session:
         self.urdf = urdf
         self.limit_margin, self.torque_ratio = limit_margin, torque_ratio
         self._lock = threading.Lock()
+        self._save_lock = threading.Lock()
         self._revision = 0
         self._optimizer = None
         self.current: Planned = self.plan(overrides or {})
@@ -240,6 +241,10 @@ class Session:
         folder, under ``name`` (``name-2``, ``name-3``, ... if taken): never over a file."""
         if not isinstance(name, str) or not NAME.match(name) or name.endswith((".csv", ".json", ".toml")):
             raise InvalidInput(f"save name {name!r}: letters, digits, '-', '_' and '.', without a folder or suffix")
+        with self._save_lock:  # two saves at once never pick the same name
+            return self._save(name)
+
+    def _save(self, name: str) -> list[Path]:
         planned = self.current
         folder = self.out_dir
         if not folder.is_dir():

@@ -68,8 +68,9 @@ function buildSliders() {
       const n = document.createElement("input");
       n.type = "number"; n.step = p.step; n.name = p.name + "-number";
       n.setAttribute("aria-label", p.name + " value");
-      r.addEventListener("input", () => { n.value = r.value; f.unset = false; if (f.auto) f.auto.checked = false; changed(); });
-      n.addEventListener("input", () => { r.value = n.value; f.unset = false; if (f.auto) f.auto.checked = false; changed(); });
+      const edited = () => { f.exact = null; f.unset = false; if (f.auto) f.auto.checked = false; changed(); };
+      r.addEventListener("input", () => { n.value = r.value; edited(); });
+      n.addEventListener("input", () => { r.value = n.value; edited(); });
       row.appendChild(r); row.appendChild(n);
       f.range = r; f.number = n;
       if (p.optional) {
@@ -100,6 +101,7 @@ function setValues(values) {
     if (f.auto) f.auto.checked = false;
     f.range.value = v;
     f.number.value = fmt(v, f.step / 100);
+    f.exact = v;  // sent as it came (an optimum's digits), until the user edits the field
   }
 }
 
@@ -108,6 +110,7 @@ function values() {
   for (const [name, f] of Object.entries(fields)) {
     if (f.select) out[name] = f.select.value;
     else if (f.unset) out[name] = null;
+    else if (f.exact !== null && f.exact !== undefined) out[name] = f.exact;
     else {
       const v = f.number.value.trim() === "" ? NaN : Number(f.number.value);
       out[name] = Number.isFinite(v) ? v : f.number.value;
