@@ -93,7 +93,8 @@ class Sending:
             why = (f"the stream fell {result.late_stop * 1000:.0f} ms behind its schedule" if result.late_stop is not None
                    else "Stop")
             status.state = "stopped"
-            status.message = f"stopped at a frame boundary, t = {at:.3f} s ({why}); servos holding"
+            where = f"t = {at:.3f} s" if result.frames else "in the ramp to the first row"
+            status.message = f"stopped at a frame boundary, {where} ({why}); servos holding"
         else:
             status.state = "done"
             status.message = f"sent {result.frames} frames in {result.elapsed:.2f} s"
