@@ -30,8 +30,9 @@ class _LoggingRecorder(SceneRecorder):
         self.log: list[bytes] | None = None
 
     def send(self, command) -> None:
-        super().send(command)
-        if self.log is not None:
+        if self.log is None:
+            super().send(command)
+        else:  # a walk's overlays: for the page only (``base`` leaves them out of the tree anyway)
             _, _, _, umsgpack = meshcat_modules()
             self.log.append(umsgpack.packb(command.lower()))
 
@@ -55,8 +56,8 @@ class Scene:
         self._geom, self._geom_data = viz.visual_model, pin.GeometryData(viz.visual_model)
         self.paths = ["/meshcat/" + viz.getViewerNodeName(g, pin.GeometryType.VISUAL)
                       for g in viz.visual_model.geometryObjects]
-        self._scale = [None if np.allclose(g.meshScale, 1.0) else np.diag([*g.meshScale, 1.0])
-                       for g in viz.visual_model.geometryObjects]
+        self._scaled = [(k, np.diag([*g.meshScale, 1.0])) for k, g in enumerate(viz.visual_model.geometryObjects)
+                        if not np.allclose(g.meshScale, 1.0)]
 
     def base(self) -> list[str]:
         """The scene without a walk (meshes, grid, camera): meshcat commands, base64 msgpack."""
@@ -69,9 +70,10 @@ class Scene:
         for i in range(len(table)):
             pin.forwardKinematics(self._model, self._data, self.robot.q(table.joints[i], table.base[i]))
             pin.updateGeometryPlacements(self._model, self._data, self._geom, self._geom_data)
-            for g, s in enumerate(self._scale):
-                m = self._geom_data.oMg[g].homogeneous
-                out[i, g] = (m if s is None else m @ s).T.ravel()
+            m = np.stack([x.homogeneous for x in self._geom_data.oMg])  # (G, 4, 4)
+            for g, s in self._scaled:
+                m[g] = m[g] @ s
+            out[i] = m.transpose(0, 2, 1).reshape(len(self.paths), 16)
         return out
 
     def walk(self, table: GaitTable) -> dict:
