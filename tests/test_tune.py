@@ -201,6 +201,24 @@ def test_token_on_every_request_beyond_loopback(robot_ff, tmp_path):
         assert s.tune.token in page and "https://" not in page and "http://" not in page  # no CDN
 
 
+def test_the_page_is_installed_with_the_package():
+    import sys
+
+    if sys.version_info >= (3, 11):
+        import tomllib
+    else:  # pragma: no cover
+        import tomli as tomllib
+    from robonova.tune.server import STATIC
+
+    root = Path(__file__).resolve().parents[1]
+    config = tomllib.loads((root / "pyproject.toml").read_text())["tool"]["setuptools"]
+    assert "robonova.tune.static" in config["packages"]
+    patterns = config["package-data"]["robonova.tune.static"]
+    shipped = sorted(f.name for f in STATIC.iterdir() if f.is_file())
+    assert shipped == ["index.html", "tune.css", "tune.js"]
+    assert all(any(Path(f).match(pat) for pat in patterns) for f in shipped)
+
+
 def test_listen_addresses():
     assert parse_listen("127.0.0.1:7010") == ("127.0.0.1", 7010)
     assert parse_listen(":0") == ("127.0.0.1", 0) and parse_listen("[::1]:80") == ("::1", 80)
