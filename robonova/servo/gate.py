@@ -119,3 +119,16 @@ def check(frames, table: GaitTable, calib: Calibration, robot, tolerance: float 
     if balance:
         check_balance(robot, table, min_zmp_margin)
         check_torque(robot, table, max_torque_ratio)
+
+
+def prepare(table: GaitTable, calib: Calibration, robot, rate: float | None = None, read: bool = False,
+            reads_per_frame: int | None = None, tolerance: float = RESAMPLE_TOLERANCE, balance: bool = True,
+            min_zmp_margin: float = 0.005, max_torque_ratio: float = 0.8):
+    """The frames ``send`` streams for ``table`` (``sender.plan_frames``), through every check
+    of the gate: what ``robonova send`` and ``robonova tune``'s Send both call."""
+    from .sender import plan_frames
+
+    frames = plan_frames(table, calib, rate=rate, read=read, reads_per_frame=reads_per_frame)
+    check(frames, table, calib, robot, tolerance=tolerance, balance=balance, min_zmp_margin=min_zmp_margin,
+          max_torque_ratio=max_torque_ratio)
+    return frames
