@@ -104,7 +104,7 @@ def _least_torque(B_l, B_r, a_l, a_r, W_r, r, stall):
     return ca.solve(H, -g) * S
 
 
-def torque_margins(tau, qd, servo, ratio: float = 0.8):
+def torque_margins(tau, qd, servo, ratio=0.8):
     """(20,) SX, >= 0 iff |tau_j| <= ratio x available_j for every joint, where available is
     ``robonova.dynamics.torque``'s: stall (1 - qd sign(tau) / no-load speed) - friction. Each sign's row
     is the constraint when tau has that sign and slack otherwise, so the pair is exact."""

@@ -83,7 +83,7 @@ def key(f, cc: tuple[str, str]) -> str:
     import casadi as ca
 
     h = hashlib.sha256()
-    for part in (f"robonova-codegen {FORMAT}", ca.__version__, cc[1], " ".join(FLAGS), f.name(), f.serialize()):
+    for part in (f"robonova-codegen {FORMAT}", ca.CasadiMeta.version(), cc[1], " ".join(FLAGS), f.name(), f.serialize()):
         h.update(part.encode())
         h.update(b"\0")
     return h.hexdigest()
@@ -172,7 +172,7 @@ def _build(f, k: str, cc: tuple[str, str], root: Path) -> tuple[Path, float]:
             raise CompileError(f"{cc[0]} failed on {f.name()}: {first}")
         (tmp / source).unlink()
         seconds = time.perf_counter() - t0
-        record = {"key": k, "function": f.name(), "casadi": ca.__version__, "compiler": cc[1],
+        record = {"key": k, "function": f.name(), "casadi": ca.CasadiMeta.version(), "compiler": cc[1],
                   "flags": list(FLAGS), "so_sha256": _sha256(tmp / "lib.so"), "compile_s": round(seconds, 2)}
         (tmp / "entry.json").write_text(json.dumps(record, indent=1) + "\n")
         entry = root / f"{f.name()}-{k[:24]}"

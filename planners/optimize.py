@@ -32,6 +32,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -86,7 +87,7 @@ class Bounds:
 
 @dataclass
 class Result:
-    table: object
+    table: Any  # robonova.table.GaitTable
     params: GaitParams
     initial: GaitParams
     objective: str
@@ -301,14 +302,15 @@ class Optimizer:
             table, evaluation = planner.plan_evaluated(params, self.robot, preset=None)
             s = table.summary
             assert s is not None  # plan_evaluated always summarises (an invariant, not an input check)
-            verified = {"zmp_margin": s.min_zmp_margin.value, "joint_limit_margin": s.min_joint_limit_margin.value,
-                        "singular_margin": s.min_singular_margin.value, "peak_joint_speed": s.peak_joint_speed.value,
-                        "peak_torque_ratio": s.peak_torque_ratio.value, "peak_torque_joint": s.peak_torque_ratio.joint,
-                        "bus_fits": s.bus.fits}
+            verified: dict[str, Any] = {
+                "zmp_margin": s.min_zmp_margin.value, "joint_limit_margin": s.min_joint_limit_margin.value,
+                "singular_margin": s.min_singular_margin.value, "peak_joint_speed": s.peak_joint_speed.value,
+                "peak_torque_ratio": s.peak_torque_ratio.value, "peak_torque_joint": s.peak_torque_ratio.joint,
+                "bus_fits": s.bus.fits}
             result = Result(table, params, p0, objective, status, ok, total_iter, total_time, found["_margin"],
                             evaluation, active, verified, found=found, blocking=blocking, tightened=attempt)
             short_zmp = zmp_margin - verified["zmp_margin"] if objective != "margin" else 0.0
-            over = verified["peak_torque_ratio"] - self.max_torque_ratio
+            over = float(verified["peak_torque_ratio"]) - self.max_torque_ratio
             if not ok or (short_zmp <= 0 and over <= 0) or attempt == TIGHTEN:
                 return result
             zmp_floor += max(0.0, short_zmp) + VERIFY_BUFFER  # the table's ZMP is below the model's by about this

@@ -36,7 +36,7 @@ class UsageError(InvalidInput):
 class Parser(argparse.ArgumentParser):
     """argparse, with its errors as one-line ``UsageError``s instead of a usage dump."""
 
-    def error(self, message):  # type: ignore[override]
+    def error(self, message):
         raise UsageError(f"{message} (see `{self.prog} --help`)")
 
 

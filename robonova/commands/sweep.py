@@ -99,7 +99,7 @@ def sweep(args) -> int:
         if results_file is not None:
             results_file.close()
     results.sort(key=lambda r: r["point"])
-    if args.output:
+    if args.output and results_file is not None:
         print(f"wrote {args.output}: {len(results_file.rows)} of {total} points", file=sys.stderr)
     if args.json:
         print(files.to_json({"schema": "robonova-sweep", "version": 2, "base": base.as_dict(),

@@ -153,14 +153,14 @@ def _load(path: str) -> RobotData:
     _check_servo(path, servo)
     b = datafile.table(path, raw, "bus")
     datafile.check_keys(path, b, Bus.__dataclass_fields__, "bus")
-    bus = Bus(*(int(datafile.number(path, b, k, "bus")) for k in ("baud", "bits_per_byte", "frame_bytes")),
-              datafile.number(path, b, "send_share", "bus"))
+    baud, bits, frame = (int(datafile.number(path, b, k, "bus")) for k in ("baud", "bits_per_byte", "frame_bytes"))
+    bus = Bus(baud, bits, frame, datafile.number(path, b, "send_share", "bus"))
     if min(bus.baud, bus.bits_per_byte, bus.frame_bytes) <= 0 or not 0 < bus.send_share <= 1:
         raise ConfigError(f"{path}: bus.baud, bits_per_byte and frame_bytes must be > 0 and send_share in (0, 1], "
                           f"not {bus}")
-    f = datafile.table(path, raw, "foot")
-    datafile.check_keys(path, f, Foot.__dataclass_fields__, "foot")
-    foot = Foot(*(datafile.number(path, f, k, "foot") for k in Foot.__dataclass_fields__))
+    ft = datafile.table(path, raw, "foot")
+    datafile.check_keys(path, ft, Foot.__dataclass_fields__, "foot")
+    foot = Foot(*(datafile.number(path, ft, k, "foot") for k in Foot.__dataclass_fields__))
     m = dict(datafile.table(path, raw, "mechanical_deg"))
     mirrored = m.pop("mirrored", [])
     if not isinstance(mirrored, list) or not all(isinstance(x, str) for x in mirrored):

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 from functools import lru_cache
+from typing import Any
 
 import numpy as np
 
@@ -131,7 +132,7 @@ def servo_figures(servo, params: SimParams) -> ServoFigures:
 class SimModel:
     """A compiled model and the indices the player and the metrics need."""
 
-    model: object  # mujoco.MjModel
+    model: Any  # mujoco.MjModel
     params: SimParams
     servo: ServoFigures
     qpos_adr: np.ndarray  # (18,) qpos index of each joint, JOINT_NAMES order

@@ -81,9 +81,9 @@ def schedule(table, calib, targets=None, latency: float = 0.0, rate: float | Non
     name_index = np.array([JOINT_NAMES.index(n) for n in fp.joints])
     q_frames = calib.from_pulses(list(fp.joints), fp.pulses)  # whole µs back to rad
     rows = []  # (frame, slot, column): the order send writes them in
-    for k in range(1, len(fp.t)):
-        for slot, (sid, _pulse) in enumerate(fp.commands(k)):
-            rows.append((k, slot, col[sid]))
+    for frame in range(1, len(fp.t)):
+        for n, (sid, _pulse) in enumerate(fp.commands(frame)):
+            rows.append((frame, n, col[sid]))
     k, slot, j = (np.array(c, dtype=int) for c in zip(*rows)) if rows else (np.zeros(0, dtype=int),) * 3
     times = fp.t[k] + (slot + 1) / COMMANDS_PER_S + latency
     initial = np.empty(len(JOINT_NAMES))

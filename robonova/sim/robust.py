@@ -140,6 +140,6 @@ def run_many(table, runs: int, seed: int, base: SimParams | None = None, ranges:
                 if progress:
                     progress(done, runs)
     finally:
-        if own:
+        if own and pool is not None:
             pool.shutdown()
-    return RobustResult(int(seed), tuple(results), ranges or Ranges())
+    return RobustResult(int(seed), tuple(r for r in results if r is not None), ranges or Ranges())
