@@ -74,7 +74,7 @@ def test_a_different_function_or_tool_is_a_different_entry(cache):
 
 def test_the_key_holds_the_casadi_version(monkeypatch):
     k = codegen.key(tiny(), ("cc", "gcc"))
-    monkeypatch.setattr(ca, "__version__", "0.0.1")
+    monkeypatch.setattr(ca.CasadiMeta, "version", staticmethod(lambda: "0.0.1"))
     assert codegen.key(tiny(), ("cc", "gcc")) != k
 
 
