@@ -256,7 +256,12 @@ def test_pacing_on_the_pty_at_real_byte_timing(short_table, table_file, capsys):
         times = np.array([t for t, f in em.log if f[1] <= P.MAX_ID])
     # the walk takes its planned time (1.0 s), within 10 %, and the frames come at 20 Hz
     assert short_table.duration * 0.98 < elapsed < short_table.duration * 1.1 + 0.5
-    starts = times[np.r_[True, np.diff(times) > 0.007]]  # 4 ms between a frame's commands
+    # each frame's first command, by the frames' own command counts (not by timing gaps, which
+    # a loaded machine's scheduling blurs): frame 0 holds every servo, later ones the changed
+    frames = sender.plan_frames(short_table, CALIB)
+    counts = [len(frames.commands(k)) for k in range(len(frames.t))]
+    assert len(times) == sum(counts)
+    starts = times[np.cumsum([0] + counts[:-1])][[c > 0 for c in counts]]
     gaps = np.diff(starts[1:])
     assert abs(np.median(gaps) - 0.05) < 0.005
     assert "20.00 frames/s" in capsys.readouterr().err
