@@ -1,11 +1,13 @@
 """``robonova simulate``: judge a gait table on the simulated robot.
 
     robonova simulate walk.csv [--ideal] [--runs N --seed S --jobs J --min-walked 0.95]
+                               [--scheduler tcp://host:8786]
                                [--json] [--html sim.html] [--urdf U] [--calibration C]
 
 The table is played as ``robonova send`` streams it (``--ideal``: its rows themselves), once
 with the nominal figures and, with ``--runs N``, N more times with drawn figures
-(``robonova.sim.robust``). Exit 0: it walked (and, with ``--runs``, at least
+(``robonova.sim.robust``), on ``--jobs`` local processes or the Dask cluster at
+``--scheduler`` (docs/cluster.md), with their progress on stderr. Exit 0: it walked (and, with ``--runs``, at least
 ``--min-walked`` of the runs did); 1: it did not; 2: the input is unusable (the error is
 one line).
 
@@ -14,7 +16,8 @@ one line).
     {"schema": "robonova-simulate", "version": 1, "table": str, "mode": "sent" | "ideal",
      "criteria": {...Criteria, SI},  "sim_params": {...SimParams of the nominal run},
      "nominal": RunResult,  "robustness": null | {"seed", "runs", "share_walked",
-     "share_walked_flat", "worst_run", "ranges", "results": [RunResult, ...]},
+     "share_walked_flat", "worst_run", "ranges", "results": [RunResult | null, ...],
+     "errors": [{"run": int, "error": str}, ...]},
      "min_walked": float | null, "ok": bool}
 
 A ``RunResult`` (``robonova.sim.metrics``) is a flat object in SI units (m, rad, s, N):
@@ -32,6 +35,7 @@ import json
 import sys
 from dataclasses import asdict
 
+from ..errors import InvalidInput
 from .args import add_jobs_argument, jobs, number
 
 SCHEMA = "robonova-simulate"
@@ -51,6 +55,9 @@ def register(sub) -> None:
     p.add_argument("--seed", type=number(0, 2**63 - 1, integer=True), default=0, metavar="S",
                    help="seed of the robustness draws (default 0)")
     add_jobs_argument(p, "robustness runs")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help='an existing Dask cluster (tcp://host:8786) to compute the robustness runs on '
+                        '(pip install "robonova[dask]")')
     p.add_argument("--min-walked", type=number(0.0, 1.0), default=0.95, metavar="SHARE",
                    help="with --runs: the share of runs that must walk (default 0.95)")
     p.add_argument("--timestep", type=number(1e-5, 0.002, unit="s"), metavar="S",
@@ -101,13 +108,16 @@ def _run_line(i, r) -> str:
 def simulate(args) -> int:
     from .. import files
     from .. import table as gait_table
+    from ..evaluation import executors
     from ..model import calibration, load
     from ..sim import Criteria, SimParams
-    from ..sim import simulate as sim
     from ..sim.model import build
-    from ..sim.robust import run_many
 
     n_jobs = jobs(args)
+    if args.scheduler and n_jobs > 1:
+        raise InvalidInput("--scheduler runs the robustness runs on the cluster's workers: leave out --jobs")
+    if args.scheduler and not args.runs:
+        raise InvalidInput("--scheduler computes robustness runs: give --runs N")
     if args.html:
         files.check_writable(args.html, "--html")
         files.refuse_overwrite(args.html, [args.table, gait_table.sidecar(args.table)], "--html")
@@ -117,15 +127,23 @@ def simulate(args) -> int:
     params = SimParams() if args.timestep is None else SimParams(timestep=args.timestep)
     build(robot.urdf_text, params)  # refuse a bad URDF once, before any run
     criteria = Criteria()
+    executor = executors.make(args.scheduler, n_jobs) if args.runs else None  # refused before any run
+    try:
+        return _simulate(args, table, robot, calib, params, criteria, executor)
+    finally:
+        if executor is not None:
+            executor.shutdown(wait=False, cancel_futures=True)
+
+
+def _simulate(args, table, robot, calib, params, criteria, executor) -> int:
+    from ..model import load
+    from ..sim import simulate as sim
+
     result, trace = sim(table, params, calib=calib, ideal=args.ideal, urdf_text=robot.urdf_text,
                         criteria=criteria, return_trace=True)
     robust = None
     if args.runs:
-        def progress(done, total):
-            print(f"simulate: {done}/{total} runs", file=sys.stderr, flush=True)
-
-        robust = run_many(table, args.runs, args.seed, base=params, calib=calib, ideal=args.ideal,
-                          urdf_text=robot.urdf_text, criteria=criteria, jobs=n_jobs, progress=progress)
+        robust = _robust(args, table, params, calib, robot.urdf_text, criteria, executor)
     ok = result.walked and (robust is None or robust.share_walked >= args.min_walked)
     if args.html:
         from ..preview.simulated import write
@@ -147,11 +165,30 @@ def simulate(args) -> int:
         print_result(result, sys.stdout)
         if robust is not None:
             w = robust.worst_index
+            failed = f", {len(robust.errors)} could not be computed" if robust.errors else ""
             print(f"robustness: {len(robust.runs)} runs (seed {robust.seed}): {robust.share_walked:.0%} walked "
-                  f"(need {args.min_walked:.0%}), {robust.share_flat:.0%} walked flat-footed; worst run {w}")
+                  f"(need {args.min_walked:.0%}), {robust.share_flat:.0%} walked flat-footed{failed}; worst run {w}")
+            errors = dict(robust.errors)
             for i, r in enumerate(robust.runs):
-                print(_run_line(i, r))
+                print(_run_line(i, r) if r is not None else f"  {i:3d} FAILED  {errors[i]}")
             worst = robust.worst
-            print(f"worst run {w}: " + ("; ".join(worst.reasons) or
-                                        f"walked, peak tilt {_deg(worst.peak_tilt):.1f}° ({worst.peak_tilt_direction})"))
+            if worst is not None:
+                print(f"worst run {w}: " + ("; ".join(worst.reasons) or
+                                            f"walked, peak tilt {_deg(worst.peak_tilt):.1f}° ({worst.peak_tilt_direction})"))
     return 0 if ok else 1
+
+
+def _robust(args, table, params, calib, urdf_text, criteria, executor):
+    """The ``--runs``, on the executor of ``--jobs`` or ``--scheduler``, with progress on stderr."""
+    from ..parallel import Progress
+    from ..sim.robust import run_many
+
+    progress = Progress("simulate", args.runs, "runs")
+
+    def on_run(i, r, error):
+        if error is not None:
+            print(f"simulate: run {i} failed: {error}", file=sys.stderr, flush=True)
+        progress.add("failed" if r is None else "walked" if r.walked else "did not walk")
+
+    return run_many(table, args.runs, args.seed, base=params, calib=calib, ideal=args.ideal,
+                    urdf_text=urdf_text, criteria=criteria, executor=executor, on_run=on_run)

@@ -5,9 +5,9 @@ from __future__ import annotations
 import csv
 import json
 import sys
-import time
 
 from ..errors import InvalidInput
+from ..parallel import Progress
 from .args import add_gait_arguments, add_jobs_argument, add_threshold_arguments, gait_params, jobs, number, thresholds
 
 
@@ -65,30 +65,29 @@ def sweep(args) -> int:
             raise InvalidInput(f"-o {args.output}: a sweep's results are a .csv file")
         files.check_writable(args.output, "-o")
         files.refuse_overwrite(args.output, [args.config, args.urdf], "-o")
-    results_file = ResultsFile(args.output, spec).open() if args.output else None
-    done = results_file.done() if results_file else set()
-    total = spec.size
-    print(f"sweep: {total} points{f', {len(done)} already in {args.output}' if done else ''}; about "
-          f"{sw._duration(spec.estimate(n_jobs) * (total - len(done)) / max(1, total))}", file=sys.stderr, flush=True)
-    executor = executors.dask(args.scheduler) if args.scheduler else executors.local(n_jobs)
-    start, count, failed = time.monotonic(), [0], [0]
-    todo = total - len(done)
-    every = max(1, todo // 20)
-    results = []
-
-    def on_result(r):
-        results.append(r)
-        count[0] += 1
-        failed[0] += r["status"] == "error"
-        if results_file is not None:
-            results_file.add(r)
-        if count[0] % every == 0 or count[0] == todo:
-            rate = sw.elapsed_rate(start, count[0])
-            left = (todo - count[0]) / rate if rate > 0 else 0.0
-            print(f"sweep: {count[0]}/{todo} done, {failed[0]} failed, {rate:.2f} points/s, "
-                  f"{sw._duration(left)} left", file=sys.stderr, flush=True)
-
+    executor = executors.make(args.scheduler, n_jobs)  # before -o is touched: a refused cluster leaves it be
+    results_file = None
     try:
+        results_file = ResultsFile(args.output, spec).open() if args.output else None
+        done = results_file.done() if results_file else set()
+        total = spec.size
+        todo = total - len(done)
+        workers = getattr(executor, "workers", 1)
+        where = f" on {args.scheduler} ({workers} worker threads)" if args.scheduler else ""
+        print(f"sweep: {total} points{f', {len(done)} already in {args.output}' if done else ''}{where}; about "
+              f"{sw._duration(spec.estimate(workers) * todo / max(1, total))}", file=sys.stderr, flush=True)
+        progress = Progress("sweep", todo, "points")
+        results = []
+
+        def on_result(r):
+            results.append(r)
+            if results_file is not None:
+                results_file.add(r)
+            if str(r.get("reason") or "").startswith("failed:"):
+                values = ", ".join(f"{k}={v}" for k, v in r["params"].items())
+                print(f"sweep: point {r['point']} ({values}) {r['reason']}", file=sys.stderr, flush=True)
+            progress.add(r["status"])
+
         sw.run(spec, executor, done, on_result)
     finally:
         if executor is not None:

@@ -1,19 +1,22 @@
 """Where a sweep's points and a simulation's robustness runs are computed: an Executor.
 
-``local(jobs)``: this machine's processes (``concurrent.futures.ProcessPoolExecutor``, forked),
-or None for one process (the caller then runs the points itself). ``dask(address)``: an
-existing Dask cluster's scheduler (``dask.distributed``, the optional extra
-``pip install "robonova[dask]"``), through its ``concurrent.futures`` face; the client refuses
-workers whose robonova version or URDF differs from its own, naming them.
+``local(jobs)``: this machine's processes (``robonova.parallel.Processes``: forked, restarted
+when one dies), or None for one process (the caller then runs the points itself).
+``dask(address)``: an existing Dask cluster's scheduler (``dask.distributed``, the optional
+extra ``pip install "robonova[dask]"``), through its ``concurrent.futures`` face; the client
+refuses workers whose robonova version or URDF differs from its own, naming them, both when it
+connects and, for workers that join later, on the worker before its first point.
+``make(scheduler, jobs)`` is the one the commands call. docs/cluster.md.
 """
 
 from __future__ import annotations
 
-import multiprocessing
-import sys
-from concurrent.futures import Executor, ProcessPoolExecutor
+import os
+import socket
+from concurrent.futures import Executor
 
 from ..errors import RobonovaError
+from ..parallel import Processes
 
 
 class ExecutorError(RobonovaError):
@@ -21,11 +24,16 @@ class ExecutorError(RobonovaError):
     a worker runs another robonova or another robot)."""
 
 
+MISSING = '--scheduler needs Dask, which is not installed: pip install "robonova[dask]"'
+
+
 def local(jobs: int) -> Executor | None:
-    if jobs <= 1:
-        return None
-    mp = multiprocessing.get_context("fork" if sys.platform != "win32" else "spawn")
-    return ProcessPoolExecutor(jobs, mp_context=mp)
+    return Processes(jobs) if jobs > 1 else None
+
+
+def make(scheduler: str | None, jobs: int) -> Executor | None:
+    """The executor of a command: the Dask cluster at ``scheduler``, or ``jobs`` local processes."""
+    return dask(scheduler) if scheduler else local(jobs)
 
 
 def worker_versions() -> dict:
@@ -48,11 +56,12 @@ def dask(address: str, timeout: float = 10.0):
     try:
         from distributed import Client
     except ImportError as e:
-        raise ExecutorError('--scheduler needs Dask: pip install "robonova[dask]"') from e
+        raise ExecutorError(MISSING) from e
     try:
-        client = Client(address, timeout=timeout)
-    except (OSError, TimeoutError) as e:
-        raise ExecutorError(f"--scheduler {address}: cannot reach it ({e})") from e
+        client = Client(address, timeout=timeout, set_as_default=False)
+    except (OSError, TimeoutError, ValueError, TypeError) as e:
+        raise ExecutorError(f"--scheduler {address}: cannot reach a Dask scheduler there "
+                            f"({' '.join(str(e).split()) or type(e).__name__})") from e
     mine = worker_versions()
     try:
         theirs = client.run(worker_versions)
@@ -63,24 +72,57 @@ def dask(address: str, timeout: float = 10.0):
     if bad:
         client.close()
         w, v = next(iter(bad.items()))
-        raise ExecutorError(f"--scheduler {address}: worker {w} runs robonova {v['robonova']} with URDF "
-                            f"{v['urdf_sha256'][:12]}…, this client {mine['robonova']} with {mine['urdf_sha256'][:12]}…"
-                            f"{f' ({len(bad)} workers differ)' if len(bad) > 1 else ''}: install the same on every worker")
+        more = f" ({len(bad)} of {len(theirs)} workers differ)" if len(bad) > 1 else ""
+        raise ExecutorError(f"--scheduler {address}: {mismatch(w, v, mine)}{more}")
     if not theirs:
         client.close()
         raise ExecutorError(f"--scheduler {address}: the cluster has no workers")
-    return DaskExecutor(client)
+    return DaskExecutor(client, mine)
+
+
+def mismatch(worker: str, theirs: dict, mine: dict) -> str:
+    return (f"worker {worker} runs robonova {theirs['robonova']} with URDF {theirs['urdf_sha256'][:12]}…, "
+            f"this client {mine['robonova']} with {mine['urdf_sha256'][:12]}…: install the same on every worker")
+
+
+_SEEN: dict = {}  # on a worker: its own versions, computed once
+
+
+def checked(expected: dict, fn, /, *args, **kwargs):
+    """Run ``fn`` on a worker after checking it runs what the client runs (a worker that joined
+    the cluster after the client connected was not checked then)."""
+    if "mine" not in _SEEN:
+        _SEEN["mine"] = worker_versions()
+    if _SEEN["mine"] != expected:
+        raise ExecutorError(mismatch(_worker_name(), _SEEN["mine"], expected))
+    return fn(*args, **kwargs)
+
+
+def _worker_name() -> str:
+    try:
+        from distributed import get_worker
+
+        return str(get_worker().address)
+    except (ImportError, ValueError):
+        return f"{socket.gethostname()} (pid {os.getpid()})"
 
 
 class DaskExecutor(Executor):
-    """``client.get_executor()`` that closes its client when shut down."""
+    """``client.get_executor()``: every call checked on its worker (``checked``); closes its
+    client when shut down. The scheduler reschedules the calls of a worker that died."""
 
-    def __init__(self, client):
+    def __init__(self, client, versions: dict):
         self.client = client
+        self.versions = versions
         self._ex = client.get_executor(pure=False)
 
+    @property
+    def workers(self) -> int:
+        """The cluster's worker threads now."""
+        return max(1, sum(self.client.nthreads().values()))
+
     def submit(self, fn, /, *args, **kwargs):
-        return self._ex.submit(fn, *args, **kwargs)
+        return self._ex.submit(checked, self.versions, fn, *args, **kwargs)
 
     def shutdown(self, wait=True, *, cancel_futures=False):
         try:

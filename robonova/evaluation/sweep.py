@@ -18,15 +18,16 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-import time
+import threading
 from collections.abc import Callable, Iterable
-from concurrent.futures import Executor, as_completed
+from concurrent.futures import Executor
 from dataclasses import asdict, dataclass, field
 from functools import lru_cache
 
 import numpy as np
 
 from ..errors import InvalidInput, OptimizationError, OutOfReach, ParameterError, RobonovaError
+from ..parallel import RETRIES, Processes, duration, run_all
 from ..planners.params import NAMES, GaitParams
 from .check import Thresholds, judge
 
@@ -88,7 +89,6 @@ class SweepSpec:
     simulate_runs: int = 0
     seed: int = 0
     urdf_text: str | None = None  # the robot (None: the shipped URDF)
-    versions: dict = field(default_factory=dict)  # robonova version, URDF sha256: workers check them
 
     def __post_init__(self):
         names = [a.name for a in self.axes]
@@ -130,8 +130,7 @@ def check_size(spec: SweepSpec, max_points: int, jobs: int) -> None:
                            "use fewer or coarser --param axes, or raise --max-points")
 
 
-def _duration(s: float) -> str:
-    return f"{s:.0f} s" if s < 120 else f"{s / 60:.0f} min" if s < 7200 else f"{s / 3600:.1f} h"
+_duration = duration
 
 
 # --- one point ----------------------------------------------------------------------------
@@ -153,8 +152,15 @@ class _Context:
             self.optimizer = Optimizer(self.robot)
 
 
-@lru_cache(maxsize=4)
-def _context(urdf_text: str | None, optimize: bool) -> _Context:  # one per worker process and robot
+def _context(urdf_text: str | None, optimize: bool) -> _Context:
+    """One per process, thread and robot (a Dask worker may run points in several threads; an
+    optimiser is not shared between them)."""
+    main = threading.current_thread() is threading.main_thread()  # so forked processes inherit it
+    return _context_of(urdf_text, optimize, 0 if main else threading.get_ident())
+
+
+@lru_cache(maxsize=16)
+def _context_of(urdf_text: str | None, optimize: bool, thread: int) -> _Context:
     return _Context(urdf_text, optimize)
 
 
@@ -217,8 +223,12 @@ def _simulate(table, spec: SweepSpec, index: int, ctx: _Context) -> dict:
 
     rb = run_many(table, spec.simulate_runs, point_seed(spec.seed, index), urdf_text=ctx.robot.urdf_text)
     worst = rb.worst
+    if worst is None:  # not one run could be computed
+        i, why = rb.errors[0]
+        return {"runs": len(rb.runs), "share_walked": 0.0, "share_flat": 0.0, "worst_run": i,
+                "worst": f"failed: {why}", "failed_runs": len(rb.errors)}
     return {"runs": len(rb.runs), "share_walked": rb.share_walked, "share_flat": rb.share_flat,
-            "worst_run": rb.worst_index,
+            "worst_run": rb.worst_index, "failed_runs": len(rb.errors),
             "worst": "; ".join(worst.reasons) or f"walked, peak tilt {math.degrees(worst.peak_tilt):.1f} deg"}
 
 
@@ -230,33 +240,26 @@ def error_row(spec: SweepSpec, index: int, reason: str) -> dict:
 
 
 def run(spec: SweepSpec, executor: Executor | None = None, done: Iterable[int] = (),
-        on_result: Callable[[dict], None] | None = None) -> list[dict]:
+        on_result: Callable[[dict], None] | None = None, point: Callable[[SweepSpec, int], dict] | None = None,
+        retries: int = RETRIES) -> list[dict]:
     """Every point not in ``done``, as results (in the order they finish; each also passed to
-    ``on_result`` as it arrives). Without an executor the points run here, one after another."""
-    todo = [i for i in range(spec.size) if i not in set(done)]
+    ``on_result`` as it arrives). Without an executor the points run here, one after another.
+    A point that raises, or whose worker dies (``retries`` times, ``robonova.parallel``),
+    becomes an error row naming it. ``point`` is what computes one (``evaluate_point``)."""
+    skip = set(done)
+    todo = [i for i in range(spec.size) if i not in skip]
     out: list[dict] = []
-    if spec.optimize is not None and todo and executor is not None:
+    if spec.optimize is not None and todo and isinstance(executor, Processes):
         _prepare(spec, todo[0])
 
-    def deliver(r):
+    def deliver(i, r, error):
+        if error is not None:
+            r = error_row(spec, i, f"failed: {error}")
         out.append(r)
         if on_result is not None:
             on_result(r)
 
-    if executor is None:
-        for i in todo:
-            try:
-                deliver(evaluate_point(spec, i))
-            except Exception as e:  # noqa: BLE001 - one point's bug must not end the sweep
-                deliver(error_row(spec, i, f"failed: {type(e).__name__}: {e}"))
-        return out
-    futures = {executor.submit(evaluate_point, spec, i): i for i in todo}
-    for f in as_completed(futures):
-        i = futures[f]
-        try:
-            deliver(f.result())
-        except Exception as e:  # noqa: BLE001 - a worker that died, a point that raised
-            deliver(error_row(spec, i, f"failed: {type(e).__name__}: {e}"))
+    run_all(point or evaluate_point, ((i, (spec, i)) for i in todo), executor, deliver, retries)
     return out
 
 
@@ -290,11 +293,6 @@ def counts(rows: Iterable[dict]) -> dict[str, int]:
     for r in rows:
         out[r["status"]] = out.get(r["status"], 0) + 1
     return out
-
-
-def elapsed_rate(start: float, done: int) -> float:
-    dt = time.monotonic() - start
-    return done / dt if dt > 0 else 0.0
 
 
 __all__ = ["Axis", "MAX_POINTS", "RESULT_COLUMNS", "SweepSpec", "check_size", "csv_row", "evaluate_point",

@@ -2,8 +2,10 @@
 
 Run i draws its figures from ``numpy.random.SeedSequence(seed).spawn(runs)[i]`` (per run,
 not per worker), and every run is a pure function of (table, its ``SimParams``), so
-``jobs=k`` (or any ``concurrent.futures.Executor`` passed in: runs are *submitted* to it)
-gives exactly the results of the serial loop.
+``jobs=k`` (or any ``concurrent.futures.Executor`` passed in: runs are *submitted* to it,
+e.g. a Dask cluster's, docs/cluster.md) gives exactly the results of the serial loop. A run
+that raises, or whose worker process dies again when re-run alone (``robonova.parallel``), is
+kept as an error (``RobustResult.errors``) and counts as not walked.
 
 The ranges (``Ranges``), each uniform unless stated:
 
@@ -21,12 +23,13 @@ The ranges (``Ranges``), each uniform unless stated:
 from __future__ import annotations
 
 import math
-from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
+from concurrent.futures import Executor
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..errors import InvalidInput
+from ..parallel import Processes, run_all
 from .metrics import Criteria, RunResult
 from .model import SimParams
 
@@ -74,32 +77,39 @@ def draws(base: SimParams, runs: int, seed: int, servo, ranges: Ranges | None = 
 @dataclass(frozen=True)
 class RobustResult:
     seed: int
-    runs: tuple[RunResult, ...]
+    runs: tuple[RunResult | None, ...]  # None: the run failed (see errors)
     ranges: Ranges
+    errors: tuple[tuple[int, str], ...] = ()  # (run, why) of the runs that could not be computed
 
     @property
     def share_walked(self) -> float:
-        return sum(r.walked for r in self.runs) / len(self.runs)
+        return sum(r is not None and r.walked for r in self.runs) / len(self.runs)
 
     @property
     def share_flat(self) -> float:
-        return sum(r.walked and r.feet_flat for r in self.runs) / len(self.runs)
+        return sum(r is not None and r.walked and r.feet_flat for r in self.runs) / len(self.runs)
 
     @property
-    def worst_index(self) -> int:
-        """Falls first (the earliest), then other failures, then the largest peak tilt."""
-        def badness(r: RunResult):
+    def worst_index(self) -> int | None:
+        """Falls first (the earliest), then other failures, then the largest peak tilt; among
+        the runs computed (None: none was)."""
+        def badness(i: int):
+            r = self.runs[i]
+            assert r is not None
             return (r.walked, math.inf if r.fall_time is None else r.fall_time, -r.peak_tilt)
-        return min(range(len(self.runs)), key=lambda i: badness(self.runs[i]))
+        computed = [i for i, r in enumerate(self.runs) if r is not None]
+        return min(computed, key=badness) if computed else None
 
     @property
-    def worst(self) -> RunResult:
-        return self.runs[self.worst_index]
+    def worst(self) -> RunResult | None:
+        i = self.worst_index
+        return None if i is None else self.runs[i]
 
     def to_json(self) -> dict:
         return {"seed": self.seed, "runs": len(self.runs), "share_walked": self.share_walked,
                 "share_walked_flat": self.share_flat, "worst_run": self.worst_index,
-                "ranges": self.ranges.as_dict(), "results": [r.to_json() for r in self.runs]}
+                "ranges": self.ranges.as_dict(), "results": [None if r is None else r.to_json() for r in self.runs],
+                "errors": [{"run": i, "error": e} for i, e in self.errors]}
 
 
 def one_run(table, params: SimParams, calib, ideal, targets, urdf_text, servo, criteria) -> RunResult:
@@ -113,9 +123,10 @@ def one_run(table, params: SimParams, calib, ideal, targets, urdf_text, servo, c
 def run_many(table, runs: int, seed: int, base: SimParams | None = None, ranges: Ranges | None = None,
              calib=None, ideal: bool = False, targets=None, urdf_text: str | None = None, servo=None,
              criteria: Criteria | None = None, jobs: int = 1, executor: Executor | None = None,
-             progress=None) -> RobustResult:
+             on_run=None) -> RobustResult:
     """``runs`` runs of ``table``; ``executor`` (or ``jobs`` > 1 processes) runs them in parallel
-    with the same results. ``progress(done, total)`` is called as runs finish."""
+    with the same results. ``on_run(i, result, error)`` is called as each run finishes (``result``
+    None and ``error`` a line when it failed)."""
     from ..model import calibration, robot_data
 
     servo = servo or robot_data.load().servo
@@ -123,23 +134,22 @@ def run_many(table, runs: int, seed: int, base: SimParams | None = None, ranges:
     if jobs < 1:
         raise InvalidInput(f"--jobs {jobs}: must be >= 1")
     plist = draws(base or SimParams(), runs, seed, servo, ranges)
-    args = [(table, p, calib, ideal, targets, urdf_text, servo, criteria) for p in plist]
+    calls = ((i, (table, p, calib, ideal, targets, urdf_text, servo, criteria)) for i, p in enumerate(plist))
     results: list[RunResult | None] = [None] * runs
+    errors: dict[int, str] = {}
+
+    def done(i, r, error):
+        results[i] = r
+        if error is not None:
+            errors[i] = error
+        if on_run is not None:
+            on_run(i, r, error)
+
     own = executor is None and jobs > 1
-    pool = ProcessPoolExecutor(max_workers=jobs) if own else executor
+    pool = Processes(jobs) if own else executor
     try:
-        if pool is None:
-            for i, a in enumerate(args):
-                results[i] = one_run(*a)
-                if progress:
-                    progress(i + 1, runs)
-        else:
-            futures = {pool.submit(one_run, *a): i for i, a in enumerate(args)}
-            for done, f in enumerate(as_completed(futures), 1):
-                results[futures[f]] = f.result()
-                if progress:
-                    progress(done, runs)
+        run_all(one_run, calls, pool, done)
     finally:
-        if own:
+        if own and pool is not None:
             pool.shutdown()
-    return RobustResult(int(seed), tuple(results), ranges or Ranges())
+    return RobustResult(int(seed), tuple(results), ranges or Ranges(), tuple(sorted(errors.items())))
