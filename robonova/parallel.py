@@ -130,7 +130,7 @@ def run_all(fn: Callable, calls: Iterable[tuple[Any, tuple]], executor: Executor
 
 
 class Progress:
-    """``label: 12/35 done (…), 0.85 points/s, about 27 s left`` on stderr, about every 5 %
+    """``sweep: 12/35 points done (8 pass, 3 fail, 1 error), 0.85 points/s, about 27 s left`` on stderr, about every 5 %
     of the run and at least every ``interval`` seconds, and at the end."""
 
     def __init__(self, label: str, total: int, unit: str, file=None, interval: float = 10.0):
@@ -164,7 +164,7 @@ class Progress:
         else:
             when = f"{duration(now - self.start)} in all"
         kinds = ", ".join(f"{n} {k}" for k, n in self.counts.items())
-        return f"{self.label}: {self.done}/{self.total} done ({kinds}), {rate:.3g} {self.unit}/s, {when}"
+        return f"{self.label}: {self.done}/{self.total} {self.unit} done ({kinds}), {rate:.3g} {self.unit}/s, {when}"
 
 
 def duration(s: float) -> str:

@@ -10,8 +10,9 @@ def register(sub) -> None:
     p = sub.add_parser("plot", help="figures of a gait table, a send record or a sweep (PNG, SVG, PDF)")
     p.add_argument("table", help="walk.csv, a record of `robonova send --record`, or a sweep CSV")
     p.add_argument("-o", "--output", help="the figure (default: the table's name with .png)")
-    p.add_argument("--margin", default="zmp", choices=("zmp", "joint_limit", "singular"),
-                   help="for a sweep: the margin to map (default: zmp)")
+    p.add_argument("--margin", default="zmp", choices=("zmp", "joint_limit", "singular", "walked"),
+                   help="for a sweep: the margin to map (default: zmp); walked: the share of the robustness "
+                        "runs that walked (a sweep with --simulate-runs)")
     p.add_argument("--urdf", help="the URDF the table was planned with")
     p.set_defaults(func=plot)
 

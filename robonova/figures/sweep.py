@@ -1,4 +1,9 @@
-"""Heat map of a sweep's margin over its first two swept parameters (or a curve over one)."""
+"""Heat map of a sweep's margin over its first two swept parameters (or a curve over one).
+
+``margin="walked"``: the share of a ``sweep --simulate-runs N`` point's robustness runs that
+walked (0 .. 1), where a walk holds up; a point planned but not simulated, or not planned,
+is grey. Over further swept axes each cell shows the worst (smallest) value.
+"""
 
 from __future__ import annotations
 
@@ -9,8 +14,9 @@ import numpy as np
 from ..errors import TableError
 from .base import pyplot, save
 
-COLUMN = {"zmp": "zmp_margin", "joint_limit": "joint_limit_margin", "singular": "singular_margin"}
-UNIT = {"zmp": ("mm", 1000.0), "joint_limit": ("rad", 1.0), "singular": ("m/rad", 1.0)}
+COLUMN = {"zmp": "zmp_margin", "joint_limit": "joint_limit_margin", "singular": "singular_margin", "walked": "walked"}
+UNIT = {"zmp": ("mm", 1000.0), "joint_limit": ("rad", 1.0), "singular": ("m/rad", 1.0), "walked": ("share", 1.0)}
+MARGINS = tuple(COLUMN)
 
 
 def plot_sweep(path, out, margin: str = "zmp"):
@@ -24,15 +30,26 @@ def plot_sweep(path, out, margin: str = "zmp"):
         raise TableError(path, "no swept parameter columns", line=1)
     col = COLUMN[margin]
     unit, scale = UNIT[margin]
-    value = np.array([float(r[col]) * scale if r[col] else np.nan for r in rows])
+    if col not in header:
+        raise TableError(path, f"no {col} column: not a sweep of this robonova")
+    try:
+        value = np.array([float(r[col]) * scale if r[col] else np.nan for r in rows])
+    except (TypeError, ValueError) as e:
+        raise TableError(path, f"a {col} value is not a number ({e})") from None
+    walked = margin == "walked"
+    if walked and not np.isfinite(value).any():
+        raise TableError(path, "no point has a walked share: make the sweep with --simulate-runs N")
+    label = "share of the robustness runs that walked" if walked else f"{margin} margin [{unit}]"
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(7, 5.5), constrained_layout=True)
     if len(params) == 1:
         x = np.array([float(r[params[0]]) for r in rows])
         ax.plot(x, value, "o-")
         ax.axhline(0, color="k", lw=0.8)
+        if walked:
+            ax.set_ylim(-0.05, 1.05)
         ax.set_xlabel(params[0])
-        ax.set_ylabel(f"{margin} margin [{unit}]")
+        ax.set_ylabel(label)
     else:
         xs = sorted({float(r[params[0]]) for r in rows})
         ys = sorted({float(r[params[1]]) for r in rows})
@@ -41,19 +58,29 @@ def plot_sweep(path, out, margin: str = "zmp"):
             i, j = ys.index(float(r[params[1]])), xs.index(float(r[params[0]]))
             Z[i, j] = v if np.isnan(Z[i, j]) else min(Z[i, j], v)  # worst over further axes
         lim = np.nanmax(np.abs(Z)) if np.isfinite(Z).any() else 1.0
-        im = ax.pcolormesh(_edges(xs), _edges(ys), np.ma.masked_invalid(Z), cmap="RdYlGn", vmin=-lim, vmax=lim,
+        lo, hi = (0.0, 1.0) if walked else (-lim, lim)
+        im = ax.pcolormesh(_edges(xs), _edges(ys), np.ma.masked_invalid(Z), cmap="RdYlGn", vmin=lo, vmax=hi,
                            shading="flat")
-        fig.colorbar(im, ax=ax, label=f"min {margin} margin [{unit}] (grey: not planned)")
+        grey = "not simulated" if walked else "not planned"
+        fig.colorbar(im, ax=ax, label=f"{'worst ' if walked else 'min '}{label} (grey: {grey})")
         ax.set_facecolor("0.8")
-        for r, v in zip(rows, value):
-            ax.text(float(r[params[0]]), float(r[params[1]]), "x" if np.isnan(v) else f"{v:.3g}",
+        for x, y, z in zip(xs_cells(xs, ys), ys_cells(xs, ys), Z.ravel()):
+            ax.text(x, y, "x" if np.isnan(z) else f"{z:.0%}" if walked else f"{z:.3g}",
                     ha="center", va="center", fontsize=7)
         ax.set_xlabel(params[0])
         ax.set_ylabel(params[1])
-    ax.set_title(f"sweep: {margin} margin")
+    ax.set_title("sweep: share of the robustness runs that walked" if walked else f"sweep: {margin} margin")
     save(fig, out)
     plt.close(fig)
     return out
+
+
+def xs_cells(xs, ys):
+    return [x for _ in ys for x in xs]
+
+
+def ys_cells(xs, ys):
+    return [y for y in ys for _ in xs]
 
 
 def _edges(v):

@@ -1,0 +1,213 @@
+"""Sweeps and robustness runs on a real Dask cluster (``distributed.LocalCluster``: two worker
+processes, one thread each) against the local processes and a serial run: same results, a
+killed worker's points retried or reported, the resume, the missing extra, a worker that runs
+another robonova refused by name. docs/cluster.md."""
+
+from __future__ import annotations
+
+import builtins
+import csv
+import importlib.metadata
+import json
+import logging
+import os
+import sys
+from pathlib import Path
+
+import cloudpickle
+import dask
+import pytest
+from distributed import Client, LocalCluster
+
+from robonova import table as gait_table
+from robonova.cli import main
+from robonova.evaluation import executors, sweep
+from robonova.planners import params, plan
+
+# the point functions below are sent to the Dask workers by value (the workers cannot import
+# this test module); the local processes are forked and have it
+cloudpickle.register_pickle_by_value(sys.modules[__name__])
+
+BASE = ["--preset", "default", "--steps", "0"]
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    # a task whose worker dies twice is reported (KilledWorker) instead of three times
+    with dask.config.set({"distributed.scheduler.allowed-failures": 1}), \
+            LocalCluster(n_workers=2, processes=True, threads_per_worker=1, dashboard_address=":0",
+                         silence_logs=logging.ERROR) as c:
+        yield c
+
+
+def spec_of(n=3, **kw) -> sweep.SweepSpec:
+    base = params.load_preset("default").replace(steps=0)
+    return sweep.SweepSpec(base.as_dict(), (sweep.parse_axis(f"step_length=0.01:0.03:{n}"),), **kw)
+
+
+def in_order(spec, executor=None, **kw):
+    try:
+        return sorted(sweep.run(spec, executor, **kw), key=lambda r: r["point"])
+    finally:
+        if executor is not None:
+            executor.shutdown()
+
+
+class KillAt:
+    """A point function whose worker process dies at grid point ``index``: once (the first
+    time, leaving ``marker``) or every time."""
+
+    def __init__(self, index: int, marker: Path, always: bool = False):
+        self.index, self.marker, self.always = index, str(marker), always
+
+    def __call__(self, spec, i):
+        if i == self.index and (self.always or not os.path.exists(self.marker)):
+            Path(self.marker).touch()
+            os._exit(3)
+        return sweep.evaluate_point(spec, i)
+
+
+def dask_executor(cluster) -> executors.DaskExecutor:
+    return executors.dask(cluster.scheduler_address)
+
+
+def rows(path):
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+# --- same results, whichever executor --------------------------------------------------------
+
+def test_simulated_sweep_same_on_the_cluster_as_local_and_serial(cluster, tmp_path, capsys):
+    spec = spec_of(2, simulate_runs=1, seed=5)
+    serial = in_order(spec)
+    local = in_order(spec, executors.local(2))
+    assert serial == local and all("simulation" in r for r in serial)
+    assert all(r["simulation"]["runs"] == 1 for r in serial)
+
+    out = tmp_path / "sweep.csv"
+    argv = ["sweep", *BASE, "--param", "step_length=0.01:0.03:2", "--simulate-runs", "1", "--seed", "5",
+            "--scheduler", cluster.scheduler_address, "-o", str(out)]
+    assert main(argv) == 0
+    err = capsys.readouterr().err
+    assert "on " + cluster.scheduler_address + " (2 worker threads)" in err
+    assert "sweep: 2/2 points done (" in err and "points/s" in err and " in all" in err
+    got = rows(out)  # in grid order, each row as the serial run makes it
+    want = [dict(zip(sweep.header(spec), map(str, sweep.csv_row(spec, r)))) for r in serial]
+    assert got == want and [r["point"] for r in got] == ["0", "1"] and got[0]["walked"] in ("0", "1")
+    assert json.loads(out.with_suffix(".json").read_text())["complete"] is True
+
+    png = tmp_path / "walked.png"
+    assert main(["plot", str(out), "--margin", "walked", "-o", str(png)]) == 0
+    assert png.read_bytes()[:4] == b"\x89PNG"
+
+
+def test_simulate_runs_on_the_cluster_equal_the_serial_runs(cluster, tmp_path, capsys):
+    path = tmp_path / "still.csv"
+    gait_table.write(plan.plan(params.load_preset("default").replace(steps=0)), path)
+    argv = ["simulate", str(path), "--runs", "2", "--seed", "3", "--json"]
+    serial_code = main(argv)
+    serial = json.loads(capsys.readouterr().out)
+    assert main([*argv, "--scheduler", cluster.scheduler_address]) == serial_code
+    cap = capsys.readouterr()
+    on_cluster = json.loads(cap.out)
+    assert on_cluster["robustness"] == serial["robustness"] and on_cluster["robustness"]["errors"] == []
+    assert len(serial["robustness"]["results"]) == 2
+    assert "simulate: 2/2 runs done (" in cap.err and "runs/s" in cap.err
+
+
+# --- a worker that dies ------------------------------------------------------------------------
+
+def test_killed_dask_worker_point_is_retried(cluster, tmp_path):
+    spec = spec_of(3)
+    marker = tmp_path / "killed"
+    got = in_order(spec, dask_executor(cluster), point=KillAt(1, marker))
+    assert marker.exists()  # the worker did die, and the scheduler ran the point again
+    assert got == in_order(spec)
+
+
+def test_point_that_keeps_killing_dask_workers_is_an_error_row(cluster, tmp_path):
+    spec = spec_of(3)
+    got = in_order(spec, dask_executor(cluster), point=KillAt(2, tmp_path / "killed", always=True))
+    serial = in_order(spec)
+    assert got[:2] == serial[:2]
+    assert got[2]["status"] == "error" and got[2]["point"] == 2 and got[2]["params"] == spec.point(2)
+    assert got[2]["reason"].startswith("failed: KilledWorker")
+
+
+def test_killed_local_process_point_is_retried_or_reported(tmp_path):
+    spec = spec_of(3)
+    serial = in_order(spec)
+    ex = executors.local(2)
+    assert in_order(spec, ex, point=KillAt(0, tmp_path / "once")) == serial
+    assert ex.restarts == 1  # the pool broke once and was replaced
+    ex = executors.local(2)
+    got = in_order(spec, ex, point=KillAt(1, tmp_path / "always", always=True))
+    assert [got[0], got[2]] == [serial[0], serial[2]]  # its neighbours were re-run alone and came through
+    assert got[1] == sweep.error_row(spec, 1, "failed: the worker process died computing it (3 times)")
+
+
+# --- resume, size bound ------------------------------------------------------------------------
+
+def test_resumed_cluster_sweep_skips_the_points_already_written(cluster, tmp_path, capsys):
+    out = tmp_path / "sweep.csv"
+    argv = ["sweep", *BASE, "--param", "step_length=0.01:0.03:3", "--scheduler", cluster.scheduler_address,
+            "-o", str(out)]
+    assert main(argv) == 0
+    full = out.read_text()
+    lines = full.splitlines(keepends=True)
+    out.write_text("".join(lines[:2]) + lines[3][:10])  # point 0 written, point 2 cut by the interruption
+    capsys.readouterr()
+    assert main(argv) == 0
+    err = capsys.readouterr().err
+    assert "3 points, 1 already in" in err and "sweep: 2/2 points done" in err
+    assert out.read_text() == full
+
+    assert main(["plot", str(out), "--margin", "walked"]) == 2  # no --simulate-runs: nothing to map
+    assert "--simulate-runs" in capsys.readouterr().err
+
+
+def test_size_bound_applies_before_the_cluster_is_asked(capsys):
+    argv = ["sweep", *BASE, "--param", "step_length=0.01:0.05:5", "--param", "body_height=0.15:0.19:3",
+            "--scheduler", "tcp://127.0.0.1:9"]
+    assert main([*argv, "--max-points", "10"]) == 2
+    err = capsys.readouterr().err
+    assert "15 points (more than --max-points 10)" in err and "raise --max-points" in err
+
+
+# --- refusals ---------------------------------------------------------------------------------
+
+def test_missing_dask_extra_is_one_line(monkeypatch, capsys):
+    real = builtins.__import__
+
+    def no_dask(name, *args, **kwargs):
+        if name.split(".")[0] in ("distributed", "dask"):
+            raise ImportError(f"No module named {name!r}")
+        return real(name, *args, **kwargs)
+
+    monkeypatch.setattr(builtins, "__import__", no_dask)
+    assert main(["sweep", *BASE, "--param", "step_length=0.01:0.02:2", "--scheduler", "tcp://127.0.0.1:9"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err == f"robonova sweep: error: {executors.MISSING}" and 'pip install "robonova[dask]"' in err
+
+
+def test_client_refuses_a_worker_with_another_robonova_naming_it(cluster, monkeypatch, capsys):
+    real = importlib.metadata.version
+    monkeypatch.setattr(importlib.metadata, "version", lambda d: "9.9.9" if d == "robonova" else real(d))
+    assert main(["sweep", *BASE, "--param", "step_length=0.01:0.02:2", "--scheduler", cluster.scheduler_address]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "Traceback" not in err
+    named = [w for w in cluster.scheduler_info["workers"] if f"worker {w} runs robonova" in err]
+    assert len(named) == 1 and "this client 9.9.9" in err and "(2 of 2 workers differ)" in err
+
+
+def test_worker_that_joined_later_with_another_robonova_fails_its_points(cluster):
+    other = {**executors.worker_versions(), "robonova": "0.0.1"}  # what a client of another version expects
+    spec = spec_of(2)
+    client = Client(cluster.scheduler_address, set_as_default=False)
+    workers = set(client.scheduler_info()["workers"])
+    got = in_order(spec, executors.DaskExecutor(client, other))  # closes the client
+    assert [r["status"] for r in got] == ["error", "error"]
+    for r in got:
+        assert r["reason"].startswith("failed: ExecutorError: worker tcp://")
+        assert any(f"worker {w} runs robonova" in r["reason"] for w in workers) and "this client 0.0.1" in r["reason"]
