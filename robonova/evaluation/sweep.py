@@ -36,7 +36,7 @@ MAX_POINTS = 10_000
 #: the most values one axis takes (bounded before any allocation)
 MAX_AXIS = 100_000
 #: rough cost of a point (s, one core): planned, optimised, one simulated run of a walk
-COST = {"plan": 0.05, "optimize": 5.0, "simulate_run": 1.5}
+COST = {"plan": 0.05, "optimize": 5.0, "simulate_run": 3.0}
 
 
 @dataclass(frozen=True)
