@@ -57,7 +57,7 @@ def main() -> None:
     ap.add_argument("--points", type=int, default=6)
     ap.add_argument("--runs", type=int, default=1, help="simulated runs per point")
     a = ap.parse_args()
-    from distributed import Client, LocalCluster
+    from distributed import LocalCluster
 
     spec = spec_of(a.points, a.runs)
     sweep._context(None, False)  # warm: the robot loaded here (the forked processes inherit it)

@@ -102,10 +102,10 @@ def run_all(fn: Callable, calls: Iterable[tuple[Any, tuple]], executor: Executor
         broken = False
         for f in finished:
             key, args = running.pop(f)
-            e = f.exception()
-            if e is None:
+            err = f.exception()
+            if err is None:
                 on_done(key, f.result(), None)
-            elif isinstance(e, BrokenExecutor) and restartable:
+            elif isinstance(err, BrokenExecutor) and restartable:
                 broken = True
                 if alone:
                     deaths[key] += 1
@@ -114,24 +114,24 @@ def run_all(fn: Callable, calls: Iterable[tuple[Any, tuple]], executor: Executor
                         continue
                 suspects.append((key, args))
             else:
-                on_done(key, None, describe(e))
+                on_done(key, None, describe(err))
         if broken:
             # every other call in flight fails with the pool, or finished before it broke
             for f in list(running):
                 key, args = running.pop(f)
-                e = f.exception()
-                if e is None:
+                err = f.exception()
+                if err is None:
                     on_done(key, f.result(), None)
-                elif isinstance(e, BrokenExecutor):
+                elif isinstance(err, BrokenExecutor):
                     suspects.append((key, args))
                 else:
-                    on_done(key, None, describe(e))
+                    on_done(key, None, describe(err))
             executor.restart()  # type: ignore[attr-defined]
 
 
 class Progress:
-    """``sweep: 12/35 points done (8 pass, 3 fail, 1 error), 0.85 points/s, about 27 s left`` on stderr, about every 5 %
-    of the run and at least every ``interval`` seconds, and at the end."""
+    """``sweep: 12/35 points done (8 pass, 3 fail, 1 error), 0.85 points/s, about 27 s left``
+    on stderr, about every 5 % of the run, at least every ``interval`` seconds, and at the end."""
 
     def __init__(self, label: str, total: int, unit: str, file=None, interval: float = 10.0):
         self.label, self.total, self.unit = label, int(total), unit

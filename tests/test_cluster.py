@@ -67,6 +67,18 @@ class KillAt:
         return sweep.evaluate_point(spec, i)
 
 
+class RaiseAt:
+    """A point function that raises at grid point ``index``."""
+
+    def __init__(self, index: int):
+        self.index = index
+
+    def __call__(self, spec, i):
+        if i == self.index:
+            raise RuntimeError(f"a bug at point {i}")
+        return sweep.evaluate_point(spec, i)
+
+
 def dask_executor(cluster) -> executors.DaskExecutor:
     return executors.dask(cluster.scheduler_address)
 
@@ -124,6 +136,15 @@ def test_killed_dask_worker_point_is_retried(cluster, tmp_path):
     got = in_order(spec, dask_executor(cluster), point=KillAt(1, marker))
     assert marker.exists()  # the worker did die, and the scheduler ran the point again
     assert got == in_order(spec)
+
+
+@pytest.mark.parametrize("where", ["serial", "local", "dask"])
+def test_point_that_raises_is_an_error_row_and_the_sweep_goes_on(cluster, where):
+    spec = spec_of(3)
+    ex = {"serial": lambda: None, "local": lambda: executors.local(2), "dask": lambda: dask_executor(cluster)}[where]()
+    got = in_order(spec, ex, point=RaiseAt(0))
+    assert got[0] == sweep.error_row(spec, 0, "failed: RuntimeError: a bug at point 0")
+    assert got[1:] == in_order(spec)[1:]
 
 
 def test_point_that_keeps_killing_dask_workers_is_an_error_row(cluster, tmp_path):

@@ -95,7 +95,7 @@ def sweep(args) -> int:
         if results_file is not None:
             results_file.close()
     results.sort(key=lambda r: r["point"])
-    if args.output:
+    if results_file is not None:
         print(f"wrote {args.output}: {len(results_file.rows)} of {total} points", file=sys.stderr)
     if args.json:
         json.dump(_clean({"schema": "robonova-sweep", "version": 2, "base": base.as_dict(),

@@ -188,7 +188,7 @@ def evaluate_point(spec: SweepSpec, index: int) -> dict:
     ctx = _context(spec.urdf_text, spec.optimize is not None)
     try:
         if ctx.optimizer is not None:
-            r = ctx.optimizer.solve(p, warm=False, **spec.optimize)
+            r = ctx.optimizer.solve(p, warm=False, **(spec.optimize or {}))
             table, ev = r.table, r.evaluation
         else:
             from ..planners import plan as planner
