@@ -1,5 +1,5 @@
-"""Sweeps and robustness runs on a real Dask cluster (``distributed.LocalCluster``: two worker
-processes, one thread each) against the local processes and a serial run: same results, a
+"""Sweeps and robustness runs on a real Dask cluster (``distributed.LocalCluster`` in a process of
+its own: two worker processes, one thread each) against the local processes and a serial run: same results, a
 killed worker's points retried or reported, the resume, the missing extra, a worker that runs
 another robonova refused by name. docs/cluster.md."""
 
@@ -9,35 +9,73 @@ import builtins
 import csv
 import importlib.metadata
 import json
-import logging
 import os
+import subprocess
 import sys
+import threading
 from pathlib import Path
 
-import cloudpickle
-import dask
 import pytest
-from distributed import Client, LocalCluster
+from distributed import Client
 
 from robonova import table as gait_table
 from robonova.cli import main
 from robonova.evaluation import executors, sweep
 from robonova.planners import params, plan
 
-# the point functions below are sent to the Dask workers by value (the workers cannot import
-# this test module); the local processes are forked and have it
-cloudpickle.register_pickle_by_value(sys.modules[__name__])
-
 BASE = ["--preset", "default", "--steps", "0"]
 
 
+#: the cluster runs in a process of its own, as a real one does: the local-process tests fork
+#: this one, which must not be the one whose nannies are restarting a killed worker then
+CLUSTER = """
+import logging, sys
+import dask
+from distributed import LocalCluster
+# a task whose worker dies twice is reported (KilledWorker) instead of three times
+with dask.config.set({"distributed.scheduler.allowed-failures": 1}), \\
+        LocalCluster(n_workers=2, processes=True, threads_per_worker=1, dashboard_address=":0",
+                     silence_logs=logging.ERROR) as c:
+    print(c.scheduler_address, flush=True)
+    sys.stdin.read()  # until the tests are done
+"""
+
+
+class Cluster:
+    def __init__(self, address: str):
+        self.scheduler_address = address
+
+    def workers(self) -> set[str]:
+        with Client(self.scheduler_address, set_as_default=False) as c:
+            return set(c.scheduler_info()["workers"])
+
+
 @pytest.fixture(scope="module")
-def cluster():
-    # a task whose worker dies twice is reported (KilledWorker) instead of three times
-    with dask.config.set({"distributed.scheduler.allowed-failures": 1}), \
-            LocalCluster(n_workers=2, processes=True, threads_per_worker=1, dashboard_address=":0",
-                         silence_logs=logging.ERROR) as c:
+def cluster(tmp_path_factory):
+    # its scheduler and workers import this module for the point functions below (KillAt, RaiseAt)
+    here = str(Path(__file__).resolve().parent)
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [here, os.environ.get("PYTHONPATH")]))}
+    proc = subprocess.Popen([sys.executable, "-c", CLUSTER], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                            text=True, cwd=tmp_path_factory.mktemp("cluster"), env=env)
+    try:
+        address = proc.stdout.readline().strip()
+        assert address.startswith("tcp://"), "the LocalCluster did not start"
+        c = Cluster(address)
+        both_workers_up(c)
         yield c
+    finally:
+        proc.stdin.close()
+        try:
+            proc.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+
+
+def both_workers_up(cluster):
+    """Wait for the nanny to have restarted a worker that a test killed."""
+    with Client(cluster.scheduler_address, set_as_default=False) as c:
+        c.wait_for_workers(2, timeout=60)
 
 
 def spec_of(n=3, **kw) -> sweep.SweepSpec:
@@ -171,6 +209,7 @@ def test_killed_local_process_point_is_retried_or_reported(tmp_path):
 # --- resume, size bound ------------------------------------------------------------------------
 
 def test_resumed_cluster_sweep_skips_the_points_already_written(cluster, tmp_path, capsys):
+    both_workers_up(cluster)
     out = tmp_path / "sweep.csv"
     argv = ["sweep", *BASE, "--param", "step_length=0.01:0.03:3", "--scheduler", cluster.scheduler_address,
             "-o", str(out)]
@@ -202,7 +241,8 @@ def test_missing_dask_extra_is_one_line(monkeypatch, capsys):
     real = builtins.__import__
 
     def no_dask(name, *args, **kwargs):
-        if name.split(".")[0] in ("distributed", "dask"):
+        # this thread only: the cluster's scheduler and nannies run in another thread of this process
+        if name.split(".")[0] in ("distributed", "dask") and threading.current_thread() is threading.main_thread():
             raise ImportError(f"No module named {name!r}")
         return real(name, *args, **kwargs)
 
@@ -213,20 +253,22 @@ def test_missing_dask_extra_is_one_line(monkeypatch, capsys):
 
 
 def test_client_refuses_a_worker_with_another_robonova_naming_it(cluster, monkeypatch, capsys):
+    both_workers_up(cluster)
     real = importlib.metadata.version
     monkeypatch.setattr(importlib.metadata, "version", lambda d: "9.9.9" if d == "robonova" else real(d))
     assert main(["sweep", *BASE, "--param", "step_length=0.01:0.02:2", "--scheduler", cluster.scheduler_address]) == 2
     err = capsys.readouterr().err.strip()
     assert "\n" not in err and "Traceback" not in err
-    named = [w for w in cluster.scheduler_info["workers"] if f"worker {w} runs robonova" in err]
+    named = [w for w in cluster.workers() if f"worker {w} runs robonova" in err]
     assert len(named) == 1 and "this client 9.9.9" in err and "(2 of 2 workers differ)" in err
 
 
 def test_worker_that_joined_later_with_another_robonova_fails_its_points(cluster):
     other = {**executors.worker_versions(), "robonova": "0.0.1"}  # what a client of another version expects
     spec = spec_of(2)
+    both_workers_up(cluster)
+    workers = cluster.workers()
     client = Client(cluster.scheduler_address, set_as_default=False)
-    workers = set(client.scheduler_info()["workers"])
     got = in_order(spec, executors.DaskExecutor(client, other))  # closes the client
     assert [r["status"] for r in got] == ["error", "error"]
     for r in got:

@@ -69,10 +69,26 @@ def plot_sweep(path, out, margin: str = "zmp"):
                     ha="center", va="center", fontsize=7)
         ax.set_xlabel(params[0])
         ax.set_ylabel(params[1])
-    ax.set_title("sweep: share of the robustness runs that walked" if walked else f"sweep: {margin} margin")
+    if walked:
+        n = _simulate_runs(path)
+        ax.set_title(f"sweep: share of the {f'{n} ' if n else ''}robustness runs per point that walked")
+    else:
+        ax.set_title(f"sweep: {margin} margin")
     save(fig, out)
     plt.close(fig)
     return out
+
+
+def _simulate_runs(path) -> int | None:
+    """``--simulate-runs`` of the sweep, from its sidecar (None: no readable sidecar)."""
+    import json
+    from pathlib import Path
+
+    try:
+        n = json.loads(Path(path).with_suffix(".json").read_text(encoding="utf-8")).get("simulate_runs")
+    except (OSError, ValueError, AttributeError):
+        return None
+    return n if isinstance(n, int) and n > 0 else None
 
 
 def xs_cells(xs, ys):
