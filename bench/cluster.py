@@ -1,15 +1,16 @@
 """Points per second of a simulated sweep: one process, two local processes, a 2-worker Dask
 LocalCluster; and the Dask path's overhead per point (target <= 5 % of a point's time).
 
-Run by hand:  python bench/cluster.py [--points 6] [--runs 1]
+Run by hand:  python bench/cluster.py [--points 8] [--runs 1]
 
 The sweep is the default preset standing (``--steps 0``) over ``step_length``, each point
 planned, judged and played ``--runs`` times on the simulated robot (``sweep --simulate-runs``).
-Every executor starts warm (robonova imported, the robot loaded in each worker), as a long
-sweep is after its first points. The overhead is measured two ways: the wall time of points
+Every executor starts warm (robonova and MuJoCo imported, the robot loaded in each worker), as
+a long sweep is after its first points; the cluster runs once with Dask's defaults and once
+with its statistical profiler off. The overhead is measured two ways: the wall time of points
 that do nothing but carry a real point's arguments (the spec, or a robustness run's table)
-through the executor and back, per point and per worker; and the difference between the
-cluster's and the local processes' time per point of the real sweep. docs/cluster.md.
+through the executor and back; and the CPU time a worker process spends on a point against
+this process's (what the worker's own threads add). docs/cluster.md.
 """
 
 from __future__ import annotations
@@ -52,50 +53,73 @@ def travel(executor, calls: list, repeats: int = 3) -> float:
     return best
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--points", type=int, default=6)
-    ap.add_argument("--runs", type=int, default=1, help="simulated runs per point")
-    a = ap.parse_args()
+def cpu_of_point(spec, i) -> float:
+    """CPU seconds of this process (all its threads) while it computes point ``i``."""
+    c0 = time.process_time()
+    sweep.evaluate_point(spec, i)
+    return time.process_time() - c0
+
+
+def on_cluster(spec, warm, serial, profile: bool) -> dict:
+    """The sweep on a 2-worker LocalCluster (Dask's statistical profiler on or off)."""
+    import dask
     from distributed import LocalCluster
 
+    with dask.config.set({"distributed.worker.profile.enabled": profile}), \
+            LocalCluster(n_workers=2, processes=True, threads_per_worker=1, dashboard_address=":0",
+                         silence_logs=logging.ERROR) as cluster:
+        ex = executors.dask(cluster.scheduler_address)
+        ex.client.run(sweep.evaluate_point, warm, 0)  # warm: robonova, MuJoCo and the robot on every worker
+        wall, got = timed(spec, ex)
+        assert got == serial, "the cluster's results differ from the serial run"
+        cpu: list[float] = []
+        run_all(cpu_of_point, [(i, (spec, i)) for i in range(spec.size)], ex, lambda k, v, e: cpu.append(v))
+        out = {"wall": wall, "cpu": sum(cpu) / len(cpu)}
+        if profile:
+            table = plan.plan(params.load_preset("default").replace(steps=0))
+            out["point_trip"] = travel(ex, [(i, (spec, i)) for i in range(40)])
+            out["run_trip"] = travel(ex, [(i, (table, i)) for i in range(40)])
+        ex.shutdown()
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--points", type=int, default=8)
+    ap.add_argument("--runs", type=int, default=1, help="simulated runs per point")
+    a = ap.parse_args()
+
+    load0 = os.getloadavg()[0]
     spec = spec_of(a.points, a.runs)
-    sweep._context(None, False)  # warm: the robot loaded here (the forked processes inherit it)
-    sweep.evaluate_point(spec_of(1, 0), 0)
+    warm = spec_of(1, 1)
+    sweep.evaluate_point(warm, 0)  # warm: robonova, MuJoCo, the robot loaded here (forked processes inherit them)
 
     t1, serial = timed(spec, None)
     per_point = t1 / a.points
+    cpu_here = sum(cpu_of_point(spec, i) for i in range(a.points)) / a.points
     ex = executors.local(2)
     t2, local = timed(spec, ex)
     ex.shutdown()
     assert local == serial, "local processes differ from the serial run"
+    on = on_cluster(spec, warm, serial, profile=True)
+    off = on_cluster(spec, warm, serial, profile=False)
 
-    with LocalCluster(n_workers=2, processes=True, threads_per_worker=1, dashboard_address=":0",
-                      silence_logs=logging.ERROR) as cluster:
-        ex = executors.dask(cluster.scheduler_address)
-        ex.client.run(sweep._context, None, False)  # warm: robonova imported, the robot loaded
-        run_all(sweep.evaluate_point, [(i, (spec_of(2, 0), i)) for i in range(2)], ex, lambda *r: None)
-        td, on_dask = timed(spec, ex)
-        assert on_dask == serial, "the cluster's results differ from the serial run"
-        n = 40
-        table = plan.plan(params.load_preset("default").replace(steps=0))
-        point_trip = travel(ex, [(i, (spec, i)) for i in range(n)])
-        run_trip = travel(ex, [(i, (table, i)) for i in range(n)])
-        ex.shutdown()
-
+    load = os.getloadavg()[0]
+    print(f"machine: {os.cpu_count()} CPUs, load average {load0:.1f} before, {load:.1f} after (figures with a load "
+          "above the CPU count are shared with other work)")
     print(f"simulated sweep: {a.points} points, {a.runs} simulated run{'s' if a.runs > 1 else ''} each "
-          f"(default preset, steps 0), one point {per_point:.2f} s on one core")
-    print(f"  1 process               {a.points / t1:6.3f} points/s  ({t1:6.1f} s)")
-    print(f"  2 local processes       {a.points / t2:6.3f} points/s  ({t2:6.1f} s, ×{t1 / t2:.2f})")
-    print(f"  Dask LocalCluster, 2 w. {a.points / td:6.3f} points/s  ({td:6.1f} s, ×{t1 / td:.2f})")
-    # a trip's wall time with 2 workers busy: each costs a worker about 2 × that
-    for name, trip in (("sweep point (the spec)", point_trip), ("robustness run (the table)", run_trip)):
-        cost = 2 * trip
-        print(f"  Dask overhead per {name:<27} {cost * 1000:6.1f} ms = {cost / per_point:6.2%} of a point "
-              f"(target <= 5 %)")
-    extra = 2 * (td - t2) / a.points
-    print(f"  Dask vs local processes, per point of the sweep: {extra * 1000:+.0f} ms = {extra / per_point:+.2%} "
-          "(end to end, noisy on two cores)")
+          f"(default preset, steps 0), one point {per_point:.2f} s on one core ({cpu_here:.2f} s CPU)")
+    rows = [("1 process", t1), ("2 local processes", t2), ("Dask LocalCluster, 2 workers (Dask's default)", on["wall"]),
+            ("Dask LocalCluster, 2 workers, profiler off", off["wall"])]
+    for name, t in rows:
+        print(f"  {name:<46} {a.points / t:6.3f} points/s  ({t:6.1f} s, ×{t1 / t:.2f})")
+    print("Dask overhead per point (target <= 5 % of a point's time):")
+    # a trip's wall time with both workers busy: each trip costs a worker about twice that
+    for name, trip in (("a sweep point (the spec)", on["point_trip"]), ("a robustness run (the table)", on["run_trip"])):
+        print(f"  sending {name:<30} and its result back: {2 * trip * 1000:6.1f} ms = {2 * trip / per_point:6.2%}")
+    for name, r in (("Dask's default, its profiler sampling every 10 ms", on), ("profiler off", off)):
+        print(f"  a worker's CPU per point, {name:<50} {r['cpu']:.2f} s = {r['cpu'] / cpu_here - 1:+6.1%} "
+              "of this process's")
 
 
 if __name__ == "__main__":

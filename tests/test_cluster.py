@@ -141,6 +141,7 @@ def test_simulated_sweep_same_on_the_cluster_as_local_and_serial(cluster, tmp_pa
     assert main(argv) == 0
     err = capsys.readouterr().err
     assert "on " + cluster.scheduler_address + " (2 worker threads)" in err
+    assert "sweep: note: 2 of 2 workers run Dask's profiler" in err  # Dask's default: it costs a point CPU
     assert "sweep: 2/2 points done (" in err and "points/s" in err and " in all" in err
     got = rows(out)  # in grid order, each row as the serial run makes it
     want = [dict(zip(sweep.header(spec), map(str, sweep.csv_row(spec, r)))) for r in serial]

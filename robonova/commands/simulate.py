@@ -128,6 +128,8 @@ def simulate(args) -> int:
     build(robot.urdf_text, params)  # refuse a bad URDF once, before any run
     criteria = Criteria()
     executor = executors.make(args.scheduler, n_jobs) if args.runs else None  # refused before any run
+    for note in getattr(executor, "notes", ()):
+        print(f"simulate: note: {note}", file=sys.stderr)
     try:
         return _simulate(args, table, robot, calib, params, criteria, executor)
     finally:

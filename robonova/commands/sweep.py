@@ -66,6 +66,8 @@ def sweep(args) -> int:
         files.check_writable(args.output, "-o")
         files.refuse_overwrite(args.output, [args.config, args.urdf], "-o")
     executor = executors.make(args.scheduler, n_jobs)  # before -o is touched: a refused cluster leaves it be
+    for note in getattr(executor, "notes", ()):
+        print(f"sweep: note: {note}", file=sys.stderr)
     results_file = None
     try:
         results_file = ResultsFile(args.output, spec).open() if args.output else None

@@ -77,7 +77,23 @@ def dask(address: str, timeout: float = 10.0):
     if not theirs:
         client.close()
         raise ExecutorError(f"--scheduler {address}: the cluster has no workers")
-    return DaskExecutor(client, mine)
+    ex = DaskExecutor(client, mine)
+    try:
+        profiled = [w for w, on in client.run(_profiler_on).items() if on]
+    except Exception:  # noqa: BLE001 - only a note
+        profiled = []
+    if profiled:
+        ex.notes.append(f"{len(profiled)} of {len(theirs)} workers run Dask's profiler, which costs a point about a "
+                        "quarter more CPU time: start them with DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED=False "
+                        "(docs/cluster.md)")
+    return ex
+
+
+def _profiler_on() -> bool:
+    """On a worker: does Dask's statistical profiler sample its tasks?"""
+    import dask
+
+    return bool(dask.config.get("distributed.worker.profile.enabled", True))
 
 
 def mismatch(worker: str, theirs: dict, mine: dict) -> str:
@@ -114,6 +130,7 @@ class DaskExecutor(Executor):
     def __init__(self, client, versions: dict):
         self.client = client
         self.versions = versions
+        self.notes: list[str] = []  # for the user, one line each (stderr)
         self._ex = client.get_executor(pure=False)
 
     @property
