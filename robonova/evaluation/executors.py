@@ -83,8 +83,8 @@ def dask(address: str, timeout: float = 10.0):
     except Exception:  # noqa: BLE001 - only a note
         profiled = []
     if profiled:
-        ex.notes.append(f"{len(profiled)} of {len(theirs)} workers run Dask's profiler, which costs a point about a "
-                        "quarter more CPU time: start them with DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED=False "
+        ex.notes.append(f"{len(profiled)} of {len(theirs)} workers run Dask's profiler, which makes a point take "
+                        "10-30 % longer: start them with DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED=False "
                         "(docs/cluster.md)")
     return ex
 
