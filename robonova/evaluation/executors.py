@@ -12,6 +12,7 @@ connects and, for workers that join later, on the worker before its first point.
 from __future__ import annotations
 
 import os
+import re
 import socket
 from concurrent.futures import Executor
 
@@ -24,6 +25,8 @@ class ExecutorError(RobonovaError):
     a worker runs another robonova or another robot)."""
 
 
+#: a scheduler's address: [tcp|tls|ws|wss|ucx://]host:port (host a name, IPv4, or [IPv6])
+ADDRESS = re.compile(r"^(?:(?:tcp|tls|ws|wss|ucx)://)?(?:\[[0-9A-Fa-f:.]+\]|[^\s:/\[\]]+):\d{1,5}$")
 MISSING = '--scheduler needs Dask, which is not installed: pip install "robonova[dask]"'
 
 
@@ -57,6 +60,8 @@ def dask(address: str, timeout: float = 10.0):
         from distributed import Client
     except ImportError as e:
         raise ExecutorError(MISSING) from e
+    if not ADDRESS.match(address):
+        raise ExecutorError(f"--scheduler {address}: expected a Dask scheduler's address, such as tcp://host:8786")
     try:
         client = Client(address, timeout=timeout, set_as_default=False)
     except (OSError, TimeoutError, ValueError, TypeError) as e:
