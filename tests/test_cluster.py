@@ -277,7 +277,7 @@ def test_worker_that_joined_later_with_another_robonova_fails_its_points(cluster
         assert any(f"worker {w} runs robonova" in r["reason"] for w in workers) and "this client 0.0.1" in r["reason"]
 
 
-def test_scheduler_address_that_is_none_is_refused_in_one_line(capsys):
+def test_scheduler_address_that_is_not_one_is_refused_in_one_line(capsys):
     assert main(["sweep", *BASE, "--param", "step_length=0.01:0.02:2", "--scheduler", "nonsense"]) == 2
     err = capsys.readouterr().err.strip()
     assert err == ("robonova sweep: error: --scheduler nonsense: expected a Dask scheduler's address, "
