@@ -5,6 +5,10 @@ foot_separation, body_overshoot, double_support_time and weight_shift_time (the 
 sideways-shift timing: shape freedom beyond the thesis's splines); with
 ``objective="speed"`` also step_length and step_time.
 
+Objectives: ``margin``, the largest smallest ZMP margin; ``speed``, the fastest walk; ``effort``,
+the least torque effort, the mean squared torque ratio (tau / stall torque)^2 of the ten leg
+joints over the instants (``planners.problem``'s ``effort`` output; docs/optimizer.md).
+
 Constraints at collocation instants placed at fixed fractions of every phase (so that an
 instant's phase, hence its support polygon, does not change with the parameters): the
 point-mass multibody ZMP inside the support polygon (the URDF's sole rectangles; the hull
@@ -28,10 +32,11 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
-from ..errors import OptimizationError
+from ..errors import InvalidInput, OptimizationError
 from ..summary import Evaluation
 from . import plan as planner
 from . import problem
@@ -64,7 +69,10 @@ REFERENCE_SHAPE = {"body_height": lambda p: 0.18, "hip_rise": lambda p: 0.0,
 
 @dataclass(frozen=True)
 class Bounds:
-    body_height: tuple = (0.12, 0.196)
+    # the legs kept 6 mm short of straight (0.1963 m): nearer, the effort objective's tall walks
+    # land the swing sole short behind its lagging servos and the CoP rolls onto the stance
+    # sole's edge at touchdown (the simulator; docs/optimizer.md)
+    body_height: tuple = (0.12, 0.19)
     hip_rise: tuple = (0.0, 0.02)
     foot_height: tuple = (0.01, 0.04)  # swing clearance >= 1 cm
     # the torso at least over the support foot: a sideways shift that lags its servos' targets
@@ -79,7 +87,7 @@ class Bounds:
 
 @dataclass
 class Result:
-    table: object
+    table: Any  # robonova.table.GaitTable
     params: GaitParams
     initial: GaitParams
     objective: str
@@ -104,6 +112,13 @@ class Result:
                 "rotational_inertia_in_solver": False}
 
 
+
+def _finite(name: str, value, lo: float, hi: float) -> None:
+    """An ``InvalidInput`` naming ``name`` unless ``value`` is a finite number in [lo, hi]."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
+            or not lo <= value <= hi:
+        raise InvalidInput(f"{name} = {value!r} must be a finite number in [{lo:g}, {hi:g}]")
+
 class Optimizer:
     """Builds the problem once per robot and kind of walk (``planners.problem``, compiled to C
     on first use and cached); ``solve`` can be called again: warm, from the previous solution,
@@ -116,6 +131,8 @@ class Optimizer:
                  max_torque_ratio: float = 0.8, servo=None, compile: bool = True, notify=None):
         from ..model.robot_data import load
 
+        _finite("limit_margin", limit_margin, 0.0, 0.5)
+        _finite("max_torque_ratio", max_torque_ratio, 0.0, 100.0)
         self.robot = robot_ff
         self.limit_margin = limit_margin
         self.bounds = bounds or Bounds()
@@ -228,6 +245,9 @@ class Optimizer:
         """
         if objective not in OBJECTIVES:
             raise OptimizationError(f"unknown objective {objective!r}; objectives: {', '.join(OBJECTIVES)}")
+        _finite("zmp_margin", zmp_margin, -0.05, 0.05)
+        if not isinstance(p0, GaitParams):
+            raise InvalidInput(f"p0 must be GaitParams, not {type(p0).__name__}")
         prob = self._build(p0, objective)
         guess = self._last.get(id(prob)) if warm else None
         start = {n: getattr(p0, n) for n in prob["names"]}
@@ -282,14 +302,15 @@ class Optimizer:
             table, evaluation = planner.plan_evaluated(params, self.robot, preset=None)
             s = table.summary
             assert s is not None  # plan_evaluated always summarises (an invariant, not an input check)
-            verified = {"zmp_margin": s.min_zmp_margin.value, "joint_limit_margin": s.min_joint_limit_margin.value,
-                        "singular_margin": s.min_singular_margin.value, "peak_joint_speed": s.peak_joint_speed.value,
-                        "peak_torque_ratio": s.peak_torque_ratio.value, "peak_torque_joint": s.peak_torque_ratio.joint,
-                        "bus_fits": s.bus.fits}
+            verified: dict[str, Any] = {
+                "zmp_margin": s.min_zmp_margin.value, "joint_limit_margin": s.min_joint_limit_margin.value,
+                "singular_margin": s.min_singular_margin.value, "peak_joint_speed": s.peak_joint_speed.value,
+                "peak_torque_ratio": s.peak_torque_ratio.value, "peak_torque_joint": s.peak_torque_ratio.joint,
+                "bus_fits": s.bus.fits}
             result = Result(table, params, p0, objective, status, ok, total_iter, total_time, found["_margin"],
                             evaluation, active, verified, found=found, blocking=blocking, tightened=attempt)
             short_zmp = zmp_margin - verified["zmp_margin"] if objective != "margin" else 0.0
-            over = verified["peak_torque_ratio"] - self.max_torque_ratio
+            over = float(verified["peak_torque_ratio"]) - self.max_torque_ratio
             if not ok or (short_zmp <= 0 and over <= 0) or attempt == TIGHTEN:
                 return result
             zmp_floor += max(0.0, short_zmp) + VERIFY_BUFFER  # the table's ZMP is below the model's by about this
@@ -393,6 +414,10 @@ class Optimizer:
             raise OptimizationError(f"verification failed: a joint leaves its limits by {-v['joint_limit_margin']:.4f} rad")
         if not v["bus_fits"]:
             raise OptimizationError("verification failed: the table's sample rate does not fit the bus")
+        speed = float(self.robot.velocity_limit.min())
+        if v["peak_joint_speed"] > speed:  # the largest step between samples, as check and send measure it
+            raise OptimizationError(f"verification failed: a joint steps at {v['peak_joint_speed']:.2f} rad/s between "
+                                    f"samples, faster than the servos' {speed:.2f} rad/s")
         if v["peak_torque_ratio"] > self.max_torque_ratio:
             raise OptimizationError(
                 f"verification failed: {v['peak_torque_joint']} needs {v['peak_torque_ratio']:.3f} of the torque its "

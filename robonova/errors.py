@@ -8,6 +8,7 @@ it never shows a traceback for these.
 
     RobonovaError
     ├── InvalidInput, ConfigError, ParameterError, TableError, LimitError, ModelError
+    │   └── UnknownName                 (of InvalidInput) a name that does not exist; also a KeyError
     ├── Unreachable                     a limb target out of reach (the IK)
     ├── PulseRangeError                 a joint value the servo cannot take (the calibration)
     ├── UnsafeTable                     a table `send` refuses: limits, speed, resampling, balance
@@ -32,6 +33,13 @@ class RobonovaError(Exception):
 
 class InvalidInput(RobonovaError, ValueError):
     """An argument has the wrong shape, type or a non-finite value."""
+
+
+class UnknownName(InvalidInput, KeyError):
+    """A joint, limb, frame, side or servo name that does not exist (also a ``KeyError``, for
+    code that looks names up). Its message is the plain sentence, not a quoted key."""
+
+    __str__ = Exception.__str__
 
 
 class Unreachable(RobonovaError, ValueError):
@@ -116,8 +124,9 @@ class LimitError(RobonovaError, ValueError):
 
     def __init__(self, joint, value, lower, upper, when=""):
         self.joint, self.value, self.lower, self.upper = joint, value, lower, upper
+        shown = f"{value:.4f}" if abs(value) < 1e4 else f"{value:.4g}"
         super().__init__(
-            f"{joint} = {value:.4f} rad{when} is outside its limits "
+            f"{joint} = {shown} rad{when} is outside its limits "
             f"[{lower:.4f}, {upper:.4f}] rad"
         )
 

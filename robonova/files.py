@@ -11,6 +11,7 @@ never leaves a mismatched pair unnoticed: see ``robonova.table``.
 
 from __future__ import annotations
 
+import math
 import os
 import tempfile
 from collections.abc import Callable, Iterator
@@ -28,7 +29,7 @@ def read_bytes(path, limit: int = MAX_READ, error: Callable[[str, str], Robonova
     """The bytes of ``path``, at most ``limit`` of them; ``error(path, reason)`` builds the
     exception (default ``InvalidInput``)."""
     make = error or (lambda p, reason: InvalidInput(f"{p}: {reason}"))
-    path = Path(path)
+    path = as_path(path)
     try:
         if path.is_dir():
             raise make(str(path), "is a folder, not a file")
@@ -41,6 +42,15 @@ def read_bytes(path, limit: int = MAX_READ, error: Callable[[str, str], Robonova
     if len(data) > limit:
         raise make(str(path), f"larger than {_size(limit)}: not a file robonova reads")
     return data
+
+
+def as_path(path, what: str = "path") -> Path:
+    """``path`` as a ``Path``: a str or os.PathLike, else an ``InvalidInput`` (not a TypeError)."""
+    if isinstance(path, Path):
+        return path
+    if not isinstance(path, (str, os.PathLike)) or isinstance(path, bytes):
+        raise InvalidInput(f"{what} must be a file path (str or pathlib.Path), not {path!r}")
+    return Path(path)
 
 
 def _size(n: int) -> str:
@@ -58,6 +68,51 @@ def read_text(path, limit: int = MAX_READ, error: Callable[[str, str], RobonovaE
     if "\x00" in text:
         raise make(str(path), f"not text (a NUL byte at {text.index(chr(0))})")
     return text
+
+
+def read_csv(path, limit: int = MAX_READ, error: Callable[..., RobonovaError] | None = None,
+             max_rows: int | None = None) -> list[list[str]]:
+    """The rows of the CSV file at ``path`` (``read_text``, then parsed); a malformed file or
+    one of more than ``max_rows`` rows is refused by ``error(path, reason, line=...)``
+    (default ``InvalidInput`` naming the file and the line)."""
+    import csv
+    import io
+
+    make = error or (lambda p, reason, line=None: InvalidInput(f"{p}{'' if line is None else f', line {line}'}: {reason}"))
+    text = read_text(path, limit, lambda p, reason: make(p, reason))
+    reader = csv.reader(io.StringIO(text))
+    rows: list[list[str]] = []
+    try:
+        for row in reader:
+            rows.append(row)
+            if max_rows is not None and len(rows) > max_rows:
+                raise make(str(path), f"more than {max_rows} rows: not a file robonova reads", line=reader.line_num)
+    except csv.Error as e:
+        raise make(str(path), f"not a CSV file ({e})", line=reader.line_num) from None
+    return rows
+
+
+def to_json(obj, **kwargs) -> str:
+    """``obj`` as JSON text that is JSON: NaN and infinities become null (never a bare NaN),
+    NumPy scalars and arrays plain numbers and lists."""
+    import json
+
+    return json.dumps(_finite(obj), allow_nan=False, **kwargs)
+
+
+def _finite(o):
+    if isinstance(o, bool) or o is None or isinstance(o, (str, int)):
+        return o
+    if isinstance(o, float):
+        return o if math.isfinite(o) else None
+    if isinstance(o, dict):
+        return {k: _finite(v) for k, v in o.items()}
+    if isinstance(o, (list, tuple)):
+        return [_finite(v) for v in o]
+    try:  # NumPy scalars and arrays, without importing NumPy here
+        return _finite(o.tolist())
+    except AttributeError:
+        return o
 
 
 def check_writable(path, what: str = "output") -> Path:
@@ -176,11 +231,12 @@ def write_text(path, text: str) -> None:
 def write_pair(first: tuple[Path, str], second: tuple[Path, str]) -> None:
     """Write two files, each atomically, ``first`` then ``second``.
 
-    Both are written to temporary files before either is renamed. If the second rename fails,
-    the first is rolled back to its old content (or removed if it was new), so an error leaves
-    the old pair or the new pair, never a mix. A kill between the two renames can still leave
-    a mix: ``robonova.table`` records the first file's hash in the second and refuses a pair
-    that does not match.
+    Both are written to temporary files (unnamed where the system allows) before either is
+    renamed. If the second rename fails, the first is rolled back to its old content (kept in
+    memory) or removed if it was new, so an error leaves the old pair or the new pair, never a
+    mix, and no temporary file. A kill between the two renames can still leave a mix (and no
+    temporary file): ``robonova.table`` records the first file's hash in the second and
+    refuses a pair that does not match.
     """
     (p1, t1), (p2, t2) = first, second
     p1, p2 = Path(p1), Path(p2)
@@ -193,27 +249,23 @@ def write_pair(first: tuple[Path, str], second: tuple[Path, str]) -> None:
                 f.write(text)
                 f.flush()
                 os.fsync(f.fileno())
-        backup = None
-        if p1.exists():  # keep the old first file until the second is in place
-            backup = p1.with_name(f".{p1.name}.{os.urandom(6).hex()}.old")
-            os.link(p1, backup)
+        # the old first file, kept in memory (not as a file a kill could leave behind) until the
+        # second is in place
+        old = p1.read_bytes() if p1.is_file() else None
         try:
             temps[0].install()
             _fail_between_hook()
             temps[1].install()
         except BaseException:
-            if backup is not None:
-                os.replace(backup, p1)
-                backup = None
+            if old is not None:
+                with atomic_open(p1, "wb") as f:
+                    f.write(old)
             else:
                 try:
                     p1.unlink()
                 except FileNotFoundError:
                     pass
             raise
-        finally:
-            if backup is not None:
-                os.unlink(backup)
     finally:
         for tmp in temps:
             tmp.discard()

@@ -3,6 +3,7 @@
 import os
 import signal
 import threading
+import time
 
 import numpy as np
 import pytest
@@ -111,6 +112,19 @@ def test_unbalanced_tables_need_the_flag(tmp_path, capsys):
     assert "80 " in capsys.readouterr().out
 
 
+def test_a_joint_over_its_torque_needs_the_flag(tmp_path, capsys):
+    # crouched lower, the stance knee needs more than 0.8 of what its servo has (its ZMP is fine)
+    low = plan.plan(params.load_preset("default").replace(steps=0, body_height=0.15))
+    assert low.summary.min_zmp_margin.value > 0.01 and low.summary.peak_torque_ratio.value > 1.0
+    path = write(tmp_path, low)
+    code, out, err = refused(capsys, ["send", str(path), "--dry-run"])
+    assert code == 2 and out == "" and err.count("\n") == 1
+    assert "l_knee needs" in err and "its servo has at that speed (the check's bound is 0.80)" in err
+    assert "--unbalanced-ok" in err
+    assert main(["send", str(path), "--dry-run", "--unbalanced-ok"]) == 0
+    assert "80 " in capsys.readouterr().out
+
+
 def test_a_mute_servo_is_caught_before_the_first_move_even_without_ramp(tmp_path, capsys, walk):
     path = write(tmp_path, walk)
     mute = CALIB["r_knee"].id
@@ -150,7 +164,13 @@ def test_sigterm_and_sighup_stop_at_a_frame_boundary(tmp_path, capsys, walk, sig
     path = write(tmp_path, walk)
     frames = sender.plan_frames(walk, CALIB)
     with BusEmulator(ids=IDS, real_timing=True, pulses=start_pulses(walk)) as em:
-        threading.Timer(0.5, lambda: os.kill(os.getpid(), sig)).start()
+        def stop_mid_walk():  # once the walk streams (a loaded machine may take a while to get there)
+            deadline = time.monotonic() + 60
+            while len(frames_sent(list(em.log))) < 18 + 10 and time.monotonic() < deadline:
+                time.sleep(0.01)
+            os.kill(os.getpid(), sig)
+
+        threading.Thread(target=stop_mid_walk, daemon=True).start()
         code = main(["send", str(path), "--port", em.path, "--no-ramp", "--release-on-exit"])
         log = list(em.log)
     err = capsys.readouterr().err

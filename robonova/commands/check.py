@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import sys
 
 from ..errors import RobonovaError
@@ -13,7 +12,7 @@ def register(sub) -> None:
     p = sub.add_parser("check", help="joint-limit, singularity, ZMP, speed, torque, bus and FK checks of gait tables",
                        description="Exit 0 when every table passes, 1 when one fails, 2 when one cannot be read.")
     p.add_argument("tables", nargs="+", help="gait tables (walk.csv with walk.json beside it)")
-    p.add_argument("--json", action="store_true", help="print the reports as JSON (schema robonova-check v1)")
+    p.add_argument("--json", action="store_true", help="print the reports as JSON (schema robonova-check v2)")
     p.add_argument("--urdf", help="the URDF the tables were planned with")
     add_threshold_arguments(p)
     p.set_defaults(func=check)
@@ -63,9 +62,10 @@ def check(args) -> int:
             reports.append({"file": str(path), "ok": False, "error": str(e)})
             print(f"robonova check: error: {e}", file=sys.stderr)
     if args.json:
-        json.dump({"schema": SCHEMA, "version": SCHEMA_VERSION, "thresholds": th.as_dict(),
-                   "ok": all(r["ok"] for r in reports), "tables": reports}, sys.stdout, indent=2)
-        print()
+        from ..files import to_json
+
+        print(to_json({"schema": SCHEMA, "version": SCHEMA_VERSION, "thresholds": th.as_dict(),
+                       "ok": all(r["ok"] for r in reports), "tables": reports}, indent=2))
     else:
         for r in reports:
             if "error" not in r:

@@ -23,15 +23,16 @@ one line).
 A ``RunResult`` (``robonova.sim.metrics``) is a flat object in SI units (m, rad, s, N):
 walked, feet_flat, fell, fall_time, fall_cause, peak_tilt, peak_tilt_time,
 peak_tilt_direction, distance, planned_distance, yaw, lateral_drift, foot_slip,
-clamp_share, cop_rms, cop_rms_best, cop_lag, min_cop_margin, min_cop_margin_time,
-min_cop_margin_side, edge_share, load_threshold, reasons, ideal, simulated_time, params.
+clamp_share, cop_rms, cop_rms_best, cop_lag, support_margin, support_margin_time,
+min_cop_margin, min_cop_margin_time, min_cop_margin_side, edge_share, edge_share_double,
+edge_share_single, swing_load_share, load_threshold, reasons, ideal, simulated_time, params
+(docs/schemas.md).
 
 docs/simulation.md tells the model, the contact, the timestep and what a verdict means.
 """
 
 from __future__ import annotations
 
-import json
 import sys
 from dataclasses import asdict
 
@@ -120,7 +121,8 @@ def simulate(args) -> int:
         raise InvalidInput("--scheduler computes robustness runs: give --runs N")
     if args.html:
         files.check_writable(args.html, "--html")
-        files.refuse_overwrite(args.html, [args.table, gait_table.sidecar(args.table)], "--html")
+        files.refuse_overwrite(args.html, [args.table, gait_table.sidecar(args.table), args.urdf, args.calibration],
+                               "--html")
     robot = load(args.urdf)
     table = gait_table.read(args.table, model_hash=robot.hash)
     calib = calibration.load(args.calibration)
@@ -154,12 +156,12 @@ def _simulate(args, table, robot, calib, params, criteria, executor) -> int:
         print(f"wrote {args.html}", file=sys.stderr)
     mode = "ideal" if args.ideal else "sent"
     if args.json:
-        json.dump({"schema": SCHEMA, "version": SCHEMA_VERSION, "table": str(args.table), "mode": mode,
-                   "criteria": asdict(criteria), "sim_params": params.as_dict(), "nominal": result.to_json(),
-                   "robustness": None if robust is None else robust.to_json(),
-                   "min_walked": args.min_walked if robust is not None else None, "ok": ok},
-                  sys.stdout, indent=2)
-        print()
+        from ..files import to_json
+
+        print(to_json({"schema": SCHEMA, "version": SCHEMA_VERSION, "table": str(args.table), "mode": mode,
+                       "criteria": asdict(criteria), "sim_params": params.as_dict(), "nominal": result.to_json(),
+                       "robustness": None if robust is None else robust.to_json(),
+                       "min_walked": args.min_walked if robust is not None else None, "ok": ok}, indent=2))
     else:
         how = "its rows played directly" if args.ideal else "as `robonova send` streams it"
         verdict = "WALKED" if result.walked else "DID NOT WALK"

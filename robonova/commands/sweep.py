@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import csv
-import json
 import sys
 
 from ..errors import InvalidInput
@@ -20,13 +19,14 @@ def register(sub) -> None:
                                    "and -o to resume an interrupted sweep.")
     add_gait_arguments(p)
     p.add_argument("--param", action="append", required=True, metavar="NAME=START:STOP:COUNT",
-                   help="a grid axis over a gait parameter (repeat for more axes)")
+                   help="a grid axis over a gait parameter, COUNT values from START to STOP in its SI unit (NAME as the gait "
+                        "flags spell it, e.g. step_length=0.01:0.04:4; repeat for more axes)")
     p.add_argument("--optimize", action="store_true", help="optimise every point (see `robonova plan --optimize`)")
     p.add_argument("--simulate-runs", type=number(0, 10_000, integer=True), default=0, metavar="N",
                    help="also play each planned point N times on the simulated robot with drawn friction, mass, "
-                        "servo gain, voltage and latency: the share that walked and the worst run")
+                        "servo gain, voltage and latency: the share that walked and the worst run (default 0: none)")
     p.add_argument("--seed", type=number(0, 2**63 - 1, integer=True), default=0, metavar="S",
-                   help="seed of the simulated runs' draws (per point: results do not depend on the executor)")
+                   help="seed of the simulated runs' draws (default 0; per point: results do not depend on the executor)")
     add_jobs_argument(p, "points")
     p.add_argument("--scheduler", metavar="ADDRESS",
                    help='an existing Dask cluster (tcp://host:8786) to compute the points on (pip install "robonova[dask]")')
@@ -63,8 +63,11 @@ def sweep(args) -> int:
     if args.output:
         if not str(args.output).lower().endswith(".csv"):
             raise InvalidInput(f"-o {args.output}: a sweep's results are a .csv file")
-        files.check_writable(args.output, "-o")
-        files.refuse_overwrite(args.output, [args.config, args.urdf], "-o")
+        from ..evaluation.results import sidecar
+
+        for f in (args.output, sidecar(args.output)):
+            files.check_writable(f, "-o")
+            files.refuse_overwrite(f, [args.config, args.urdf], "-o")
     executor = executors.make(args.scheduler, n_jobs)  # before -o is touched: a refused cluster leaves it be
     for note in getattr(executor, "notes", ()):
         print(f"sweep: note: {note}", file=sys.stderr)
@@ -100,10 +103,9 @@ def sweep(args) -> int:
     if results_file is not None:
         print(f"wrote {args.output}: {len(results_file.rows)} of {total} points", file=sys.stderr)
     if args.json:
-        json.dump(_clean({"schema": "robonova-sweep", "version": 2, "base": base.as_dict(),
-                          "axes": {a.name: list(a.values) for a in axes}, "thresholds": th.as_dict(),
-                          "resumed_points": sorted(done), "results": results}), sys.stdout, indent=2, allow_nan=False)
-        print()
+        print(files.to_json({"schema": "robonova-sweep", "version": 2, "base": base.as_dict(),
+                             "axes": {a.name: list(a.values) for a in axes}, "thresholds": th.as_dict(),
+                             "resumed_points": sorted(done), "results": results}, indent=2))
     elif not args.output:
         w = csv.writer(sys.stdout, lineterminator="\n")
         w.writerow(sw.header(spec))
@@ -113,13 +115,3 @@ def sweep(args) -> int:
           f"{f' (and {len(done)} resumed from {args.output})' if done else ''}", file=sys.stderr)
     return 0
 
-
-def _clean(o):
-    """JSON without NaN or infinity: such a figure is null."""
-    if isinstance(o, float):
-        return o if o == o and abs(o) != float("inf") else None
-    if isinstance(o, dict):
-        return {k: _clean(v) for k, v in o.items()}
-    if isinstance(o, (list, tuple)):
-        return [_clean(v) for v in o]
-    return o
