@@ -8,15 +8,8 @@ parametrized walk and its optimiser (``robonova.planners``); the gait table
 the file formats and the servo protocol.
 """
 
-from pathlib import Path as _Path
-
-# From a source checkout's root (on sys.path as the current directory: `python -m robonova`
-# there), this package is robonova/ alone; installed, it also holds planners/
-# (robonova.planners) and models/ (robonova.models), which sit beside it in the checkout.
-_checkout = _Path(__file__).resolve().parent.parent
-if (_checkout / "planners" / "__init__.py").is_file() and (_checkout / "models" / "robonova.urdf").is_file():
-    __path__.append(str(_checkout))
-
+# first: a source checkout lends the package its planners/ and models/ (robonova/_checkout.py)
+from . import _checkout as _checkout
 from . import joints
 from .errors import (
     ConfigError,

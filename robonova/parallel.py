@@ -88,18 +88,31 @@ def run_all(fn: Callable, calls: Iterable[tuple[Any, tuple]], executor: Executor
     deaths: Counter = Counter()
     running: dict[Future, tuple[Any, tuple]] = {}
     alone = False
+
+    def submit(queue: deque) -> bool:
+        """Submit the head of ``queue``; False (it stays at the head) when the pool is already
+        broken: a worker died after the last wait, and the pool refuses new calls."""
+        key, args = queue.popleft()
+        try:
+            running[executor.submit(fn, *args)] = (key, args)
+        except BrokenExecutor:
+            if not restartable:
+                raise
+            queue.appendleft((key, args))
+            return False
+        return True
+
     while todo or suspects or running:
+        refused = False
         if suspects and not running:
             alone = True
-            key, args = suspects.popleft()
-            running[executor.submit(fn, *args)] = (key, args)
+            refused = not submit(suspects)
         elif not suspects:
             alone = False
-            while todo and len(running) < window:
-                key, args = todo.popleft()
-                running[executor.submit(fn, *args)] = (key, args)
-        finished, _ = wait(running, return_when=FIRST_COMPLETED)
-        broken = False
+            while todo and len(running) < window and not refused:
+                refused = not submit(todo)
+        finished, _ = wait(running, return_when=FIRST_COMPLETED) if running else (set(), set())
+        broken = refused
         for f in finished:
             key, args = running.pop(f)
             err = f.exception()

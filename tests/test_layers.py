@@ -14,8 +14,8 @@ SOURCES = {ROOT / "robonova": "robonova", ROOT / "planners": "robonova.planners"
 
 #: the layers, lowest first: a module may import its own layer's and lower layers' modules
 LAYERS = [
-    ("base", ["robonova.errors", "robonova.joints", "robonova.files", "robonova.datafile", "robonova.interp",
-              "robonova.parallel"]),
+    ("base", ["robonova._checkout", "robonova.errors", "robonova.joints", "robonova.files", "robonova.datafile",
+              "robonova.interp", "robonova.parallel"]),
     ("model", ["robonova.model", "robonova.models"]),
     ("kinematics", ["robonova.kinematics"]),
     ("dynamics", ["robonova.dynamics"]),

@@ -49,7 +49,10 @@ def test_every_data_file_is_installed():
 def test_the_checkout_root_imports_the_whole_package():
     # `python -m robonova` from a clone's root finds robonova/ there first: robonova.planners and
     # robonova.models (beside it in the checkout, inside it when installed) must still import
-    out = subprocess.run([sys.executable, "-c", "import robonova.planners, robonova.models, robonova; "
-                          "print(robonova.URDF_PATH)"], cwd=ROOT, capture_output=True, text=True)
+    # (those two only: not the checkout's tests/, bench/ or robonova/ again)
+    out = subprocess.run([sys.executable, "-c", "import importlib.util, robonova.planners, robonova.models, robonova; "
+                          "assert not any(importlib.util.find_spec(f'robonova.{n}') for n in "
+                          "('tests', 'bench', 'robonova', 'examples')); print(robonova.URDF_PATH)"],
+                         cwd=ROOT, capture_output=True, text=True)
     assert out.returncode == 0, out.stderr
     assert Path(out.stdout.strip()).read_bytes() == (ROOT / "models" / "robonova.urdf").read_bytes()

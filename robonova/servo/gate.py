@@ -95,6 +95,12 @@ def check_torque(robot, table: GaitTable, max_torque_ratio: float) -> None:
     from ..dynamics.torque import torque_profile_from_table
 
     p = torque_profile_from_table(robot, table, strict=False)
+    bad = ~np.isfinite(p.tau) | np.isnan(p.ratio)
+    if bad.any():  # fail closed: a torque that cannot be computed is not a safe one
+        k, j = np.argwhere(bad)[0]
+        raise UnsafeTable("balance", f"{NAMES[j]}'s torque at t = {table.t[k]:.3f} s cannot be computed (not "
+                          "finite): re-plan it, or send it anyway with --unbalanced-ok", NAMES[j], float(table.t[k]),
+                          float("nan"), max_torque_ratio)
     k, j = np.unravel_index(np.argmax(p.ratio), p.ratio.shape)
     ratio = float(min(p.ratio[k, j], 1e9))
     if ratio > max_torque_ratio:

@@ -13,17 +13,29 @@ from __future__ import annotations
 
 import asyncio
 import hmac
+import ipaddress
 import json
 from typing import TYPE_CHECKING, Any
 
 import tornado.web
 
 from ..errors import InvalidInput, RobonovaError
+from ..files import to_json
 
 if TYPE_CHECKING:  # the server builds the handlers' application around a Tune
     from .server import Tune
 
 LOOPBACK_NAMES = ("127.0.0.1", "localhost", "::1", "[::1]")
+
+
+def is_loopback(host: str) -> bool:
+    """Whether ``host`` (a name or an address) is this machine's loopback only."""
+    if host == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host.strip("[]")).is_loopback
+    except ValueError:
+        return False
 
 
 class Refused(Exception):
@@ -55,7 +67,7 @@ class Guard:
             raise Refused(403, "a POST needs the server's token (X-Robonova-Token)")
         if not self.tune.token_required:
             host = req.host.rsplit(":", 1)[0] if not req.host.endswith("]") else req.host
-            if host not in LOOPBACK_NAMES:
+            if host not in LOOPBACK_NAMES and not is_loopback(host):
                 raise Refused(403, f"Host {req.host!r} is not a loopback name: this server answers 127.0.0.1 only")
 
 
@@ -94,7 +106,7 @@ class Api(Guard, tornado.web.RequestHandler):
         self.set_status(status)
         self.set_header("Content-Type", "application/json; charset=utf-8")
         self.set_header("Cache-Control", "no-store")
-        self.finish(json.dumps(obj, allow_nan=False, default=_json_default))
+        self.finish(to_json(obj, default=_json_default))
 
     def write_error(self, status_code, **kwargs):
         if status_code == 405:

@@ -88,6 +88,9 @@ class Sending:
         except OSError as e:
             status.state, status.message = "failed", f"{self.port}: {e.strerror or e}"
             return
+        except Exception as e:  # noqa: BLE001 - the page must not show "sending" for ever
+            status.state, status.message = "failed", f"the send stopped: {type(e).__name__}: {e}"
+            return
         status.sent = result.frames
         if result.interrupted:
             at = frames.t[max(0, result.frames - 1)]

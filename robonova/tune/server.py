@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import asyncio
 import html
-import ipaddress
 import json
 import secrets
 import threading
@@ -25,18 +24,9 @@ from .scene import Scene
 from .session import Session, parameter_info
 from .worker import LatestWorker
 
+is_loopback = h.is_loopback
 STATIC = Path(__file__).with_name("static")
 DEFAULT_PORT = 7010
-
-
-def is_loopback(host: str) -> bool:
-    """Whether ``host`` (a name or an address) is this machine's loopback only."""
-    if host == "localhost":
-        return True
-    try:
-        return ipaddress.ip_address(host.strip("[]")).is_loopback
-    except ValueError:
-        return False
 
 
 def parse_listen(text: str) -> tuple[str, int]:
@@ -163,7 +153,7 @@ class TuneServer:
     @property
     def url(self) -> str:
         host = f"[{self.host}]" if ":" in self.host else self.host
-        shown = "127.0.0.1" if host in ("0.0.0.0", "[::]") else host
+        shown = {"0.0.0.0": "127.0.0.1", "[::]": "[::1]"}.get(host, host)
         query = f"?token={self.tune.token}" if self.tune.token_required else ""
         return f"http://{shown}:{self.port}/{query}"
 

@@ -30,7 +30,7 @@ from ..summary import Evaluation
 from ..table import GaitTable
 
 #: a saved walk's name: letters, digits, ``-``, ``_``, ``.``; no folder
-NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,63}$")
+NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]{0,63}")
 #: parameters the page shows a slider for (``first_foot`` is a choice, the rest numbers)
 FLOAT_NAMES = tuple(n for n in gp.NAMES if n not in ("steps", "first_foot"))
 
@@ -239,7 +239,7 @@ class Session:
     def save(self, name: str = "tuned") -> list[Path]:
         """The current walk's table + sidecar and its parameters as a preset TOML, in the output
         folder, under ``name`` (``name-2``, ``name-3``, ... if taken): never over a file."""
-        if not isinstance(name, str) or not NAME.match(name) or name.endswith((".csv", ".json", ".toml")):
+        if not isinstance(name, str) or not NAME.fullmatch(name) or name.endswith((".csv", ".json", ".toml")):
             raise InvalidInput(f"save name {name!r}: letters, digits, '-', '_' and '.', without a folder or suffix")
         with self._save_lock:  # two saves at once never pick the same name
             return self._save(name)
