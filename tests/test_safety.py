@@ -339,3 +339,26 @@ def test_a_run_killed_between_the_two_files_leaves_no_temporary_file_and_a_refus
     assert sorted(p.name for p in tmp_path.iterdir()) == ["walk.csv", "walk.json"]
     with pytest.raises(TableError, match="does not match its sidecar walk.json"):
         gait_table.read(tmp_path / "walk.csv")
+
+
+def test_a_resumed_sweep_computes_its_failed_points_again(tmp_path, capsys, monkeypatch):
+    # a point whose computation failed (a worker died, a bug) is not a result: resumed, it runs again
+    out = tmp_path / "sweep.csv"
+    argv = ["sweep", "--steps", "0", "--param", "step_length=0.01:0.03:3", "-o", out]
+    assert cli(capsys, argv)[0] == 0
+    whole = out.read_text(encoding="utf-8")
+    real = sw.evaluate_point
+
+    def flaky(spec_, i):
+        if i == 1:
+            raise ZeroDivisionError("a bug in one point")
+        return real(spec_, i)
+
+    out.unlink()
+    monkeypatch.setattr(sw, "evaluate_point", flaky)
+    assert cli(capsys, argv)[0] == 0
+    assert "failed: ZeroDivisionError" in out.read_text(encoding="utf-8")
+    monkeypatch.setattr(sw, "evaluate_point", real)
+    code, _, err = cli(capsys, argv)
+    assert code == 0 and "3 points, 2 already in" in err
+    assert out.read_text(encoding="utf-8") == whole

@@ -67,7 +67,9 @@ class ResultsFile:
         self._write_sidecar(complete)
 
     def done(self) -> set[int]:
-        return set(self.rows)
+        """The points a resumed sweep skips: every row written but those whose computation
+        failed (``failed: …``: a worker that died, a worker refused), which it computes again."""
+        return {k for k, row in self.rows.items() if not row[-1].startswith("failed:")}
 
     # --- internals ----------------------------------------------------------------------
 
