@@ -283,7 +283,7 @@ def test_cli_exit_codes_and_json_schema(walk, tmp_path, capsys, robot_ff):
     ok = write_table(still(walk, 0.5), tmp_path / "still.csv")
     assert cli_main(["simulate", ok, "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
-    assert out["schema"] == SCHEMA == "robonova-simulate" and out["version"] == SCHEMA_VERSION == 1
+    assert out["schema"] == SCHEMA == "robonova-simulate" and out["version"] == SCHEMA_VERSION == 2
     assert out["ok"] is True and out["mode"] == "sent" and out["robustness"] is None
     for key in ("walked", "feet_flat", "peak_tilt", "distance", "yaw", "lateral_drift", "foot_slip",
                 "clamp_share", "cop_rms", "fall_time", "fall_cause", "edge_share"):

@@ -11,9 +11,10 @@ with the nominal figures and, with ``--runs N``, N more times with drawn figures
 ``--min-walked`` of the runs did); 1: it did not; 2: the input is unusable (the error is
 one line).
 
-``--json`` prints schema ``robonova-simulate`` version 1::
+``--json`` prints schema ``robonova-simulate`` version 2 (2: a run that failed is null in
+``results``, with its error in ``errors``)::
 
-    {"schema": "robonova-simulate", "version": 1, "table": str, "mode": "sent" | "ideal",
+    {"schema": "robonova-simulate", "version": 2, "table": str, "mode": "sent" | "ideal",
      "criteria": {...Criteria, SI},  "sim_params": {...SimParams of the nominal run},
      "nominal": RunResult,  "robustness": null | {"seed", "runs", "share_walked",
      "share_walked_flat", "worst_run", "ranges", "results": [RunResult | null, ...],
@@ -40,7 +41,7 @@ from ..errors import InvalidInput
 from .args import add_jobs_argument, jobs, number
 
 SCHEMA = "robonova-simulate"
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2  # 2: failed runs (null results, errors)
 MAX_RUNS = 100_000
 
 
