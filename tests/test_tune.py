@@ -233,7 +233,11 @@ def test_listen_addresses():
 def test_the_command_prints_its_url_and_refuses_bad_settings(capsys, tmp_path):
     code, _, err = cli(["tune", "--listen", "127.0.0.1:0", "--no-browser", "--serve-for", "0.2",
                         "--out-dir", str(tmp_path)], capsys)
-    assert code == 0 and "robonova tune: open http://127.0.0.1:" in err
+    assert code == 0 and "robonova tune: open http://127.0.0.1:" in err and "token=" not in err
+    # with a robot attached, the token even on loopback (another user could move it)
+    code, _, err = cli(["tune", "--listen", "127.0.0.1:0", "--no-browser", "--serve-for", "0.2", "--serial", "loop://",
+                        "--out-dir", str(tmp_path)], capsys)
+    assert code == 0 and "/?token=" in err and "the robot on loop://: every request needs the token" in err
     code, _, err = cli(["tune", "--step-length", "0.2", "--no-browser", "--serve-for", "0"], capsys)
     assert code == 2 and err.strip() == "robonova tune: error: parameter step_length = 0.2 must be in [0, 0.12] m"
     code, _, err = cli(["tune", "--listen", "127.0.0.1:99999", "--no-browser"], capsys)

@@ -48,14 +48,16 @@ def tune(args) -> int:
     session = Session(robot, preset=preset, config=args.config, overrides=overrides, thresholds=thresholds(args),
                       out_dir=args.out_dir, urdf=args.urdf)
     sending = Sending(args.serial, robot, args.calibration, echo=not args.no_echo) if args.serial else None
-    server = TuneServer(Tune(session, token_required=not is_loopback(host), sending=sending,
+    # the token on every request beyond loopback, and with a robot attached (another user of
+    # this machine could otherwise read the page's token and move it): docs/tuner.md
+    server = TuneServer(Tune(session, token_required=not is_loopback(host) or sending is not None, sending=sending,
                              calibration=args.calibration), host, port)
 
     def ready(url):
         print(f"robonova tune: open {url} (Ctrl-C to stop)", file=sys.stderr, flush=True)
-        if not is_loopback(host):
-            print("robonova tune: serving beyond this machine: every request needs the token in that URL",
-                  file=sys.stderr, flush=True)
+        if not is_loopback(host) or sending is not None:
+            why = "serving beyond this machine" if not is_loopback(host) else f"the robot on {args.serial}"
+            print(f"robonova tune: {why}: every request needs the token in that URL", file=sys.stderr, flush=True)
         if not args.no_browser:
             import webbrowser
 
