@@ -252,14 +252,16 @@ def write_pair(first: tuple[Path, str], second: tuple[Path, str]) -> None:
         # the old first file, kept in memory (not as a file a kill could leave behind) until the
         # second is in place
         old = p1.read_bytes() if p1.is_file() else None
+        mode = p1.stat().st_mode & 0o7777 if old is not None else 0o644
+        temps[0].install()  # if this fails, nothing has changed
         try:
-            temps[0].install()
             _fail_between_hook()
             temps[1].install()
         except BaseException:
             if old is not None:
                 with atomic_open(p1, "wb") as f:
                     f.write(old)
+                os.chmod(p1, mode)  # as it was (the rewrite has the umask's mode)
             else:
                 try:
                     p1.unlink()
