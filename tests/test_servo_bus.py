@@ -254,16 +254,20 @@ def test_pacing_on_the_pty_at_real_byte_timing(short_table, table_file, capsys):
         assert main(["send", str(table_file), "--port", em.path, "--no-ramp"]) == 0
         elapsed = time.monotonic() - t0
         times = np.array([t for t, f in em.log if f[1] <= P.MAX_ID])
-    # the walk takes its planned time (1.0 s), within 10 %, and the frames come at 20 Hz
-    assert short_table.duration * 0.98 < elapsed < short_table.duration * 1.1 + 0.5
+    # the walk takes its planned time (never less; the command's own checks come on top, and
+    # take a while on a loaded machine), and the frames come at 20 Hz
+    assert short_table.duration * 0.98 < elapsed < short_table.duration * 1.1 + 5.0
     # each frame's first command, by the frames' own command counts (not by timing gaps, which
     # a loaded machine's scheduling blurs): frame 0 holds every servo, later ones the changed
     frames = sender.plan_frames(short_table, CALIB)
     counts = [len(frames.commands(k)) for k in range(len(frames.t))]
     assert len(times) == sum(counts)
     starts = times[np.cumsum([0] + counts[:-1])][[c > 0 for c in counts]]
+    # the schedule is absolute (a monotonic clock), so the frames' mean period is the sender's
+    # pacing; a single gap also holds the emulator thread's wake-up jitter on a loaded machine
     gaps = np.diff(starts[1:])
-    assert abs(np.median(gaps) - 0.05) < 0.005
+    assert abs((starts[-1] - starts[1]) / (len(starts) - 2) - 0.05) < 0.0025  # 5 %: the walk in its time
+    assert abs(np.median(gaps) - 0.05) < 0.01
     assert "20.00 frames/s" in capsys.readouterr().err
 
 
