@@ -121,6 +121,23 @@ class Preview:
                    if len(xy)]
         return camera.Box.around(np.concatenate([c.reshape(-1, 2) for c in corners] + [table.zmp]))
 
+    def add_overlays(self, table: GaitTable):
+        """The static overlays and the objects the animation moves (CoM and ZMP markers, one
+        support polygon per support phase): (the polygons, the polygon of each sample, or None
+        without the support overlay)."""
+        self.add_static_overlays(table)
+        show = set(self.overlays)
+        if "com" in show:
+            self._marker("/overlays/com/point", 0.006, 0xD32F2F)
+            self._marker("/overlays/com/ground", 0.004, 0xD32F2F)
+        if "zmp" in show:
+            self._marker("/overlays/zmp/point", 0.005, 0x6A1B9A)
+        hulls, current = self._support_polygons(table) if "support" in show else ([], None)
+        for k, h in enumerate(hulls):
+            self._line(f"/overlays/support/polygon_{k}", np.column_stack([h, np.full(len(h), 0.002)]), 0xF9A825, width=3)
+            self._fill(f"/overlays/support/polygon_{k}/fill", h, 0.0005, 0xF9A825)
+        return hulls, current
+
     def add_static_overlays(self, table: GaitTable):
         z = 0.001  # just above the ground
         if "zmp" in self.overlays:
@@ -176,17 +193,8 @@ class Preview:
             raise PreviewError(f"speed must be > 0, not {speed}")
         fps = speed / table.sample_period
         anim = Animation(default_framerate=fps)
-        self.add_static_overlays(table)
         show = set(self.overlays)
-        if "com" in show:
-            self._marker("/overlays/com/point", 0.006, 0xD32F2F)
-            self._marker("/overlays/com/ground", 0.004, 0xD32F2F)
-        if "zmp" in show:
-            self._marker("/overlays/zmp/point", 0.005, 0x6A1B9A)
-        hulls, current = self._support_polygons(table) if "support" in show else ([], None)
-        for k, h in enumerate(hulls):
-            self._line(f"/overlays/support/polygon_{k}", np.column_stack([h, np.full(len(h), 0.002)]), 0xF9A825, width=3)
-            self._fill(f"/overlays/support/polygon_{k}/fill", h, 0.0005, 0xF9A825)
+        hulls, current = self.add_overlays(table)
         viewer = self.viz.viewer
         try:
             for i in range(len(table)):

@@ -84,16 +84,7 @@ class Scene:
         self.recorder.log = log
         try:
             p.vis["/overlays"].delete()
-            p.add_static_overlays(table)
-            if "com" in show:
-                p._marker("/overlays/com/point", 0.006, 0xD32F2F)
-                p._marker("/overlays/com/ground", 0.004, 0xD32F2F)
-            if "zmp" in show:
-                p._marker("/overlays/zmp/point", 0.005, 0x6A1B9A)
-            hulls, current = p._support_polygons(table) if "support" in show else ([], None)
-            for k, h in enumerate(hulls):
-                p._line(f"/overlays/support/polygon_{k}", np.column_stack([h, np.full(len(h), 0.002)]), 0xF9A825,
-                        width=3)
+            hulls, current = p.add_overlays(table)  # the preview's, as its animation draws them
         finally:
             self.recorder.log = None
         return {
