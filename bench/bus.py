@@ -11,8 +11,8 @@ import time
 
 import numpy as np
 
-from robonova.model import calibration
 from robonova.planners import params, plan
+from robonova.robot import calibration
 from robonova.servo import protocol as P
 from robonova.servo import sender
 from robonova.servo.bus import ServoBus

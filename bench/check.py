@@ -15,7 +15,7 @@ import numpy as np
 import robonova
 from robonova import margins
 from robonova.planners import params, plan
-from robonova.summary import evaluate
+from robonova.verdict.summary import evaluate
 
 
 def rate(fn, n, reps=3):

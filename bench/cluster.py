@@ -22,9 +22,9 @@ import time
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
-from robonova.evaluation import executors, sweep
 from robonova.parallel import run_all
 from robonova.planners import params, plan
+from robonova.sweeps import executors, sweep
 
 
 def nothing(*args):  # a point that only travels: sent by value to the workers (this is __main__)

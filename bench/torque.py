@@ -15,8 +15,8 @@ import pinocchio as pin
 import robonova
 from robonova import ik
 from robonova.dynamics import torque
-from robonova.model.robot_data import load as load_robot_data
 from robonova.planners import casadi_torque, optimize, params, plan, walk
+from robonova.robot.robot_data import load as load_robot_data
 
 SERVO = load_robot_data().servo
 LEGS = torque.LEG["left"] + torque.LEG["right"]

@@ -32,7 +32,7 @@ def main(argv=None) -> int:
 
     from playwright.sync_api import sync_playwright
 
-    from robonova.model import load
+    from robonova.robot import load
     from robonova.tune import Session, Tune, TuneServer
 
     robot = load(free_flyer=True)

@@ -16,11 +16,11 @@ import time
 
 import robonova
 from robonova.errors import RobonovaError
-from robonova.evaluation.check import Thresholds, judge
 from robonova.planners import optimize, params, plan
 from robonova.sim import simulate
 from robonova.sim.robust import run_many
-from robonova.summary import evaluate
+from robonova.verdict.check import Thresholds, judge
+from robonova.verdict.summary import evaluate
 
 OBJECTIVES = ("margin", "speed", "effort")
 STEPS = (2, 4, 6)

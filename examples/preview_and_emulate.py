@@ -17,8 +17,8 @@ from pathlib import Path
 from robonova import load, preview
 from robonova import table as gait_table
 from robonova.figures import plot_file
-from robonova.model import calibration
 from robonova.planners import params, plan
+from robonova.robot import calibration
 from robonova.servo import gate, sender
 from robonova.servo.bus import ServoBus
 from robonova.servo.record import write_record

@@ -5,7 +5,7 @@ the smallest ZMP margin; draw the best walk of the grid.
 
 The same as ``robonova sweep --param step_length=0.02:0.04:3 --param body_height=0.17:0.19:3
 -o sweep.csv`` then ``robonova plot sweep.csv``; here through the Python API, one point after
-another (``robonova.evaluation.executors`` runs them in processes or on a Dask cluster).
+another (``robonova.sweeps.executors`` runs them in processes or on a Dask cluster).
 """
 
 import csv
@@ -14,9 +14,9 @@ from pathlib import Path
 
 from robonova import load
 from robonova import table as gait_table
-from robonova.evaluation import sweep
 from robonova.figures import plot_file, plot_gait
 from robonova.planners import params, plan
+from robonova.sweeps import sweep
 
 out = Path(sys.argv[1] if len(sys.argv) > 1 else ".")
 out.mkdir(parents=True, exist_ok=True)

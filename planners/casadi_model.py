@@ -2,7 +2,7 @@
 
 parameters -> task splines (``planners.walk.relative``, the planner's own formulas on
 CasADi symbols) -> the analytic leg IK (``robonova.ik.leg_ik_expr``, the same formulas as
-``robonova.ik``) -> each link's CoM by the K-K chains (``robonova.model.kk``), with masses and
+``robonova.ik``) -> each link's CoM by the K-K chains (``robonova.robot.kk``), with masses and
 CoMs read from the robot's URDF (Pinocchio) -> CoM -> its exact time derivatives (forward
 mode: the task splines' analytic rates pushed through the kinematics with ``jtimes``) ->
 the multibody ZMP of the links as point masses.
@@ -22,7 +22,7 @@ import numpy as np
 from .. import joints
 from ..kinematics import fk, ik
 from ..kinematics.backend import casadi
-from ..model import GRAVITY, kk
+from ..robot import GRAVITY, kk
 from . import walk
 
 JOINT_NAMES = joints.NAMES
@@ -67,7 +67,7 @@ def sample_model(robot_ff, rest=None, servo=None) -> SampleModel:
     from .casadi_torque import leg_torques
 
     if servo is None:
-        from ..model.robot_data import load
+        from ..robot.robot_data import load
 
         servo = load().servo
     rest = np.zeros(18) if rest is None else np.asarray(rest, dtype=float)

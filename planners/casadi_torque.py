@@ -26,7 +26,7 @@ import numpy as np
 
 from .. import joints
 from ..dynamics.contact import MOMENT_SCALE, TIE
-from ..model import GRAVITY, kk
+from ..robot import GRAVITY, kk
 
 JOINT_NAMES = joints.NAMES
 #: the legs' joint names, hip roll first (the IK's order)

@@ -37,7 +37,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InvalidInput, OptimizationError
-from ..summary import Evaluation
+from ..verdict.summary import Evaluation
 from . import plan as planner
 from . import problem
 from .casadi_model import SampleModel, sample_model
@@ -129,7 +129,7 @@ class Optimizer:
 
     def __init__(self, robot_ff, limit_margin: float = 0.035, bounds: Bounds | None = None,
                  max_torque_ratio: float = 0.8, servo=None, compile: bool = True, notify=None):
-        from ..model.robot_data import load
+        from ..robot.robot_data import load
 
         _finite("limit_margin", limit_margin, 0.0, 0.5)
         _finite("max_torque_ratio", max_torque_ratio, 0.0, 100.0)

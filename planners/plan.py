@@ -9,9 +9,9 @@ from ..dynamics.torque import commanded_targets, table_motion
 from ..dynamics.zmp import com_and_zmp
 from ..errors import OutOfReach, Unreachable
 from ..kinematics import ik
-from ..model import Robot, load
-from ..summary import Evaluation, evaluate, summarize
+from ..robot import Robot, load
 from ..table import GaitTable
+from ..verdict.summary import Evaluation, evaluate, summarize
 from . import walk
 from .params import GaitParams
 
@@ -40,7 +40,7 @@ def _reach_hint(side: str, sole) -> str:
     """Which parameters to lower for a sole out of reach: those that place it where it is
     farthest from below its hip (forward: step_length; sideways: hip_half_width and
     body_overshoot; down: body_height)."""
-    from ..model.kk import LENGTHS
+    from ..robot.kk import LENGTHS
 
     x, y, _ = (float(v) for v in sole)
     aside = abs(y - (LENGTHS["l6"] if side == "left" else -LENGTHS["l6"]))

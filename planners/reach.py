@@ -20,7 +20,7 @@ from __future__ import annotations
 import math
 
 from ..errors import ParameterError
-from ..model.kk import LENGTHS as L
+from ..robot.kk import LENGTHS as L
 
 REACH = L["l8"] + L["l9"]
 

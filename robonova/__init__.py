@@ -1,9 +1,9 @@
 """robonova: the Hitec Robonova-I as software.
 
-One K-K table (``robonova.model.kk``) -> ``models/robonova.urdf`` -> Pinocchio
+One K-K table (``robonova.robot.kk``) -> ``models/robonova.urdf`` -> Pinocchio
 (``robonova.load``); the analytic IK (``robonova.ik``); margins (``robonova.margins``); the
 parametrized walk and its optimiser (``robonova.planners``); the gait table
-(``robonova.table``) and what it is worth (``robonova.summary``); the servo bus
+(``robonova.table``) and what it is worth (``robonova.verdict.summary``); the servo bus
 (``robonova.servo``). SI units throughout. docs/ tells the model, the gait, the optimiser,
 the file formats and the servo protocol.
 """
@@ -26,7 +26,7 @@ from .errors import (
     Unreachable,
 )
 from .kinematics import ik, margins
-from .model import URDF_PATH, Robot, load
+from .robot import URDF_PATH, Robot, load
 
 #: the 18 joints in the order of every joint array (``robonova.joints.NAMES``)
 JOINT_NAMES = joints.NAMES

@@ -13,7 +13,7 @@ are the planned angles (what ``check`` and the ZMP judge); the ``target_`` colum
 will lose under the planned torque (docs/torque.md, "Servo sag"), so that the achieved pose
 is the planned one. A table built in code without targets commands its planned angles. ``walk.json``
 beside it holds the format name and version, the parameters, the URDF's sha256, the
-sample period and a summary (``robonova.summary.Summary``). ``write`` is atomic; ``read``
+sample period and a summary (``robonova.verdict.summary.Summary``). ``write`` is atomic; ``read``
 validates and names the file, line and column of the first problem. docs/schemas.md.
 """
 
@@ -32,7 +32,7 @@ import numpy as np
 from .errors import TableError
 from .files import read_text, write_pair
 from .joints import NAMES as JOINT_NAMES
-from .summary import Summary
+from .verdict.summary import Summary
 
 #: the most samples a table may hold (an hour at 50 Hz; bounded before anything is allocated)
 MAX_SAMPLES = 200_000

@@ -10,8 +10,8 @@ import pytest
 import robonova
 from robonova import ik, margins
 from robonova import table as gait_table
-from robonova.model import calibration
 from robonova.planners import params, plan
+from robonova.robot import calibration
 
 NAN18 = np.full(18, np.nan)
 
@@ -114,7 +114,7 @@ def test_a_table_names_an_unknown_joint():
     ({"max_torque_ratio": 0.0}, "max_torque_ratio = 0.0 must be > 0"),
 ])
 def test_thresholds_refuse_non_finite_values(kwargs, needle):
-    from robonova.evaluation.check import Thresholds
+    from robonova.verdict.check import Thresholds
 
     refused(lambda: Thresholds(**kwargs), needle, robonova.InvalidInput)
 

@@ -7,9 +7,9 @@ import pytest
 
 from robonova import table as gait_table
 from robonova.cli import main
-from robonova.evaluation import executors, sweep
 from robonova.joints import NAMES as JOINT_NAMES
 from robonova.planners import params, plan
+from robonova.sweeps import executors, sweep
 
 
 @pytest.fixture(scope="module")

@@ -20,8 +20,8 @@ from distributed import Client
 
 from robonova import table as gait_table
 from robonova.cli import main
-from robonova.evaluation import executors, sweep
 from robonova.planners import params, plan
+from robonova.sweeps import executors, sweep
 
 BASE = ["--preset", "default", "--steps", "0"]
 

@@ -133,7 +133,8 @@ def test_links_between_pages_resolve():
 def test_the_documented_schema_versions_are_the_code_s():
     from robonova import table
     from robonova.commands import simulate
-    from robonova.evaluation import check, results
+    from robonova.sweeps import results
+    from robonova.verdict import check
 
     schemas = (DOCS / "schemas.md").read_text(encoding="utf-8")
     assert f"| `version` | int | `{table.VERSION}`" in schemas
@@ -148,7 +149,7 @@ def test_the_check_help_names_its_schema_version():
     import argparse
 
     from robonova.commands import check as command
-    from robonova.evaluation.check import SCHEMA, SCHEMA_VERSION
+    from robonova.verdict.check import SCHEMA, SCHEMA_VERSION
 
     parser = argparse.ArgumentParser()
     command.register(parser.add_subparsers())

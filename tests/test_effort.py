@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from robonova.cli import build_parser
-from robonova.model import robot_data
 from robonova.planners import problem
+from robonova.robot import robot_data
 
 DOCS = Path(__file__).resolve().parents[1] / "docs"
 

@@ -29,8 +29,8 @@ from robonova.cli import main
 from robonova.datafile import data_path
 from robonova.figures import record as record_figure
 from robonova.figures import sweep as sweep_figure
-from robonova.model import URDF_PATH, calibration
 from robonova.planners import params, plan
+from robonova.robot import URDF_PATH, calibration
 from robonova.servo.record import write_record
 
 FUZZ = settings(derandomize=True, deadline=None, database=None, print_blob=False,

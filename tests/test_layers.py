@@ -16,15 +16,15 @@ SOURCES = {ROOT / "robonova": "robonova", ROOT / "planners": "robonova.planners"
 LAYERS = [
     ("base", ["robonova._checkout", "robonova.errors", "robonova.joints", "robonova.files", "robonova.datafile",
               "robonova.interp", "robonova.parallel"]),
-    ("model", ["robonova.model", "robonova.models"]),
+    ("model", ["robonova.robot", "robonova.models"]),
     ("kinematics", ["robonova.kinematics"]),
     ("dynamics", ["robonova.dynamics"]),
-    ("summary", ["robonova.summary"]),
+    ("verdict", ["robonova.verdict"]),
     ("table", ["robonova.table"]),
     ("planners", ["robonova.planners"]),
     ("servo", ["robonova.servo"]),
     ("sim", ["robonova.sim"]),
-    ("evaluation", ["robonova.evaluation"]),
+    ("sweeps", ["robonova.sweeps"]),
     ("views", ["robonova.preview", "robonova.figures"]),
     ("tune", ["robonova.tune"]),
     ("cli", ["robonova.commands", "robonova.cli", "robonova.__main__"]),
@@ -138,5 +138,5 @@ def test_no_import_cycle():
 def test_the_test_finds_imports():
     # the walk sees imports inside functions and resolves relative ones
     assert "robonova.planners.plan" in GRAPH["robonova.commands.plan"]
-    assert "robonova.model.robot_data" in GRAPH["robonova.servo.protocol"]
+    assert "robonova.robot.robot_data" in GRAPH["robonova.servo.protocol"]
     assert layer_of("robonova.planners.optimize") > layer_of("robonova.table")

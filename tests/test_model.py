@@ -5,7 +5,7 @@ import pytest
 
 import robonova
 from robonova.joints import NAMES as JOINT_NAMES
-from robonova.model import kk, masses
+from robonova.robot import kk, masses
 
 L = kk.LENGTHS
 FLIP = np.array([[0, 0, -1], [0, 1, 0], [1, 0, 0.0]])  # frame 10 -> sole (z up)

@@ -14,10 +14,10 @@ from robonova import files
 from robonova import table as gait_table
 from robonova.cli import main
 from robonova.errors import InvalidInput, ParameterError, TableError
-from robonova.evaluation import sweep as sw
-from robonova.evaluation.check import Thresholds
-from robonova.evaluation.results import ResultsFile
 from robonova.planners import params, plan
+from robonova.sweeps import sweep as sw
+from robonova.sweeps.results import ResultsFile
+from robonova.verdict.check import Thresholds
 
 
 @pytest.fixture(scope="module")

@@ -11,8 +11,8 @@ import pytest
 from robonova import table as gait_table
 from robonova.cli import main
 from robonova.joints import INDEX
-from robonova.model import calibration
 from robonova.planners import params, plan
+from robonova.robot import calibration
 from robonova.servo import protocol as P
 from robonova.servo import sender
 from robonova.servo.emulator import BusEmulator, Faults

@@ -18,8 +18,8 @@ import pytest
 
 from robonova import table as gait_table
 from robonova.cli import main
-from robonova.model import calibration, load
 from robonova.planners import params, plan
+from robonova.robot import calibration, load
 from robonova.servo import protocol as P
 from robonova.servo import sender
 from robonova.servo.bus import BadEcho, BusError, BusTimeout, NoAnswer, PortError, ServoBus

@@ -6,7 +6,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 import robonova
-from robonova.model import calibration
+from robonova.robot import calibration
 from robonova.servo import protocol as P
 
 

@@ -19,9 +19,9 @@ from robonova.cli import main as cli_main
 from robonova.commands.simulate import SCHEMA, SCHEMA_VERSION
 from robonova.errors import InvalidInput, RobonovaError
 from robonova.joints import NAMES as JOINT_NAMES
-from robonova.model import calibration, robot_data
 from robonova.planners import params, plan
 from robonova.preview.simulated import pin_configuration
+from robonova.robot import calibration, robot_data
 from robonova.servo.protocol import COMMANDS_PER_S
 from robonova.servo.sender import plan_frames
 from robonova.sim import SimParams, metrics, play, robust, simulate

@@ -13,9 +13,9 @@ from robonova import ik
 from robonova.dynamics import contact, torque
 from robonova.errors import InvalidInput, ModelError
 from robonova.joints import NAMES as JOINT_NAMES
-from robonova.model import GRAVITY, kk
-from robonova.model.robot_data import load as load_robot_data
 from robonova.planners import params, plan, walk
+from robonova.robot import GRAVITY, kk
+from robonova.robot.robot_data import load as load_robot_data
 
 SERVO = load_robot_data().servo
 LEG = torque.LEG

@@ -18,7 +18,7 @@ import pytest
 
 from robonova import table as gait_table
 from robonova.cli import main
-from robonova.model import calibration
+from robonova.robot import calibration
 from robonova.servo import protocol as P
 from robonova.servo.emulator import BusEmulator
 from robonova.tune import Session, Tune, TuneServer, is_loopback, parse_listen

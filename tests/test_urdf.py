@@ -10,7 +10,7 @@ import pytest
 
 import robonova
 from robonova.cli import main
-from robonova.model import urdf_writer
+from robonova.robot import urdf_writer
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -8,11 +8,11 @@ from __future__ import annotations
 
 import pytest
 
-from robonova.evaluation.check import Thresholds, judge
 from robonova.planners import optimize, params, plan
 from robonova.sim import simulate
 from robonova.sim.robust import run_many
-from robonova.summary import evaluate
+from robonova.verdict.check import Thresholds, judge
+from robonova.verdict.summary import evaluate
 
 RUNS = 2
 SEED = 1

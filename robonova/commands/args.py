@@ -103,7 +103,7 @@ def gait_params(args):
 
 
 def add_threshold_arguments(p) -> None:
-    from ..evaluation.check import Thresholds
+    from ..verdict.check import Thresholds
 
     d = Thresholds()
     p.add_argument("--min-limit-margin", type=number(-1.0, 1.0, unit="rad"), default=d.min_limit_margin, metavar="RAD",
@@ -118,7 +118,7 @@ def add_threshold_arguments(p) -> None:
 
 
 def thresholds(args):
-    from ..evaluation.check import Thresholds
+    from ..verdict.check import Thresholds
 
     return Thresholds(args.min_limit_margin, args.min_singular, args.min_zmp_margin, args.max_torque_ratio)
 

@@ -46,9 +46,9 @@ def _print_report(r: dict, th, file) -> None:
 
 def check(args) -> int:
     from .. import table as gait_table
-    from ..evaluation.check import SCHEMA, SCHEMA_VERSION, judge
-    from ..model import load
-    from ..summary import evaluate
+    from ..robot import load
+    from ..verdict.check import SCHEMA, SCHEMA_VERSION, judge
+    from ..verdict.summary import evaluate
 
     robot = load(args.urdf, free_flyer=True)
     th = thresholds(args)

@@ -26,7 +26,7 @@ def emulate(args) -> int:
     import sys
     import time
 
-    from ..model import calibration
+    from ..robot import calibration
     from ..servo.emulator import BusEmulator, Faults
 
     calib = calibration.load(args.calibration)

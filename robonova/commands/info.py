@@ -12,7 +12,7 @@ def register(sub) -> None:
 
 
 def info(args) -> int:
-    from ..model import load, masses
+    from ..robot import load, masses
 
     robot = load(args.urdf)
     print(f"Robonova-I model: {robot.urdf_path}")

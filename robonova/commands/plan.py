@@ -64,8 +64,8 @@ def run_optimize(args, p, robot, preset):
 def plan(args) -> int:
     from .. import files
     from .. import table as gait_table
-    from ..model import load
     from ..planners import plan as planner
+    from ..robot import load
 
     out = Path(args.output)
     if out.suffix.lower() != ".csv":

@@ -20,7 +20,7 @@ def register(sub) -> None:
 def plot(args) -> int:
     from .. import files
     from ..figures import check_output, kind_of, plot_file
-    from ..model import load
+    from ..robot import load
 
     path = Path(args.table)
     out = check_output(args.output if args.output else path.with_suffix(".png"))

@@ -18,8 +18,8 @@ def pose(args) -> int:
     import numpy as np
 
     from ..errors import LimitError
-    from ..model import calibration
-    from ..model.limits import joint_limits
+    from ..robot import calibration
+    from ..robot.limits import joint_limits
     from ..servo import sender
 
     calib = calibration.load(args.calibration)

@@ -46,7 +46,7 @@ def preview(args) -> int:
     from .. import preview as pv
     from .. import table as gait_table
     from ..joints import NAMES as JOINT_NAMES
-    from ..model import load
+    from ..robot import load
 
     if bool(args.table) == bool(args.pose):
         raise InvalidInput("give a gait table or --pose JOINT=RAD, not both nor neither")

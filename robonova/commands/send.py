@@ -50,10 +50,10 @@ def send(args) -> int:
     from .. import files
     from .. import table as gait_table
     from ..errors import RobonovaError
-    from ..evaluation.check import Thresholds
-    from ..model import calibration, load
+    from ..robot import calibration, load
     from ..servo import gate, protocol, sender
     from ..servo.record import write_record
+    from ..verdict.check import Thresholds
 
     if not args.dry_run and not args.port:
         raise InvalidInput("give --port PORT to send, or --dry-run to print the frames")

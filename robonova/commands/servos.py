@@ -16,7 +16,7 @@ def register(sub) -> None:
 
 def servos(args) -> int:
     from ..errors import BusError, NoAnswer
-    from ..model import calibration
+    from ..robot import calibration
 
     calib = calibration.load(args.calibration)
     names = {s.id: s.joint for s in calib.servos}

@@ -110,10 +110,10 @@ def _run_line(i, r) -> str:
 def simulate(args) -> int:
     from .. import files
     from .. import table as gait_table
-    from ..evaluation import executors
-    from ..model import calibration, load
+    from ..robot import calibration, load
     from ..sim import Criteria, SimParams
     from ..sim.model import build
+    from ..sweeps import executors
 
     n_jobs = jobs(args)
     if args.scheduler and n_jobs > 1:
@@ -141,7 +141,7 @@ def simulate(args) -> int:
 
 
 def _simulate(args, table, robot, calib, params, criteria, executor) -> int:
-    from ..model import load
+    from ..robot import load
     from ..sim import simulate as sim
 
     result, trace = sim(table, params, calib=calib, ideal=args.ideal, urdf_text=robot.urdf_text,

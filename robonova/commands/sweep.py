@@ -11,7 +11,7 @@ from .args import add_gait_arguments, add_jobs_argument, add_threshold_arguments
 
 
 def register(sub) -> None:
-    from ..evaluation.sweep import MAX_POINTS
+    from ..sweeps.sweep import MAX_POINTS
 
     p = sub.add_parser("sweep", help="plan and check every point of a parameter grid",
                        description="Every point becomes a row, whether it passes, fails or could not be planned. "
@@ -41,10 +41,10 @@ def register(sub) -> None:
 
 def sweep(args) -> int:
     from .. import files
-    from ..evaluation import executors
-    from ..evaluation import sweep as sw
-    from ..evaluation.results import ResultsFile
-    from ..evaluation.sweep import SweepSpec
+    from ..sweeps import executors
+    from ..sweeps import sweep as sw
+    from ..sweeps.results import ResultsFile
+    from ..sweeps.sweep import SweepSpec
 
     base, _ = gait_params(args)
     axes = tuple(sw.parse_axis(s) for s in args.param)
@@ -63,7 +63,7 @@ def sweep(args) -> int:
     if args.output:
         if not str(args.output).lower().endswith(".csv"):
             raise InvalidInput(f"-o {args.output}: a sweep's results are a .csv file")
-        from ..evaluation.results import sidecar
+        from ..sweeps.results import sidecar
 
         for f in (args.output, sidecar(args.output)):
             files.check_writable(f, "-o")

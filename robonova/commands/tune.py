@@ -32,8 +32,8 @@ def tune(args) -> int:
     from pathlib import Path
 
     from ..errors import ConfigError
-    from ..model import calibration, load
     from ..planners import params as gp
+    from ..robot import calibration, load
     from ..tune import Session, Tune, TuneServer, is_loopback, parse_listen
     from ..tune.sending import Sending
     from .args import thresholds

@@ -16,7 +16,7 @@ def register(sub) -> None:
 
 def urdf(args) -> int:
     from .. import files
-    from ..model import urdf_writer
+    from ..robot import urdf_writer
 
     if args.output:
         files.check_writable(args.output, "-o")

@@ -35,7 +35,7 @@ import numpy as np
 from .. import joints
 from ..errors import InvalidInput, ModelError
 from ..interp import ClampedCubic
-from ..model import Robot, kk
+from ..robot import Robot, kk
 from .contact import DEFAULT_MU, contact_cone, cross, least_torque_split, transport
 
 JOINT_NAMES = joints.NAMES
@@ -96,7 +96,7 @@ class TorqueProfile:
 
 def _servo(servo):
     if servo is None:
-        from ..model.robot_data import load
+        from ..robot.robot_data import load
 
         return load().servo
     return servo

@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import PlanningError
-from ..model import GRAVITY, Robot
+from ..robot import GRAVITY, Robot
 
 
 def zmp_from_rates(com: np.ndarray, dh: np.ndarray, mass: float) -> np.ndarray:

@@ -96,8 +96,8 @@ def ys_cells(xs, ys):
 def read_sweep(path, margin: str = "zmp") -> tuple[list[str], list[dict[str, str]]]:
     """(header, rows as {column: cell}) of a sweep's CSV, every cell the figure uses checked:
     ``TableError`` names the file, the line and the column of the first bad one."""
-    from ..evaluation.sweep import MAX_AXIS
     from ..files import read_csv
+    from ..sweeps.sweep import MAX_AXIS
 
     rows = read_csv(path, error=lambda p, reason, line=None: TableError(p, reason, line=line), max_rows=MAX_AXIS + 1)
     if not rows or not rows[0] or rows[0][0] != "point":

@@ -1,6 +1,6 @@
 """Forward kinematics of the K-K chains on any backend (numpy arrays or CasADi symbols).
 
-The numpy path is ``robonova.model.kk.chain_transforms`` (vectorised over samples); the
+The numpy path is ``robonova.robot.kk.chain_transforms`` (vectorised over samples); the
 CasADi path multiplies the same rows' transforms, written out once here, on symbols. Both are
 tested against each other and against Pinocchio on the URDF.
 """
@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..model import kk
+from ..robot import kk
 from .backend import NUMPY, Backend
 
 

@@ -16,7 +16,7 @@ import numpy as np
 
 from .. import joints
 from ..errors import InvalidInput, Unreachable
-from ..model.kk import LENGTHS, SIDE_SIGN
+from ..robot.kk import LENGTHS, SIDE_SIGN
 from .backend import NUMPY, Backend, casadi
 
 #: one leg's and one arm's joints, in the order the IK returns them (``robonova.joints``)
@@ -182,7 +182,7 @@ def arm_ik(side: str, position, branch: str = "limits", limits=None) -> np.ndarr
     if branch != "limits":
         raise InvalidInput(f"branch must be 'limits', 'positive', 'negative' or 'both', not {branch!r}")
     if limits is None:
-        from ..model.limits import joint_limits
+        from ..robot.limits import joint_limits
 
         limits = joint_limits()
     prefix = "l_" if s > 0 else "r_"

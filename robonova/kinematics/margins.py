@@ -25,7 +25,7 @@ import numpy as np
 
 from .. import joints
 from ..errors import InvalidInput
-from ..model.kk import LENGTHS, SIDE_PREFIX, chain_transforms
+from ..robot.kk import LENGTHS, SIDE_PREFIX, chain_transforms
 
 JOINT_NAMES = joints.NAMES
 

@@ -24,7 +24,7 @@ import numpy as np
 
 from ..errors import UnsafeTable
 from ..joints import NAMES
-from ..model.calibration import Calibration
+from ..robot.calibration import Calibration
 from ..table import GaitTable
 
 #: default largest departure of the sent frames from the table (rad): 0.5°

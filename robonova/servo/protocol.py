@@ -11,7 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from ..errors import ProtocolError
-from ..model import robot_data
+from ..robot import robot_data
 
 _BUS = robot_data.load().bus  # the line's figures live in the robot data ([bus] of robot.toml)
 

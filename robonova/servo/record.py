@@ -12,7 +12,7 @@ import io
 
 from ..errors import TableError
 from ..files import write_text
-from ..model.calibration import Calibration
+from ..robot.calibration import Calibration
 
 COLUMNS = ("t", "servo_id", "joint", "desired_pulse_us", "measured_pulse_us", "desired_rad", "measured_rad")
 

@@ -21,8 +21,8 @@ import numpy as np
 from ..errors import BudgetError, RobonovaError, UnsafeTable
 from ..interp import ClampedCubic
 from ..joints import NAMES as JOINT_NAMES
-from ..model import robot_data
-from ..model.calibration import Calibration
+from ..robot import robot_data
+from ..robot.calibration import Calibration
 from ..table import GaitTable
 from .protocol import COMMANDS_PER_S, encode
 

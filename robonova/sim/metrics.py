@@ -36,7 +36,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from ..model import GRAVITY as GRAVITY_Z
+from ..robot import GRAVITY as GRAVITY_Z
 from .model import SimModel
 from .play import Trace
 

@@ -32,7 +32,7 @@ import numpy as np
 
 from ..errors import InvalidInput, ModelError
 from ..joints import NAMES as JOINT_NAMES
-from ..model import URDF_PATH
+from ..robot import URDF_PATH
 
 SOLE_BODIES = {"left": "l_sole", "right": "r_sole"}
 SOLE_GEOMS = {"left": "l_sole_plate", "right": "r_sole_plate"}
@@ -156,7 +156,7 @@ def build(urdf_text: str | None = None, params: SimParams | None = None, servo=N
     """Compile the MuJoCo model of ``urdf_text`` (default: the shipped URDF)."""
     import mujoco
 
-    from ..model import robot_data
+    from ..robot import robot_data
 
     params = params or SimParams()
     servo = servo or robot_data.load().servo

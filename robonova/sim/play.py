@@ -125,7 +125,7 @@ def run(table, calib=None, params: SimParams | None = None, targets=None, ideal:
     """Simulate one run of ``table`` (see the module docstring)."""
     import mujoco
 
-    from ..model import calibration
+    from ..robot import calibration
 
     params = params or (sim_model.params if sim_model else SimParams())
     sm = sim_model or build(urdf_text, params, servo)

@@ -127,7 +127,7 @@ def run_many(table, runs: int, seed: int, base: SimParams | None = None, ranges:
     """``runs`` runs of ``table``; ``executor`` (or ``jobs`` > 1 processes) runs them in parallel
     with the same results. ``on_run(i, result, error)`` is called as each run finishes (``result``
     None and ``error`` a line when it failed)."""
-    from ..model import calibration, robot_data
+    from ..robot import calibration, robot_data
 
     servo = servo or robot_data.load().servo
     calib = calib or calibration.load()

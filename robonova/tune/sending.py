@@ -16,10 +16,10 @@ import time
 from dataclasses import dataclass
 
 from ..errors import InvalidInput, RobonovaError
-from ..evaluation.check import Thresholds
-from ..model import calibration as cal
+from ..robot import calibration as cal
 from ..servo import gate, sender
 from ..table import GaitTable
+from ..verdict.check import Thresholds
 
 
 @dataclass

@@ -22,12 +22,12 @@ from pathlib import Path
 from .. import files
 from .. import table as gait_table
 from ..errors import ConfigError, InvalidInput, OptimizationError
-from ..evaluation.check import Report, Thresholds, judge
 from ..planners import params as gp
 from ..planners import plan as planner
 from ..planners.params import GaitParams
-from ..summary import Evaluation
 from ..table import GaitTable
+from ..verdict.check import Report, Thresholds, judge
+from ..verdict.summary import Evaluation
 
 #: a saved walk's name: letters, digits, ``-``, ``_``, ``.``; no folder
 NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]{0,63}")
@@ -221,7 +221,7 @@ class Session:
 
     def simulate(self, calibration: str = "default", ideal: bool = False) -> dict:
         """``robonova simulate`` of the current walk (nominal run): the verdict and its figures."""
-        from ..model import calibration as cal
+        from ..robot import calibration as cal
         from ..sim import Criteria, SimParams
         from ..sim import simulate as sim
 

@@ -1,6 +1,6 @@
 """Judging a gait table: its evaluation against thresholds, for ``robonova check`` and ``sweep``.
 
-``judge`` turns an ``Evaluation`` (``robonova.summary``) into a typed ``Report``; its JSON form
+``judge`` turns an ``Evaluation`` (``robonova.verdict.summary``) into a typed ``Report``; its JSON form
 (``Report.to_json``) is schema ``robonova-check`` (``SCHEMA``, version ``SCHEMA_VERSION``,
 docs/schemas.md)::
 
@@ -34,7 +34,7 @@ import numpy as np
 
 from .. import joints as J
 from ..errors import InvalidInput
-from ..summary import BusFit, Evaluation, torque_peak
+from .summary import BusFit, Evaluation, torque_peak
 
 SCHEMA = "robonova-check"
 SCHEMA_VERSION = 2  # 2: joint torques

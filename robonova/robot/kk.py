@@ -6,7 +6,7 @@ One joint (docs/model.md, eq. 2.6)::
 
 ``KK_TABLE`` below is the corrected table of docs/model.md, written once. Arm and leg rows use the
 side sign s (+1 left, -1 right) and the prefix ``{p}`` ("l" or "r"). The URDF
-(``robonova.model.urdf_writer``), the numeric FK here and the CasADi FK
+(``robonova.robot.urdf_writer``), the numeric FK here and the CasADi FK
 (``robonova.kinematics.fk``) all come from it. Joint names come from ``robonova.joints``.
 Lengths are in metres (Table 2.1), angles in radians.
 """

@@ -3,7 +3,7 @@ torques against what the servos have at those speeds, bus.
 
 ``evaluate`` computes every figure per sample once (an ``Evaluation`` of arrays); from it,
 ``summarize`` makes the table's typed ``Summary`` (the planner's summary in ``walk.json``, what
-the optimiser verifies with) and ``robonova.evaluation.check.judge`` makes a check's
+the optimiser verifies with) and ``robonova.verdict.check.judge`` makes a check's
 ``Report``. The bus capacity is a figure of the robot data (``[bus]`` of robot.toml), passed in.
 JSON forms: docs/schemas.md.
 """
@@ -15,15 +15,15 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from . import joints
-from .dynamics.support import zmp_margin
-from .dynamics.torque import TorqueProfile, torque_profile_from_table
-from .errors import TableError
-from .kinematics import margins as _margins
-from .model import Robot, kk, robot_data
+from .. import joints
+from ..dynamics.support import zmp_margin
+from ..dynamics.torque import TorqueProfile, torque_profile_from_table
+from ..errors import TableError
+from ..kinematics import margins as _margins
+from ..robot import Robot, kk, robot_data
 
 if TYPE_CHECKING:  # the table's sidecar holds a Summary: table.py imports this module
-    from .table import GaitTable
+    from ..table import GaitTable
 
 #: a joint "moves" when it spans more than half a servo pulse (0.1° a pulse)
 MOVING = np.radians(0.1) / 2

@@ -43,8 +43,8 @@ def worker_versions() -> dict:
     """What a worker runs: robonova's version and the shipped URDF's sha256 (run on each worker)."""
     from importlib.metadata import PackageNotFoundError, version
 
-    from ..model import URDF_PATH
-    from ..model.urdf_writer import urdf_hash
+    from ..robot import URDF_PATH
+    from ..robot.urdf_writer import urdf_hash
 
     try:
         v = version("robonova")

@@ -7,7 +7,7 @@ point that raises anything else becomes an error row naming it: the sweep goes o
 ``simulate_runs``, each planned point is also played ``simulate_runs`` times on the simulated
 robot with drawn figures (``robonova.sim.robust``): the share that walked and the worst run.
 
-Points are submitted to a ``concurrent.futures.Executor`` (``robonova.evaluation.executors``:
+Points are submitted to a ``concurrent.futures.Executor`` (``robonova.sweeps.executors``:
 local processes, or a Dask cluster); each point carries the whole ``SweepSpec`` and its grid
 index, and its robustness seeds come from (seed, index), so results are identical whichever
 executor runs them and in whatever order they finish. docs/schemas.md, "Sweeps".
@@ -29,7 +29,7 @@ import numpy as np
 from ..errors import InvalidInput, OptimizationError, OutOfReach, ParameterError, RobonovaError
 from ..parallel import RETRIES, Processes, duration, run_all
 from ..planners.params import NAMES, GaitParams
-from .check import Thresholds, judge
+from ..verdict.check import Thresholds, judge
 
 #: the most grid points a sweep takes unless raised (``--max-points``)
 MAX_POINTS = 10_000
@@ -141,8 +141,8 @@ class _Context:
     parametric walk, so that results do not depend on which points a process got."""
 
     def __init__(self, urdf_text: str | None, optimize: bool):
-        from ..model import load
-        from ..model.robot import from_text
+        from ..robot import load
+        from ..robot.robot import from_text
 
         self.robot = load(free_flyer=True) if urdf_text is None else from_text(urdf_text, free_flyer=True)
         self.optimizer = None
