@@ -202,15 +202,6 @@ class Optimizer:
         first ``solve``."""
         self._build(p0, objective)
 
-    def model_margins(self, p: GaitParams) -> dict:
-        """The solver's model evaluated at parameters ``p``: each constraint group's minimum."""
-        prob = self._build(p, "margin")
-        vals = [getattr(p, n) if getattr(p, n) is not None else p.step_time / 2 for n in prob["names"]]
-        fixed = [{"margin": 0.0, "torque_ratio": self.max_torque_ratio}.get(f) if f in ("margin", "torque_ratio")
-                 else getattr(p, f) for f in prob["fixed_names"]]
-        out = prob["G"](vals, fixed)
-        return {k: float(np.min(np.asarray(v))) for k, v in zip(GROUPS, out[:5])}
-
     def _solver(self, prob, verbose: bool, warm: bool, max_iter: int):
         """The IPOPT solver of a mode, created once (creating one costs a good part of a solve)."""
         import casadi as ca

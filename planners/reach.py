@@ -25,10 +25,6 @@ from ..robot.kk import LENGTHS as L
 REACH = L["l8"] + L["l9"]
 
 
-def pitch_span(px: float, ry: float, h: float) -> float:
-    return math.hypot(px, math.hypot(ry, h - L["l11"]) - L["l7"] - L["l10"])
-
-
 def max_body_top(ry: float) -> float:
     """Highest torso height (m) above a flat sole directly below-and-aside (ry) of the hip."""
     d = REACH + L["l7"] + L["l10"]

@@ -124,9 +124,6 @@ class Margins:
     joint_limit: np.ndarray  # (N, 18) rad
     singular: dict  # limb -> (N,) m/rad
 
-    def min_joint_limit(self) -> float:
-        return float(self.joint_limit.min())
-
     def min_singular(self, limbs=LIMBS) -> float:
         return float(min(self.singular[k].min() for k in limbs))
 

@@ -49,10 +49,6 @@ class Servo:
         """N·m at rest and full drive."""
         return self._at(self.stall_torque_kgcm, voltage) * KGCM
 
-    def holding_torque(self, voltage=None) -> float:
-        """N·m"""
-        return self._at(self.holding_torque_kgcm, voltage) * KGCM
-
     def no_load_speed(self, voltage=None) -> float:
         """rad/s: where the available torque falls to zero."""
         return radians(self._at(self.no_load_speed_deg_s, voltage))
