@@ -33,6 +33,10 @@ from pathlib import Path
 import numpy as np
 
 CACHE_ENV = "ROBONOVA_CACHE"  # the cache folder (default: $XDG_CACHE_HOME/robonova or ~/.cache/robonova)
+#: how long a cold cache's compilation takes (s), for the line that announces it: measured with
+#: `ROBONOVA_CACHE=$(mktemp -d) robonova plan --optimize` (cc 12.2, -O1): 21 s of CPU, nearly all
+#: of it robonova_instant's one compiler run (65 s of wall time on a busy two-core machine)
+EXPECTED_COMPILE_S = 20.0
 COMPILE_ENV = "ROBONOVA_COMPILE"  # "0": never compile (the interpreted graph)
 CC_ENV = "CC"
 #: -O1: the generated code is long straight-line arithmetic; -O2/-O3 take minutes more to
@@ -233,7 +237,8 @@ def compiled(functions: Sequence, notify: Notify | None = None, what: str = "the
     if not missing:
         return out
     names = ", ".join(functions[i].name() for i in missing)
-    notify(f"compiling {what} to C, once for this robot and CasADi ({names}; cache {root}) ...")
+    notify(f"compiling {what} to C (first use only, about {EXPECTED_COMPILE_S:.0f} s; longer on a busy machine), once "
+           f"for this robot and CasADi ({names}; cache {root}) ...")
     t0 = time.perf_counter()
     with ThreadPoolExecutor(max_workers=min(len(missing), os.cpu_count() or 1)) as pool:
         jobs = {i: pool.submit(_build, functions[i], keys[i], cc, root) for i in missing}

@@ -96,3 +96,42 @@ def test_plot_refuses_unknown_format(in_tmp, capsys):
     assert main(["plan", "--steps", "1"]) == 0
     assert main(["plot", "walk.csv", "-o", "walk.bmp"]) == 2
     assert "extension" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("argv,failing", [
+    ([], set()),  # the default walk passes every check: no warning
+    (["--preset", "thesis-2016"], {"zmp", "torque", "bus"}),
+    (["--step-length", "0.07", "--body-height", "0.15"], {"speed", "joint_limit", "torque"}),
+])
+def test_plan_warns_once_per_check_that_check_fails(in_tmp, capsys, argv, failing):
+    assert main(["plan", *argv, "-o", "w.csv"]) == 0  # written and exit 0 all the same
+    out, err = capsys.readouterr()
+    assert (in_tmp / "w.csv").exists() and "wrote w.csv" in out
+    warned = [ln for ln in err.splitlines() if ln.startswith("warning: fails check ")]
+    assert len(warned) == len(err.splitlines())  # nothing else on stderr
+    checks = [ln.split()[3].rstrip(":") for ln in warned]
+    assert len(checks) == len(set(checks))  # once per check
+    assert main(["check", "w.csv", "--json"]) == (1 if failing else 0)
+    report = json.loads(capsys.readouterr().out)["tables"][0]
+    assert set(checks) == failing == {f["check"] for f in report["failures"]}  # exactly as check fails it
+    for ln in warned:  # in check's words
+        assert any(f["message"] in ln for f in report["failures"])
+
+
+def test_plan_prints_the_peak_torque_ratio(in_tmp, capsys):
+    assert main(["plan", "-o", "w.csv"]) == 0
+    out = capsys.readouterr().out
+    tq = json.loads((in_tmp / "w.json").read_text())["summary"]["peak_torque_ratio"]
+    line = next(ln for ln in out.splitlines() if "peak torque ratio" in ln)
+    assert f"{tq['value']:.2f} " in line and tq["joint"] in line and f"t = {tq['t']:.3f} s" in line
+    assert f"{abs(tq['torque']):.3f} of {tq['available']:.3f} N·m" in line
+    assert main(["plan", "--step-length", "0.07", "--body-height", "0.15", "-o", "f.csv"]) == 0
+    line = next(ln for ln in capsys.readouterr().out.splitlines() if "peak torque ratio" in ln)
+    assert "faster than its servo can" in line and "1000000000" not in line and "e+09" not in line
+
+
+def test_plan_help_says_it_warns_and_exits_0(capsys):
+    with pytest.raises(SystemExit):
+        main(["plan", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert "one warning line on stderr" in text and "exit status is 0" in text

@@ -37,10 +37,39 @@ def emulate(args) -> int:
         print(f"robonova emulate: {len(em.servos)} servos (calibration {calib.name!r}) on {em.path}"
               f"{', real 19200-baud timing' if args.real_timing else ''}; Ctrl-C to stop", file=sys.stderr, flush=True)
         t0 = time.monotonic()
+        activity = Activity(sys.stderr)
         try:
             while args.serve_for is None or time.monotonic() - t0 < args.serve_for:
                 time.sleep(0.05)
+                activity.update(em.frames, time.monotonic())
         except KeyboardInterrupt:
             pass
+        activity.end()
         print(f"robonova emulate: {em.frames} frames received", file=sys.stderr)
     return 0
+
+
+class Activity:
+    """What the emulator receives, on stderr as it comes: at most one report a second, and only
+    when frames arrived (a counter rewritten in place on a terminal, a line otherwise)."""
+
+    EVERY = 1.0  # s
+
+    def __init__(self, file):
+        self.file, self.tty = file, file.isatty()
+        self.shown, self.at, self.dirty = 0, None, False
+
+    def update(self, frames: int, now: float) -> None:
+        if self.at is None or frames == self.shown:  # idle: the next report counts from here
+            self.at = now
+            return
+        if now - self.at < self.EVERY:
+            return
+        rate = (frames - self.shown) / (now - self.at)
+        line = f"robonova emulate: {frames} frames received ({rate:.0f} frames/s)"
+        print(f"\r{line}\x1b[K" if self.tty else line, end="" if self.tty else "\n", file=self.file, flush=True)
+        self.shown, self.at, self.dirty = frames, now, self.tty
+
+    def end(self) -> None:
+        if self.dirty:
+            print(file=self.file)

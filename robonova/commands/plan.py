@@ -10,7 +10,12 @@ from .args import add_gait_arguments, add_optimize_arguments, gait_params
 
 
 def register(sub) -> None:
-    p = sub.add_parser("plan", help="plan a walk -> gait table (CSV) + metadata (JSON)")
+    p = sub.add_parser("plan", help="plan a walk -> gait table (CSV) + metadata (JSON)",
+                       description="Plan (or --optimize) a walk and write its gait table and metadata. The written "
+                                   "table is then judged as `robonova check` judges it, with check's default "
+                                   "thresholds: each check it fails gets one warning line on stderr, and the table "
+                                   "is written and the exit status is 0 all the same (2: unusable input; 1: "
+                                   "--optimize found no verified walk).")
     p.add_argument("-o", "--output", default="walk.csv", help="the gait table to write (default: walk.csv)")
     p.add_argument("--urdf", help="plan for a URDF other than the shipped one")
     add_gait_arguments(p)
@@ -28,34 +33,81 @@ def print_summary(table, out, file=None) -> None:
     print(f"  min joint-limit margin{lim.value:8.3f} rad  {lim.joint} at t = {lim.t:.3f} s", file=file)
     print(f"  min singular margin   {sg.value:8.4f} m/rad {sg.limb} at t = {sg.t:.3f} s ({sg.condition})", file=file)
     print(f"  peak joint speed      {sp.value:8.3f} rad/s {sp.joint} (limit {sp.limit:.3f})", file=file)
+    print(f"  peak torque ratio     {torque_ratio_text(s.peak_torque_ratio)}", file=file)
     print(f"  bus                   {bus.commands_per_s_needed:.0f} of {bus.commands_per_s_available:.1f} "
           f"commands/s at the table's rate{'' if bus.fits else ' (send resamples it)'}", file=file)
-    if z.value < 0:
-        print(f"warning: the ZMP leaves the support polygon by {-z.value * 1000:.1f} mm at t = {z.t:.3f} s: "
-              "this walk would tip; try --optimize", file=sys.stderr)
-    if lim.value < 0:
-        print(f"warning: {lim.joint} leaves its limits by {-lim.value:.3f} rad at t = {lim.t:.3f} s", file=sys.stderr)
+
+
+def torque_ratio_text(tq) -> str:
+    """The peak torque ratio, its joint and time, said in words (docs/torque.md)."""
+    where = f"{tq.joint} at t = {tq.t:.3f} s"
+    if not tq.available > 0 or not tq.value < 1e9:  # past the servo's no-load speed: it has no torque left
+        return f"{where} needs {abs(tq.torque):.3f} N·m while turning faster than its servo can (no torque left at that speed)"
+    return f"{tq.value:8.2f}     of what its servo has: {where} needs {abs(tq.torque):.3f} of {tq.available:.3f} N·m"
+
+
+def warn_failures(report, file=None) -> int:
+    """One stderr line per check ``report`` fails, as ``robonova check`` words it: the worst
+    failure of that check, and how many more; returns the number of failing checks."""
+    file = file or sys.stderr
+    by_check: dict[str, list] = {}
+    for f in report.failures:
+        by_check.setdefault(f.check, []).append(f)
+    for check, fs in by_check.items():
+        worst = max(fs, key=lambda f: abs(f.value - f.threshold) / max(abs(f.threshold), 1e-12))
+        others = sorted({f.name for f in fs} - {worst.name})
+        more = f" (also {', '.join(others)})" if others else ""
+        hint = "; try --optimize" if check == "zmp" else ""
+        print(f"warning: fails check {check}: {worst.message}{more}{hint}", file=file)
+    return len(by_check)
+
+
+OPTIMIZED = ("body_height", "hip_rise", "foot_height", "foot_separation", "body_overshoot", "double_support_time",
+             "weight_shift_time", "step_length", "step_time")
+
+
+def param_text(name: str, v) -> str:
+    """A gait parameter's value to the optimiser's resolution, with its unit (0.1 mm, 1 ms)."""
+    from ..planners.params import INFO
+    from .presets import value_text
+
+    unit = INFO[name].unit
+    if not isinstance(v, float) or unit not in ("m", "s"):
+        return value_text(name, v)
+    return f"{v:.4f} m" if unit == "m" else f"{v:.3f} s"
+
+
+def params_text(new, old) -> str:
+    """``name value unit`` of each optimised parameter, and what it was where it changed."""
+    out = []
+    for k in OPTIMIZED:
+        a, b = getattr(new, k), getattr(old, k)
+        was = "" if param_text(k, a) == param_text(k, b) else f" (was {param_text(k, b)})"
+        out.append(f"{k} {param_text(k, a)}{was}")
+    return ", ".join(out)
 
 
 def run_optimize(args, p, robot, preset):
-    from ..planners.optimize import Optimizer
+    from ..planners.optimize import ZMP_MARGIN, Optimizer
 
-    if args.zmp_margin < 0:
-        raise ParameterError("--zmp-margin", args.zmp_margin, ">= 0 m")
+    zmp_margin = ZMP_MARGIN if args.zmp_margin is None else args.zmp_margin
+    if zmp_margin < 0:
+        raise ParameterError("--zmp-margin", zmp_margin, ">= 0 m")
     opt = Optimizer(robot, limit_margin=args.limit_margin, max_torque_ratio=args.torque_ratio)
-    result = opt.solve(p, objective=args.objective, zmp_margin=args.zmp_margin, verbose=args.verbose,
+    result = opt.solve(p, objective=args.objective, zmp_margin=zmp_margin, verbose=args.verbose,
                        keep_best=args.keep_best)
-    if args.keep_best and (not result.success or result.verified["zmp_margin"] < args.zmp_margin):
+    if args.keep_best and (not result.success or result.verified["zmp_margin"] < zmp_margin):
         print(f"warning: keeping the best point found ({result.status}; verified ZMP margin "
               f"{result.verified['zmp_margin'] * 1000:.2f} mm)", file=sys.stderr)
     v = result.verified
-    opt_params = {k: round(getattr(result.params, k), 5) for k in ("body_height", "hip_rise", "foot_height",
-                  "foot_separation", "body_overshoot", "double_support_time", "weight_shift_time", "step_length",
-                  "step_time")}
     print(f"optimized ({args.objective}): {result.status} in {result.iterations} iterations, {result.solve_time:.2f} s; "
           f"verified ZMP margin {v['zmp_margin'] * 1000:.1f} mm (solver's model {result.model_zmp_margin * 1000:.1f} mm)",
           file=sys.stderr)
-    print(f"  parameters {opt_params}", file=sys.stderr)
+    if args.objective == "margin" and args.zmp_margin is not None:
+        print(f"  note: --objective margin makes the ZMP margin as large as it can be; --zmp-margin "
+              f"{zmp_margin * 1000:.1f} mm is only the floor it had to reach (it reached {v['zmp_margin'] * 1000:.1f} mm)",
+              file=sys.stderr)
+    print(f"  parameters: {params_text(result.params, p)}", file=sys.stderr)
     print(f"  active: {', '.join(result.active) or 'none'}", file=sys.stderr)
     table = result.table.with_meta(preset=preset)
     return table
@@ -81,4 +133,16 @@ def plan(args) -> int:
         table = planner.plan(p, robot, preset=preset)
     gait_table.write(table, out)
     print_summary(table, out)
+    judge_written(out, robot)
     return 0
+
+
+def judge_written(out, robot) -> None:
+    """Warn of each check the table written at ``out`` fails, read back and judged exactly as
+    ``robonova check out`` judges it (its default thresholds)."""
+    from .. import table as gait_table
+    from ..verdict.check import Thresholds, judge
+    from ..verdict.summary import evaluate
+
+    written = gait_table.read(out, model_hash=robot.hash)
+    warn_failures(judge(evaluate(robot, written), Thresholds(), file=str(out)))

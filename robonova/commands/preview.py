@@ -69,6 +69,11 @@ def preview(args) -> int:
                       view=args.view)
         print(f"wrote {out}", file=sys.stderr)
         return 0
-    pv.live(table, robot, pose=pose, overlays=overlays, speed=args.speed, loop=not args.once,
-            serve_for=args.serve_for, view=args.view)
+    import contextlib
+    import io
+
+    shown = sys.stdout  # meshcat prints its own "You can open the visualizer ..." URL: ours is the one line
+    with contextlib.redirect_stdout(io.StringIO()):
+        pv.live(table, robot, pose=pose, overlays=overlays, speed=args.speed, loop=not args.once,
+                serve_for=args.serve_for, view=args.view, out=lambda line: print(line, file=shown, flush=True))
     return 0

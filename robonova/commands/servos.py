@@ -29,7 +29,8 @@ def servos(args) -> int:
                 continue
             found.append(i)
             joint = names.get(i)
-            angle = "" if joint is None else f" = {float(calib.from_pulses([joint], [pulse])[0]):+.3f} rad"
+            rad = round(float(calib.from_pulses([joint], [pulse])[0]), 3) + 0.0 if joint else 0.0  # no "-0.000"
+            angle = "" if joint is None else f" = {rad:+.3f} rad"
             print(f"servo {i:3d}  {joint or '(not in the calibration)':<18} {pulse:5d} µs{angle}")
         try:
             version, sid = bus.id_version()
