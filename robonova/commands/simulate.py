@@ -39,6 +39,7 @@ from dataclasses import asdict
 
 from ..errors import InvalidInput
 from .args import add_jobs_argument, jobs, number
+from .sim_text import print_result, robust_table
 
 SCHEMA = "robonova-simulate"
 SCHEMA_VERSION = 2  # 2: failed runs (null results, errors)
@@ -75,36 +76,6 @@ def _deg(x):
     import math
 
     return math.degrees(x)
-
-
-def print_result(r, file, indent="  ") -> None:
-    flat = "yes" if r.feet_flat else "no"
-    print(f"{indent}fell                 {'no' if not r.fell else f'at t = {r.fall_time:.2f} s: {r.fall_cause}'}", file=file)
-    print(f"{indent}distance             {r.distance * 100:.1f} of {r.planned_distance * 100:.1f} cm", file=file)
-    print(f"{indent}peak tilt            {_deg(r.peak_tilt):.1f}° ({r.peak_tilt_direction}) at t = {r.peak_tilt_time:.2f} s",
-          file=file)
-    print(f"{indent}at the end           yaw {_deg(r.yaw):+.1f}°, lateral drift {r.lateral_drift * 100:+.1f} cm", file=file)
-    edge = "" if r.min_cop_margin_side is None else (
-        f" (closest {max(0.0, r.min_cop_margin) * 1000:.1f} mm, {r.min_cop_margin_side} sole at "
-        f"t = {r.min_cop_margin_time:.2f} s; "
-        f"on an edge {r.edge_share:.0%} of the loaded time: {r.edge_share_double:.0%} in double support, "
-        f"{r.edge_share_single:.0%} in single support)")
-    print(f"{indent}feet flat            {flat}{edge}", file=file)
-    print(f"{indent}swing foot loaded    {r.swing_load_share:.0%} of single support", file=file)
-    print(f"{indent}foot slip            {r.foot_slip * 1000:.1f} mm", file=file)
-    print(f"{indent}at the force clamp   {r.clamp_share:.0%} of the walk", file=file)
-    print(f"{indent}CoP vs planned ZMP   {r.cop_rms * 1000:.1f} mm RMS ({r.cop_rms_best * 1000:.1f} mm with the CoP "
-          f"{r.cop_lag:.2f} s behind)", file=file)
-
-
-def _run_line(i, r) -> str:
-    p = r.params
-    verdict = "walked" if r.walked else ("FELL" if r.fell else "failed")
-    return (f"  {i:3d} {verdict:<7} {'flat' if r.feet_flat else 'edge':<5} tilt {_deg(r.peak_tilt):5.1f}° "
-            f"dist {r.distance * 100:5.1f} cm clamp {r.clamp_share:4.0%} CoP {r.cop_rms * 1000:5.1f} mm | "
-            f"µ {p['friction']:.2f} {p['cone'][:4]} imp {p['impratio']:4.1f} solref {p['solref'][0] * 1000:4.1f} ms "
-            f"torso ×{p['torso_mass_scale']:.2f} kp {p['position_gain']:4.1f} {p['voltage']:.2f} V "
-            f"lat {p['latency'] * 1000:4.1f} ms" + (f" | fell at {r.fall_time:.2f} s: {r.fall_cause}" if r.fell else ""))
 
 
 def simulate(args) -> int:
@@ -167,15 +138,16 @@ def _simulate(args, table, robot, calib, params, criteria, executor) -> int:
         how = "its rows played directly" if args.ideal else "as `robonova send` streams it"
         verdict = "WALKED" if result.walked else "DID NOT WALK"
         print(f"{args.table} ({how}): {verdict}, feet {'flat' if result.feet_flat else 'NOT flat'}")
-        print_result(result, sys.stdout)
+        print_result(result, sys.stdout, criteria.flat_margin)
         if robust is not None:
             w = robust.worst_index
             failed = f", {len(robust.errors)} could not be computed" if robust.errors else ""
             print(f"robustness: {len(robust.runs)} runs (seed {robust.seed}): {robust.share_walked:.0%} walked "
                   f"(need {args.min_walked:.0%}), {robust.share_flat:.0%} walked flat-footed{failed}; worst run {w}")
-            errors = dict(robust.errors)
-            for i, r in enumerate(robust.runs):
-                print(_run_line(i, r) if r is not None else f"  {i:3d} FAILED  {errors[i]}")
+            for line in robust_table(robust):
+                print(line)
+            for i, error in robust.errors:
+                print(f"  run {i} could not be computed: {error}")
             worst = robust.worst
             if worst is not None:
                 print(f"worst run {w}: " + ("; ".join(worst.reasons) or
