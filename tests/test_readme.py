@@ -1,10 +1,18 @@
-"""The README's promises: its Python example runs, its quick start is two commands, and every
-name the public API lists exists."""
+"""The README's promises: its Python example runs, its quick start is two commands, every
+name the public API lists exists, and every example command does what it says, in order."""
 
 from __future__ import annotations
 
+import os
 import re
+import shlex
+import signal
+import subprocess
+import sys
+import time
 from pathlib import Path
+
+import pytest
 
 import robonova
 
@@ -46,3 +54,172 @@ def test_every_command_is_in_the_readme():
 
     missing = [c for c in COMMANDS if not re.search(rf"robonova {c}\b", README)]
     assert not missing, f"commands the README never shows: {missing}"
+
+
+# --- every example command, run in order ----------------------------------------------------
+#
+# The README's convention (docs/contributing.md would say it, the test enforces it): example
+# commands live in ```sh or ```bash blocks (output and other text in ``` or ```text), one command
+# a line, a comment after `#`. A comment that says "exit N" is the exit status the command must
+# give (default 0); one that says "Ctrl-C" marks a command that runs until interrupted: the test
+# waits for its first line (a URL or a path), then sends it SIGINT. No two commands may write
+# the same file, and a command must not change a file an earlier one wrote.
+
+COMMAND_BLOCK = re.compile(r"^```(?:sh|bash)\n(.*?)^```", re.M | re.S)
+
+#: what the test runs instead, and why: (pattern, replacement, reason). Every other command runs
+#: as the README writes it.
+INSTEAD = [
+    (r"^pip install \. && ", "", "the test environment is this checkout, installed: installing it again changes nothing"),
+    (r'^pip install "\.\[test\]" && pytest -q$', "pytest -q --collect-only tests/test_readme.py",
+     "pytest -q is this suite: running it inside itself would recurse; collecting proves it is installed and found"),
+    (r'^pip install "robonova\[dask\]"$', 'python -c "import distributed, robonova"',
+     "the [dask] extra is installed in the test environment: the import proves it"),
+    (r"--runs (100|1000)\b", "--runs 2", "100 or 1000 simulated walks take minutes to hours: 2 runs prove the command"),
+    (r"--param step_length=0\.01:0\.07:7 --param step_time=0\.8:1\.6:5 --simulate-runs 20",
+     "--param step_length=0.02:0.03:2 --param step_time=1.0:1.2:2 --simulate-runs 1",
+     "35 points x 20 simulated walks take about an hour: 4 points x 1 walk prove the command"),
+    (r"(?<=\s)examples/", "{root}/examples/", "the examples are files of the checkout; the test runs in an empty folder"),
+    (r"/dev/ttyAMA0", "{port}", "no robot in CI: `robonova emulate`'s pseudo-terminal stands in for the servo bus"),
+    (r"tcp://scheduler\.lab:8786", "{scheduler}", "no lab cluster in CI: a Dask LocalCluster (one worker) stands in"),
+]
+
+#: a Dask cluster in a process of its own, as tests/test_cluster.py starts one
+CLUSTER = """
+import logging, sys
+from distributed import LocalCluster
+with LocalCluster(n_workers=1, processes=True, threads_per_worker=1, dashboard_address=":0",
+                  silence_logs=logging.ERROR) as c:
+    print(c.scheduler_address, flush=True)
+    sys.stdin.read()
+"""
+
+
+def readme_commands(text: str = README) -> list[tuple[str, str]]:
+    """(command, comment) of every line of every ```sh / ```bash block, in order."""
+    out = []
+    for block in COMMAND_BLOCK.findall(text):
+        for line in block.splitlines():
+            parts = re.split(r"(?:^|\s)#\s?", line, maxsplit=1)
+            command, comment = parts[0].strip(), (parts[1].strip() if len(parts) > 1 else "")
+            if command:
+                out.append((command, comment))
+    return out
+
+
+def written_files(command: str) -> list[str]:
+    """The files a command says it writes (-o, --html, --record; plan's sidecar)."""
+    words = shlex.split(command)
+    out = [words[i + 1] for i, w in enumerate(words[:-1]) if w in ("-o", "--output", "--html", "--record")]
+    if words[:2] == ["robonova", "plan"]:
+        csv_ = out[0] if out else "walk.csv"
+        out = [csv_, csv_[:-4] + ".json"]
+    return out
+
+
+def instead(command: str, **values) -> tuple[str, list[str]]:
+    reasons = []
+    for pattern, replacement, why in INSTEAD:
+        new = re.sub(pattern, replacement.format(**values), command)
+        if new != command:
+            command = new
+            reasons.append(why)
+    return command, reasons
+
+
+def test_readme_commands_are_found_in_every_command_block():
+    cmds = readme_commands()
+    blocks = COMMAND_BLOCK.findall(README)
+    assert len(blocks) >= 10 and len(cmds) >= 40
+    assert all(c.startswith(("robonova ", "pip install", "python ")) for c, _ in cmds), cmds
+    # the test's own parser: comments split off, the exit status and Ctrl-C read from them
+    found = readme_commands("```sh\nrobonova check a.csv   # fails: exit 1\n\n```\n")
+    assert found == [("robonova check a.csv", "fails: exit 1")]
+    assert readme_commands("```\nrobonova nope\n```\n```text\nrobonova nope\n```\n") == []
+
+
+def test_no_two_readme_commands_write_the_same_file():
+    seen: dict[str, str] = {}
+    for command, _ in readme_commands():
+        for f in written_files(command):
+            assert f not in seen, f"{command!r} writes {f}, which {seen[f]!r} wrote"
+            seen[f] = command
+
+
+def _snapshot(folder) -> dict:
+    return {p: (p.stat().st_mtime_ns, p.stat().st_size) for p in folder.rglob("*") if p.is_file()}
+
+
+def _wait_for(path, pattern: str, proc, timeout: float = 180.0) -> str:
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        text = "".join(p.read_text(errors="replace") for p in path)
+        m = re.search(pattern, text)
+        if m:
+            return m.group(0)
+        if proc.poll() is not None:
+            raise AssertionError(f"exited {proc.returncode} before printing {pattern!r}: {text[-2000:]}")
+        time.sleep(0.2)
+    raise AssertionError(f"no {pattern!r} within {timeout:.0f} s")
+
+
+@pytest.fixture
+def emulated_port(tmp_path):
+    """A servo bus emulator on a pseudo-terminal for the commands that need a robot."""
+    out = tmp_path / "emulator.out"
+    with open(out, "w") as f:
+        proc = subprocess.Popen([sys.executable, "-m", "robonova", "emulate"], stdout=f, stderr=subprocess.DEVNULL)
+    try:
+        yield _wait_for([out], r"/dev/\S+", proc, 60)
+    finally:
+        proc.send_signal(signal.SIGINT)
+        proc.wait(30)
+
+
+@pytest.fixture
+def scheduler():
+    proc = subprocess.Popen([sys.executable, "-c", CLUSTER], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+    try:
+        address = proc.stdout.readline().strip()
+        assert address.startswith("tcp://"), address
+        yield address
+    finally:
+        proc.stdin.close()
+        proc.wait(60)
+
+
+def test_every_readme_command_runs_in_order(tmp_path, emulated_port, scheduler):
+    """Every example command, in the README's order, in one empty folder: it gives the exit
+    status its comment says (0 unless "exit N"), writes the files it names, and changes no
+    file an earlier command wrote. INSTEAD lists what runs in place of what, and why."""
+    work = tmp_path / "readme"
+    work.mkdir()
+    env = {**os.environ, "PATH": f"{Path(sys.executable).parent}{os.pathsep}{os.environ.get('PATH', '')}",
+           "BROWSER": "true", "MPLBACKEND": "Agg"}  # tune's browser: a program that does nothing
+    env.pop("ROBONOVA_TEST_PORT", None)
+    done: list[str] = []
+    for command, comment in readme_commands():
+        run, _ = instead(command, root=ROOT, port=emulated_port, scheduler=scheduler)
+        m = re.search(r"\bexit (\d+)", comment)
+        expected = int(m.group(1)) if m else 0
+        before = _snapshot(work)
+        if "Ctrl-C" in comment:
+            logs = [work.parent / "server.out", work.parent / "server.err"]
+            with open(logs[0], "w") as o, open(logs[1], "w") as e:
+                proc = subprocess.Popen(run, shell=True, cwd=work, env=env, stdout=o, stderr=e, start_new_session=True)
+            try:
+                _wait_for(logs, r"https?://\S+|/dev/\S+", proc)
+            finally:
+                os.killpg(proc.pid, signal.SIGINT)
+                code = proc.wait(60)
+            assert code in (0, 130), f"{command!r} (ran {run!r}) stopped with {code}"
+        else:
+            r = subprocess.run(run, shell=True, cwd=work, env=env, capture_output=True, text=True, timeout=900)
+            assert r.returncode == expected, (f"{command!r} (ran {run!r}) exited {r.returncode}, not {expected}:\n"
+                                              f"{r.stdout[-3000:]}\n{r.stderr[-3000:]}")
+        after = _snapshot(work)
+        changed = [str(p.relative_to(work)) for p in before if p in after and after[p] != before[p]]
+        assert not changed, f"{command!r} changed {changed}, written by an earlier command ({done})"
+        for f in written_files(command):
+            assert (work / f).is_file(), f"{command!r} says it writes {f}; it did not"
+        done.append(command)
