@@ -58,7 +58,7 @@ def test_every_command_is_in_the_readme():
 
 # --- every example command, run in order ----------------------------------------------------
 #
-# The README's convention (docs/contributing.md would say it, the test enforces it): example
+# The README's convention (docs/README.md states it, this test enforces it): example
 # commands live in ```sh or ```bash blocks (output and other text in ``` or ```text), one command
 # a line, a comment after `#`. A comment that says "exit N" is the exit status the command must
 # give (default 0); one that says "Ctrl-C" marks a command that runs until interrupted: the test
@@ -71,7 +71,7 @@ COMMAND_BLOCK = re.compile(r"^```(?:sh|bash)\n(.*?)^```", re.M | re.S)
 #: as the README writes it.
 INSTEAD = [
     (r"^pip install \. && ", "", "the test environment is this checkout, installed: installing it again changes nothing"),
-    (r'^pip install "\.\[test\]" && pytest -q$', "pytest -q --collect-only tests/test_readme.py",
+    (r'^pip install "\.\[test\]" && pytest -q$', "pytest -q --collect-only {root}/tests/test_readme.py",
      "pytest -q is this suite: running it inside itself would recurse; collecting proves it is installed and found"),
     (r'^pip install "robonova\[dask\]"$', 'python -c "import distributed, robonova"',
      "the [dask] extra is installed in the test environment: the import proves it"),
@@ -139,15 +139,20 @@ def test_readme_commands_are_found_in_every_command_block():
 
 
 def test_no_two_readme_commands_write_the_same_file():
+    """Only the same command again (the quick start's `robonova plan` in the planning section)
+    writes a file twice: the same bytes (tested below), so the file keeps its meaning."""
     seen: dict[str, str] = {}
     for command, _ in readme_commands():
+        command = re.sub(r"^pip install \S+ && ", "", command)
         for f in written_files(command):
-            assert f not in seen, f"{command!r} writes {f}, which {seen[f]!r} wrote"
+            assert seen.get(f, command) == command, f"{command!r} writes {f}, which {seen[f]!r} wrote"
             seen[f] = command
 
 
 def _snapshot(folder) -> dict:
-    return {p: (p.stat().st_mtime_ns, p.stat().st_size) for p in folder.rglob("*") if p.is_file()}
+    import hashlib
+
+    return {p: hashlib.sha256(p.read_bytes()).hexdigest() for p in folder.rglob("*") if p.is_file()}
 
 
 def _wait_for(path, pattern: str, proc, timeout: float = 180.0) -> str:
@@ -191,7 +196,8 @@ def scheduler():
 def test_every_readme_command_runs_in_order(tmp_path, emulated_port, scheduler):
     """Every example command, in the README's order, in one empty folder: it gives the exit
     status its comment says (0 unless "exit N"), writes the files it names, and changes no
-    file an earlier command wrote. INSTEAD lists what runs in place of what, and why."""
+    file an earlier command wrote (the same command again writes the same bytes). INSTEAD
+    lists what runs in place of what, and why."""
     work = tmp_path / "readme"
     work.mkdir()
     env = {**os.environ, "PATH": f"{Path(sys.executable).parent}{os.pathsep}{os.environ.get('PATH', '')}",
@@ -206,7 +212,10 @@ def test_every_readme_command_runs_in_order(tmp_path, emulated_port, scheduler):
         if "Ctrl-C" in comment:
             logs = [work.parent / "server.out", work.parent / "server.err"]
             with open(logs[0], "w") as o, open(logs[1], "w") as e:
-                proc = subprocess.Popen(run, shell=True, cwd=work, env=env, stdout=o, stderr=e, start_new_session=True)
+                # exec: the shell becomes the command, so Ctrl-C reaches it alone (a shell that waits
+                # on it would die of the SIGINT itself)
+                proc = subprocess.Popen(f"exec {run}", shell=True, cwd=work, env=env, stdout=o, stderr=e,
+                                        start_new_session=True)
             try:
                 _wait_for(logs, r"https?://\S+|/dev/\S+", proc)
             finally:

@@ -89,7 +89,7 @@ def sweep(args) -> int:
             if results_file is not None:
                 results_file.add(r)
             if str(r.get("reason") or "").startswith("failed:"):
-                values = ", ".join(f"{k}={v}" for k, v in r["params"].items())
+                values = ", ".join(f"{k}={v:g}" if isinstance(v, float) else f"{k}={v}" for k, v in r["params"].items())
                 print(f"sweep: point {r['point']} ({values}) {r['reason']}", file=sys.stderr, flush=True)
             progress.add(r["status"])
 
