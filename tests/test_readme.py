@@ -30,7 +30,9 @@ def test_readme_python_examples_run(tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)  # examples that write files write them here
     for code in blocks:
         exec(compile(code, "README.md", "exec"), {"__name__": "__readme__"})
-    assert capsys.readouterr().out.strip(), "the README's example prints what it promises"
+    out = capsys.readouterr().out
+    assert out.strip(), "the README's example prints what it promises"
+    assert not re.search(r"\d\.\d{7,}", out), f"a raw float: {out}"  # mass 1.610 kg, not 1.6099999999999997
 
 
 def test_quick_start_is_two_commands():
@@ -136,6 +138,9 @@ def test_readme_commands_are_found_in_every_command_block():
     found = readme_commands("```sh\nrobonova check a.csv   # fails: exit 1\n\n```\n")
     assert found == [("robonova check a.csv", "fails: exit 1")]
     assert readme_commands("```\nrobonova nope\n```\n```text\nrobonova nope\n```\n") == []
+    # every stand-in is used (a README edit that drops one must drop it here too)
+    for pattern, _, why in INSTEAD:
+        assert any(re.search(pattern, c) for c, _ in cmds), f"no README command needs: {why}"
 
 
 def test_no_two_readme_commands_write_the_same_file():
