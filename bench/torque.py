@@ -15,6 +15,7 @@ import pinocchio as pin
 import robonova
 from robonova import ik
 from robonova.dynamics import torque
+from robonova.motion import Motion
 from robonova.planners import casadi_torque, optimize, params, plan, walk
 from robonova.robot.robot_data import load as load_robot_data
 
@@ -23,9 +24,6 @@ LEGS = torque.LEG["left"] + torque.LEG["right"]
 ISSUE = {"default": 0.77, "fastest (default, 6 steps, speed)": 0.92, "thesis-2016, 4 steps, optimised": 0.46}
 
 
-def motion_arrays(p, t):
-    task, q, dq, ddq, db, ddb = plan.joint_motion(p, t)
-    return (t, task.base, db, ddb, q, dq, ddq, task.phase, task.l_sole, task.r_sole), task
 
 
 def best_of(f, reps=3):
@@ -52,7 +50,8 @@ def stress_samples(robot, n, rng):
         q[:, torque.LEG["left"]], q[:, torque.LEG["right"]] = ik.leg_ik("left", L - b), ik.leg_ik("right", R - b)
         qs.append(q)
     dq, ddq = (qs[2] - qs[0]) / (2 * h), (qs[2] - 2 * qs[1] + qs[0]) / h**2
-    return (np.arange(n) * 0.01, b0, v, a, qs[1], dq, ddq, np.full(n, "double"), L, R)
+    return Motion(t=np.arange(n) * 0.01, base=b0, dbase=v, ddbase=a, q=qs[1], dq=dq, ddq=ddq, phase=np.full(n, "double"),
+                  l_sole=L, r_sole=R)
 
 
 def point_mass_robot(robot):
@@ -76,12 +75,9 @@ def torque_function(robot):
 
 
 def casadi_along(F, p, t):
-    h = plan.DIFF_STEP
-    tasks = [walk.evaluate(p, np.clip(t + d, 0.0, p.duration)) for d in (-h, 0.0, h)]
-    X = [np.c_[k.l_sole - k.base, k.r_sole - k.base] for k in tasks]
-    ddb = (tasks[2].base - 2 * tasks[1].base + tasks[0].base) / h**2
-    tau, qd, _ = F(X[1].T, ((X[2] - X[0]) / (2 * h)).T, ((X[2] - 2 * X[1] + X[0]) / h**2).T, tasks[1].base.T,
-                   ddb.T, casadi_torque.contact_of(tasks[1].phase).T)
+    pos, vel, acc = walk.evaluate(p, t), walk.evaluate(p, t, 1), walk.acceleration(p, t)
+    X, Xd, Xdd = (np.c_[k.l_sole - k.base, k.r_sole - k.base] for k in (pos, vel, acc))
+    tau, qd, _ = F(X.T, Xd.T, Xdd.T, pos.base.T, acc.base.T, casadi_torque.contact_of(pos.phase).T)
     return np.array(tau).T, np.array(qd).T
 
 
@@ -90,17 +86,17 @@ def main():
     rng = np.random.default_rng(20161)
     # --- throughput ----------------------------------------------------------------------
     long = params.load_preset("default").replace(steps=100, sample_period=0.01)
-    args, _ = motion_arrays(long, walk.sample_times(long))
-    n = len(args[0])
-    torque.torque_profile(robot, *args)  # warm up
-    dt, _ = best_of(lambda: torque.torque_profile(robot, *args))
-    print(f"throughput, default walk x 100 steps at 100 Hz ({n} samples, {np.mean(args[7] == 'double'):.0%} double "
+    m = plan.joint_motion(long, walk.sample_times(long))
+    n = len(m)
+    torque.torque_profile(robot, m)  # warm up
+    dt, _ = best_of(lambda: torque.torque_profile(robot, m))
+    print(f"throughput, default walk x 100 steps at 100 Hz ({n} samples, {np.mean(m.phase == 'double'):.0%} double "
           f"support): {n / dt:8.0f} samples/s")
     table = plan.plan(long, robot)
     dt, _ = best_of(lambda: torque.torque_profile_from_table(robot, table))
     print(f"throughput, the same from its gait table (clamped cubic spline rates):  {n / dt:8.0f} samples/s")
     stress = stress_samples(robot, 10000, rng)
-    dt, prof = best_of(lambda: torque.torque_profile(robot, *stress), reps=1)
+    dt, prof = best_of(lambda: torque.torque_profile(robot, stress), reps=1)
     print(f"throughput, 10000 violent double-support samples (the interior-point split on most; "
           f"{prof.infeasible.sum()} without any admissible split): {1e4 / dt:8.0f} samples/s")
     # --- the shipped walks ---------------------------------------------------------------
@@ -114,10 +110,10 @@ def main():
     F = torque_function(robot)
     pm_robot = point_mass_robot(robot)
     for name, p in walks.items():
-        args, task = motion_arrays(p, walk.sample_times(p))
-        prof = torque.torque_profile(robot, *args)
+        m = plan.joint_motion(p, walk.sample_times(p))
+        prof = torque.torque_profile(robot, m)
         pk, s = prof.peaks(), prof.summary()
-        print(f"\n== {name}: {len(args[0])} samples, {p.duration:.2f} s, {prof.infeasible.sum()} samples without an "
+        print(f"\n== {name}: {len(m)} samples, {p.duration:.2f} s, {prof.infeasible.sum()} samples without an "
               f"admissible ground reaction (ZMP outside the support)")
         for j in ("l_knee", "r_knee", "l_hip_roll", "r_hip_roll", "l_ankle_roll", "l_ankle_pitch", "r_ankle_pitch"):
             v = pk[j]
@@ -129,19 +125,19 @@ def main():
         quoted = f" (issue: {ISSUE[name]:.2f})" if name in ISSUE else ""
         print(f"  stance knee {knee:.2f} of stall{quoted}; hip roll {hip:.2f} (issue: 0.66-0.78); worst of "
               f"available: {s['worst']['joint']} {s['worst']['ratio']:.2f} at t = {s['worst']['t']:.2f} s")
-        sag = torque.commanded_targets(prof, args[4], args[5], SERVO) - args[4]
+        sag = torque.commanded_targets(prof, m.q, m.dq, SERVO) - m.q
         j = int(np.argmax(np.abs(sag).max(axis=0)))
         print(f"  servo sag to compensate: up to {np.abs(sag).max():.3f} rad ({np.degrees(np.abs(sag).max()):.1f}°, "
               f"{robonova.JOINT_NAMES[j]}) at k = {SERVO.position_gain} N·m/rad")
-        noarm = torque.torque_profile(robot, *args, armature=False)
-        pm = torque.torque_profile(pm_robot, *args)
+        noarm = torque.torque_profile(robot, m, armature=False)
+        pm = torque.torque_profile(pm_robot, m)
         peak = np.abs(prof.tau[:, LEGS]).max()
         da, dr = np.abs(prof.tau - noarm.tau)[:, LEGS].max(), np.abs(prof.tau - pm.tau)[:, LEGS].max()
         print(f"  armature (rotor {SERVO.armature:.2e} kg·m²): up to {da:.4f} N·m ({da / peak:.1%} of the peak "
               f"|tau|); the links' rotational inertia: up to {dr:.4f} N·m ({dr / peak:.1%})")
-        tau_c, qd_c = casadi_along(F, p, args[0])
+        tau_c, qd_c = casadi_along(F, p, m.t)
         ratio_c = np.abs(tau_c) / (SERVO.available_torque(qd_c, np.sign(tau_c)) - SERVO.friction_loss)
-        for ph, k in (("single", task.phase != "double"), ("double", task.phase == "double")):
+        for ph, k in (("single", m.phase != "double"), ("double", m.phase == "double")):
             d, dq = (tau_c - prof.tau[:, LEGS])[k], (ratio_c - prof.ratio[:, LEGS])[k]
             print(f"  CasADi vs RNEA, {ph} support: tau max {np.abs(d).max():.4f} rms {np.sqrt(np.mean(d**2)):.4f} "
                   f"N·m; ratio max {np.abs(dq).max():.4f} rms {np.sqrt(np.mean(dq**2)):.4f}")

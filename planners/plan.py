@@ -5,18 +5,16 @@ from __future__ import annotations
 import numpy as np
 
 from .. import joints
-from ..dynamics.torque import commanded_targets, table_motion
+from ..dynamics.torque import commanded_targets
 from ..dynamics.zmp import com_and_zmp
 from ..errors import OutOfReach, Unreachable
 from ..kinematics import ik
+from ..motion import Motion
 from ..robot import Robot, load
 from ..table import GaitTable
 from ..verdict.summary import Evaluation, evaluate, summarize
 from . import walk
 from .params import GaitParams
-
-#: time step (s) of the central differences that give joint rates and accelerations
-DIFF_STEP = 1e-4
 
 
 def joints_from_task(task: walk.TaskSamples, rest=None) -> np.ndarray:
@@ -52,33 +50,36 @@ def _reach_hint(side: str, sole) -> str:
     return "lower body_height"
 
 
-def joint_motion(p: GaitParams, t: np.ndarray, h: float = DIFF_STEP):
-    """Task samples and joint values, rates and accelerations at times ``t``.
+def joint_motion(p: GaitParams, t: np.ndarray) -> Motion:
+    """The walk's ``Motion`` at times ``t``: task positions, the legs from the analytic IK, and
+    their exact rates and accelerations from the walk's splines (``walk.evaluate`` with
+    ``d = 1``, ``walk.acceleration``) carried through the IK's formulas
+    (``ik.leg_ik_rates``): no finite differences, no spline fitted to the samples."""
+    t = np.asarray(t, dtype=float)
+    task, rate, acc = walk.evaluate(p, t), walk.evaluate(p, t, 1), walk.acceleration(p, t)
+    q = joints_from_task(task)  # checks reach, naming the side and the time
+    dq, ddq = np.zeros_like(q), np.zeros_like(q)
+    for side in joints.SIDES:
+        rel = [(x.l_sole if side == "left" else x.r_sole) - x.base for x in (task, rate, acc)]
+        cols = joints.LEG_COLUMNS[side]
+        dq[:, cols], ddq[:, cols] = ik.leg_ik_rates(side, *rel)
+    return Motion(t=t, base=task.base, dbase=rate.base, ddbase=acc.base, q=q, dq=dq, ddq=ddq, phase=task.phase,
+                  l_sole=task.l_sole, r_sole=task.r_sole)
 
-    Rates come from central differences of the continuous trajectories at ±h (clamped to
-    the walk: the robot is at rest before and after), not from the table's coarse samples.
-    """
-    ts = [np.clip(t + d, 0.0, p.duration) for d in (-h, 0.0, h)]
-    tasks = [walk.evaluate(p, x) for x in ts]
-    qs = [joints_from_task(x) for x in tasks]
-    dq = (qs[2] - qs[0]) / (2 * h)
-    ddq = (qs[2] - 2 * qs[1] + qs[0]) / h**2
-    b = [x.base for x in tasks]
-    db = (b[2] - b[0]) / (2 * h)
-    ddb = (b[2] - 2 * b[1] + b[0]) / h**2
-    return tasks[1], qs[1], dq, ddq, db, ddb
 
-
-def build_table(robot_ff: Robot, t, task, q, dq, ddq, db, ddb, meta) -> GaitTable:
-    com, zmp = com_and_zmp(robot_ff, task.base, db, ddb, q, dq, ddq)
-    return GaitTable(t=t, phase=task.phase, base=task.base, l_sole=task.l_sole, r_sole=task.r_sole,
-                     com=com, zmp=zmp, joints=q, meta=meta)
+def build_table(robot_ff: Robot, motion: Motion, meta) -> GaitTable:
+    """The gait table of a motion: its samples, CoM and ZMP (``dynamics.zmp.com_and_zmp``)."""
+    com, zmp = com_and_zmp(robot_ff, motion)
+    m = motion
+    return GaitTable(t=m.t, phase=m.phase, base=m.base, l_sole=m.l_sole, r_sole=m.r_sole, com=com, zmp=zmp, joints=m.q,
+                     meta=meta)
 
 
 def plan_evaluated(p: GaitParams, robot_ff: Robot | None = None,
                    preset: str | None = None) -> tuple[GaitTable, Evaluation]:
     """Plan the parametrized walk of ``p``: the gait table (with its summary) and the
-    evaluation the summary was made from (evaluated once)."""
+    evaluation the summary was made from (evaluated once, the torques once: those of the
+    planned motion, exact rates)."""
     from ..errors import InvalidInput
 
     if not isinstance(p, GaitParams):
@@ -86,21 +87,21 @@ def plan_evaluated(p: GaitParams, robot_ff: Robot | None = None,
     if robot_ff is not None and not (isinstance(robot_ff, Robot) and robot_ff.free_flyer):
         raise InvalidInput("robot_ff must be a free-flyer Robot: robonova.load(free_flyer=True)")
     robot_ff = robot_ff or load(free_flyer=True)
-    t = walk.sample_times(p)
-    task, q, dq, ddq, db, ddb = joint_motion(p, t)
+    motion = joint_motion(p, walk.sample_times(p))
     meta = {"planner": "parametric", "preset": preset, "parameters": p.as_dict(),
             "urdf_sha256": robot_ff.hash}
-    table = build_table(robot_ff, t, task, q, dq, ddq, db, ddb, meta)
-    ev = evaluate(robot_ff, table)
-    return with_targets(table, ev).with_summary(summarize(ev, table.duration, p.distance, p.steps)), ev
+    table = build_table(robot_ff, motion, meta)
+    ev = evaluate(robot_ff, table, motion=motion)
+    return with_targets(table, ev, motion).with_summary(summarize(ev, table.duration, p.distance, p.steps)), ev
 
 
-def with_targets(table: GaitTable, ev: Evaluation) -> GaitTable:
+def with_targets(table: GaitTable, ev: Evaluation, motion: Motion | None = None) -> GaitTable:
     """The table with its servo targets: the planned joints plus the deflection each position
-    servo loses under the evaluation's torques (docs/torque.md, "Servo sag")."""
+    servo loses under the evaluation's torques (docs/torque.md, "Servo sag"), at the rates of
+    ``motion`` (default: the table's, ``GaitTable.motion()``)."""
     from dataclasses import replace
 
-    dq = table_motion(table)[4]
+    dq = (table.motion() if motion is None else motion).dq
     return replace(table, targets=commanded_targets(ev.torque, table.joints, dq))
 
 

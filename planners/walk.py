@@ -21,6 +21,9 @@ from .spline import isc, smooth_step
 
 START, FULL, END = 0, 1, 2
 SIGN = {"left": 1, "right": -1}
+#: s: how far each side of a sample ``acceleration`` reads an acceleration that steps there
+#: (far below a sample period, far above the 1e-9 t_p a sample's segment is rounded by)
+SIDE = 1e-7
 
 
 @dataclass(frozen=True)
@@ -149,3 +152,15 @@ def evaluate(p, t=None, d: int = 0) -> TaskSamples:
     single = (tau > tds2 + 1e-12) & (tau < p.step_time - tds2 - 1e-12)
     phase = np.where(single, support, "double")
     return TaskSamples(t, base, l_sole, r_sole, phase, support)
+
+
+def acceleration(p, t) -> TaskSamples:
+    """Task accelerations at times ``t``: the splines' second derivatives, and where one steps
+    (a phase change, a segment's ends; before the walk and after it the robot is at rest) the
+    mean of its two sides, what central differences of the positions give there. ``phase``
+    and ``support`` are those just after each time."""
+    t = np.asarray(t, dtype=float)
+    n = len(t)
+    both = evaluate(p, np.concatenate([t - SIDE, t + SIDE]), d=2)
+    mean = [(x[:n] + x[n:]) / 2 for x in (both.base, both.l_sole, both.r_sole)]
+    return TaskSamples(t, *mean, both.phase[n:], both.support[n:])

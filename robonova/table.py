@@ -32,6 +32,7 @@ import numpy as np
 from .errors import TableError
 from .files import read_text, write_pair
 from .joints import NAMES as JOINT_NAMES
+from .motion import Motion
 from .verdict.summary import Summary
 
 #: the most samples a table may hold (an hour at 50 Hz; bounded before anything is allocated)
@@ -90,6 +91,11 @@ class GaitTable:
 
     def with_summary(self, summary: Summary) -> GaitTable:
         return replace(self, summary=summary)
+
+    def motion(self) -> Motion:
+        """The table's ``Motion``: its samples, their rates and accelerations from the clamped
+        cubic spline through them (``Motion.from_samples``), the curve ``send`` resamples with."""
+        return Motion.from_samples(self.t, self.base, self.joints, self.phase, self.l_sole, self.r_sole)
 
     @property
     def commanded(self) -> np.ndarray:

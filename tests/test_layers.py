@@ -15,7 +15,7 @@ SOURCES = {ROOT / "robonova": "robonova", ROOT / "planners": "robonova.planners"
 #: the layers, lowest first: a module may import its own layer's and lower layers' modules
 LAYERS = [
     ("base", ["robonova._checkout", "robonova.errors", "robonova.joints", "robonova.files", "robonova.datafile",
-              "robonova.interp", "robonova.parallel"]),
+              "robonova.interp", "robonova.parallel", "robonova.motion"]),
     ("model", ["robonova.robot", "robonova.models"]),
     ("kinematics", ["robonova.kinematics"]),
     ("dynamics", ["robonova.dynamics"]),

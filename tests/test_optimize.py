@@ -50,8 +50,9 @@ def test_instant_model_rates_and_zmp_against_pinocchio(robot_ff):
     p = THESIS.replace(steps=1)
     F = cm.sample_model(robot_ff).F
     t = np.arange(0.0123, p.duration - 0.05, 0.0731)
-    task, q, dq, ddq, db, ddb = plan.joint_motion(p, t)
-    com_pin, zmp_pin = com_and_zmp(robot_ff, task.base, db, ddb, q, dq, ddq)
+    task = plan.joint_motion(p, t)
+    q, dq = task.q, task.dq
+    com_pin, zmp_pin = com_and_zmp(robot_ff, task)
     vel, acc = walk.evaluate(p, t, d=1), walk.evaluate(p, t, d=2)
     worst = 0.0
     for i in range(len(t)):

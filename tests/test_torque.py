@@ -2,6 +2,7 @@
 the double-support split against an independent QP, the table entry point, servo targets."""
 
 import json
+from dataclasses import replace
 
 import numpy as np
 import pinocchio as pin
@@ -13,6 +14,7 @@ from robonova import ik
 from robonova.dynamics import contact, torque
 from robonova.errors import InvalidInput, ModelError
 from robonova.joints import NAMES as JOINT_NAMES
+from robonova.motion import Motion
 from robonova.planners import params, plan, walk
 from robonova.robot import GRAVITY, kk
 from robonova.robot.robot_data import load as load_robot_data
@@ -29,10 +31,9 @@ def default_walk(robot_ff):
     p = params.load_preset("default").replace(body_height=0.17, hip_rise=0.005, foot_height=0.02,
                                               body_overshoot=0.002)
     table = plan.plan(p, robot_ff)
-    task, q, dq, ddq, db, ddb = plan.joint_motion(p, table.t)
-    prof = torque.torque_profile(robot_ff, table.t, task.base, db, ddb, q, dq, ddq, task.phase, task.l_sole,
-                                 task.r_sole)
-    return table, (task, q, dq, ddq, db, ddb), prof
+    m = plan.joint_motion(p, table.t)
+    prof = torque.torque_profile(robot_ff, m)
+    return table, (m, m.q, m.dq, m.ddq, m.dbase, m.ddbase), prof
 
 
 def motion(rng, soles, base0, acc=0.0, arms=0.0):
@@ -55,8 +56,9 @@ def motion(rng, soles, base0, acc=0.0, arms=0.0):
 def profile_of(robot_ff, samples, phase, soles):
     b, v, a, q, dq, ddq = (np.array(x) for x in zip(*samples))
     n = len(b)
-    return torque.torque_profile(robot_ff, np.arange(n) * 0.01, b, v, a, q, dq, ddq, [phase] * n,
-                                 np.array([s["left"] for s in soles]), np.array([s["right"] for s in soles]))
+    return torque.torque_profile(robot_ff, Motion(
+        t=np.arange(n) * 0.01, base=b, dbase=v, ddbase=a, q=q, dq=dq, ddq=ddq, phase=[phase] * n,
+        l_sole=np.array([s["left"] for s in soles]), r_sole=np.array([s["right"] for s in soles])))
 
 
 def random_feet(rng):
@@ -270,9 +272,8 @@ def test_infeasible_samples_get_the_least_violating_split_and_a_flag(robot_ff, r
 
 
 def test_armature_adds_rotor_inertia_times_acceleration(robot_ff, default_walk):
-    table, (task, q, dq, ddq, db, ddb), prof = default_walk
-    off = torque.torque_profile(robot_ff, table.t, task.base, db, ddb, q, dq, ddq, task.phase, task.l_sole,
-                                task.r_sole, armature=False)
+    table, (m, q, dq, ddq, db, ddb), prof = default_walk
+    off = torque.torque_profile(robot_ff, m, armature=False)
     single = table.phase != "double"  # the contact wrench is unique there: armature only adds I_a q''
     np.testing.assert_allclose((prof.tau - off.tau)[single], SERVO.armature * ddq[single], atol=1e-10)
 
@@ -334,20 +335,21 @@ def test_commanded_targets_make_the_servo_model_give_the_torque(default_walk):
 
 
 def test_user_errors(robot, robot_ff, default_walk):
-    table, (task, q, dq, ddq, db, ddb), prof = default_walk
-    args = [table.t, task.base, db, ddb, q, dq, ddq, task.phase, task.l_sole, task.r_sole]
+    table, (m, q, dq, ddq, db, ddb), prof = default_walk
     with pytest.raises(ModelError, match="free-flyer"):
-        torque.torque_profile(robot, *args)
-    with pytest.raises(InvalidInput, match="shape"):
-        torque.torque_profile(robot_ff, *args[:4], q[:, :10], *args[5:])
-    moved = task.l_sole + [0.001, 0, 0]
+        torque.torque_profile(robot, m)
+    with pytest.raises(InvalidInput, match="motion must be a robonova.motion.Motion"):
+        torque.torque_profile(robot_ff, (m.t, m.base))
+    with pytest.raises(InvalidInput, match=r"q must be finite numbers of shape \(\d+, 18\)"):
+        replace(m, q=q[:, :10])
+    with pytest.raises(InvalidInput, match="ddbase must be finite"):
+        replace(m, ddbase=np.where(table.t[:, None] > 1, np.nan, db))
     with pytest.raises(InvalidInput, match="left sole column is 1.00 mm"):
-        torque.torque_profile(robot_ff, *args[:8], moved, task.r_sole)
-    bad_phase = np.where(task.phase == "left", "lift", task.phase)
+        torque.torque_profile(robot_ff, replace(m, l_sole=m.l_sole + [0.001, 0, 0]))
     with pytest.raises(InvalidInput, match="phase"):
-        torque.torque_profile(robot_ff, *args[:7], bad_phase, *args[8:])
+        replace(m, phase=np.where(m.phase == "left", "lift", m.phase))
     with pytest.raises(InvalidInput, match="mu"):
-        torque.torque_profile(robot_ff, *args, mu=0.0)
+        torque.torque_profile(robot_ff, m, mu=0.0)
     with pytest.raises(InvalidInput, match="shape"):
         torque.commanded_targets(prof, q[:3], dq[:3])
 
@@ -378,13 +380,10 @@ def point_mass_robot(robot_ff):
 
 
 def casadi_along(ct, F, p, t):
-    """The CasADi torques and joint rates along a walk; task rates by the planner's differences."""
-    h = plan.DIFF_STEP
-    tasks = [walk.evaluate(p, np.clip(t + d, 0.0, p.duration)) for d in (-h, 0.0, h)]
-    X = [np.c_[k.l_sole - k.base, k.r_sole - k.base] for k in tasks]
-    ddb = (tasks[2].base - 2 * tasks[1].base + tasks[0].base) / h**2
-    tau, qd, _ = F(X[1].T, ((X[2] - X[0]) / (2 * h)).T, ((X[2] - 2 * X[1] + X[0]) / h**2).T, tasks[1].base.T,
-                   ddb.T, ct.contact_of(tasks[1].phase).T)
+    """The CasADi torques and joint rates along a walk, at the task rates of the planner's motion."""
+    pos, vel, acc = walk.evaluate(p, t), walk.evaluate(p, t, 1), walk.acceleration(p, t)
+    X, Xd, Xdd = (np.c_[k.l_sole - k.base, k.r_sole - k.base] for k in (pos, vel, acc))
+    tau, qd, _ = F(X.T, Xd.T, Xdd.T, pos.base.T, acc.base.T, ct.contact_of(pos.phase).T)
     return np.array(tau).T, np.array(qd).T
 
 
@@ -396,12 +395,12 @@ def test_casadi_torques_against_rnea(robot_ff, casadi_torques, preset):
     ct, F = casadi_torques
     p = params.load_preset(preset).replace(steps=2)
     t = walk.sample_times(p)
-    task, q, dq, ddq, db, ddb = plan.joint_motion(p, t)
-    args = (t, task.base, db, ddb, q, dq, ddq, task.phase, task.l_sole, task.r_sole)
+    task = plan.joint_motion(p, t)
+    dq = task.dq
     legs = LEG["left"] + LEG["right"]
     tau, qd = casadi_along(ct, F, p, t)
-    pm = torque.torque_profile(point_mass_robot(robot_ff), *args)
-    full = torque.torque_profile(robot_ff, *args)
+    pm = torque.torque_profile(point_mass_robot(robot_ff), task)
+    full = torque.torque_profile(robot_ff, task)
     assert not pm.infeasible[task.phase == "double"].any()
     np.testing.assert_allclose(tau, pm.tau[:, legs], atol=1e-6)
     np.testing.assert_allclose(tau, full.tau[:, legs], atol=0.005)

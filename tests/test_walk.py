@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 import robonova
+from robonova.motion import Motion
 from robonova.planners import params, plan, walk
 from robonova.planners.spline import isc
 
@@ -152,8 +153,9 @@ def test_static_pose_zmp_is_com_projection(robot_ff, rng):
     q = np.zeros((5, 18))
     q[:, 8:] = rng.uniform(-0.3, 0.3, (5, 10))
     base = rng.uniform(-0.1, 0.1, (5, 3)) + [0, 0, 0.17]
-    zero = np.zeros_like(q)
-    com, zmp = com_and_zmp(robot_ff, base, np.zeros((5, 3)), np.zeros((5, 3)), q, zero, zero)
+    zero, soles = np.zeros_like(q), np.zeros((5, 3))  # the soles are not read
+    com, zmp = com_and_zmp(robot_ff, Motion(t=np.arange(5.0), base=base, dbase=soles, ddbase=soles, q=q, dq=zero,
+                                            ddq=zero, phase=["double"] * 5, l_sole=soles, r_sole=soles))
     np.testing.assert_allclose(zmp, com[:, :2], atol=1e-12)
 
 

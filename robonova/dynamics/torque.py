@@ -34,7 +34,7 @@ import numpy as np
 
 from .. import joints
 from ..errors import InvalidInput, ModelError
-from ..interp import ClampedCubic
+from ..motion import Motion
 from ..robot import Robot, kk
 from .contact import DEFAULT_MU, contact_cone, cross, least_torque_split, transport
 
@@ -102,40 +102,27 @@ def _servo(servo):
     return servo
 
 
-def _array(name, x, shape):
-    a = np.asarray(x, dtype=float)
-    if a.shape != shape or not np.all(np.isfinite(a)):
-        raise InvalidInput(f"{name} must be finite numbers of shape {shape}, got shape {a.shape}")
-    return a
-
-
-def torque_profile(robot: Robot, t, base, dbase, ddbase, q, dq, ddq, phase, l_sole, r_sole, servo=None,
-                   mu: float = DEFAULT_MU, armature: bool = True, strict: bool = True) -> TorqueProfile:
-    """Joint torques of an upright-torso motion given as sample arrays (SI, world frame):
-    base and its two derivatives (N, 3), joints and theirs (N, 18, JOINT_NAMES order),
-    phase (N,) in double/left/right, soles (N, 3) (checked against the joints' FK)."""
+def torque_profile(robot: Robot, motion: Motion, servo=None, mu: float = DEFAULT_MU, armature: bool = True,
+                   strict: bool = True) -> TorqueProfile:
+    """Joint torques of an upright-torso ``Motion`` (SI, world frame); with ``strict`` its soles
+    are checked against where its joints put them (FK)."""
     import pinocchio as pin
 
     if not robot.free_flyer:
         raise ModelError("torques need the free-flyer model: robonova.load(free_flyer=True)")
+    if not isinstance(motion, Motion):
+        raise InvalidInput(f"motion must be a robonova.motion.Motion, not {type(motion).__name__}")
     servo = _servo(servo)
-    t = np.asarray(t, dtype=float).ravel()
-    n = len(t)
-    base, dbase, ddbase, l_sole, r_sole = (_array(k, v, (n, 3)) for k, v in
-                                           (("base", base), ("dbase", dbase), ("ddbase", ddbase),
-                                            ("l_sole", l_sole), ("r_sole", r_sole)))
-    q, dq, ddq = (_array(k, v, (n, 18)) for k, v in (("q", q), ("dq", dq), ("ddq", ddq)))
-    phase = np.asarray(phase).astype(str)
-    if phase.shape != (n,) or not np.all(np.isin(phase, ("double", "left", "right"))):
-        raise InvalidInput(f"phase must be {n} values among double, left, right")
     if not mu > 0:
         raise InvalidInput(f"the friction coefficient mu must be > 0, not {mu}")
+    t, phase, base, q, dq = motion.t, motion.phase, motion.base, motion.q, motion.dq
+    n = len(t)
     model = pin.Model(robot.model)  # a copy: the caller's model keeps its armature
     model.armature[:] = 0.0
     if armature:
         model.armature[robot._vidx] = servo.armature
     data = model.createData()
-    Q, V, A = robot.q(q, base), robot.v(dq, dbase), robot.v(ddq, ddbase)
+    Q, V, A = robot.q(q, base), robot.v(dq, motion.dbase), robot.v(motion.ddq, motion.ddbase)
     tau0 = np.empty((n, model.nv))
     for i in range(n):
         tau0[i] = pin.rnea(model, data, Q[i], V[i], A[i])
@@ -143,7 +130,7 @@ def torque_profile(robot: Robot, t, base, dbase, ddbase, q, dq, ddq, phase, l_so
     tau = tau0[:, robot._vidx].copy()
     qd = {name: q[:, j] for j, name in enumerate(JOINT_NAMES)}
     B, cones, centre, sole = {}, {}, {}, {}
-    for side, given in zip(SIDES, (l_sole, r_sole)):
+    for side, given in zip(SIDES, (motion.l_sole, motion.r_sole)):
         T = kk.chain_transforms(f"{side[0]}_sole", qd)
         sole[side], R = base + T[-1][:, :3, 3], T[-1][:, :3, :3]
         err = np.linalg.norm(sole[side] - given, axis=1)
@@ -187,15 +174,11 @@ def torque_profile(robot: Robot, t, base, dbase, ddbase, q, dq, ddq, phase, l_so
                          violation > 1e-6, violation)
 
 
-def table_motion(table):
-    """(base, dbase, ddbase, q, dq, ddq) of a gait table: rates and accelerations of the
-    clamped cubic spline through its samples (at rest at both ends), the curve ``robonova
-    send`` resamples the table with."""
-    out = []
-    for x in (table.base, table.joints):
-        cs = ClampedCubic(table.t, x)
-        out += [np.asarray(x, dtype=float), cs(table.t, 1), cs(table.t, 2)]
-    return tuple(out)
+def table_motion(table) -> Motion:
+    """The ``Motion`` of a gait table (what ``GaitTable.motion()`` returns; this layer takes any
+    object with a table's columns): the rates and accelerations of the clamped cubic spline
+    through its samples (at rest at both ends), the curve ``robonova send`` resamples it with."""
+    return Motion.from_samples(table.t, table.base, table.joints, table.phase, table.l_sole, table.r_sole)
 
 
 def torque_profile_from_table(robot: Robot, table, servo=None, mu: float = DEFAULT_MU,
@@ -203,9 +186,7 @@ def torque_profile_from_table(robot: Robot, table, servo=None, mu: float = DEFAU
     """``torque_profile`` of a gait table, its rates from ``table_motion``. With
     ``strict=False`` a table whose sole columns are not where its joints put the soles (what
     ``check``'s FK test judges) is taken by its joints."""
-    base, db, ddb, q, dq, ddq = table_motion(table)
-    return torque_profile(robot, table.t, base, db, ddb, q, dq, ddq, table.phase, table.l_sole, table.r_sole,
-                          servo, mu, armature, strict)
+    return torque_profile(robot, table_motion(table), servo, mu, armature, strict)
 
 
 def commanded_targets(profile: TorqueProfile, q, dq, servo=None, friction: bool = True) -> np.ndarray:

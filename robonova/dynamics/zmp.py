@@ -15,6 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import PlanningError
+from ..motion import Motion
 from ..robot import GRAVITY, Robot
 
 
@@ -31,9 +32,10 @@ def zmp_from_rates(com: np.ndarray, dh: np.ndarray, mass: float) -> np.ndarray:
     return np.stack([zx, zy], axis=-1)
 
 
-def com_and_zmp(robot: Robot, base, dbase, ddbase, q, dq, ddq):
-    """CoM (N, 3) and ZMP (N, 2) of an upright-torso motion: base (N, 3) world, joints (N, 18)."""
-    com, dh = robot.centroidal_rate(q, dq, ddq, base, dbase, ddbase)
+def com_and_zmp(robot: Robot, motion: Motion):
+    """CoM (N, 3) and ZMP (N, 2) of an upright-torso ``Motion``."""
+    m = motion
+    com, dh = robot.centroidal_rate(m.q, m.dq, m.ddq, m.base, m.dbase, m.ddbase)
     return com, zmp_from_rates(com, dh, robot.mass)
 
 

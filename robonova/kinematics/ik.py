@@ -18,6 +18,7 @@ from .. import joints
 from ..errors import InvalidInput, Unreachable
 from ..robot.kk import LENGTHS, SIDE_SIGN
 from .backend import NUMPY, Backend, casadi
+from .jet import JET, Jet
 
 #: one leg's and one arm's joints, in the order the IK returns them (``robonova.joints``)
 LEG_JOINTS = joints.LEG
@@ -139,6 +140,21 @@ def leg_ik(side: str, position) -> np.ndarray:
                            f" (hip pitch to ankle pitch {np.atleast_1d(dist)[np.argmax(np.atleast_1d(excess))]:.4f} m,"
                            f" the leg spans {abs(l8 - l9):.4f}..{l8 + l9:.4f} m)")
     return np.stack(leg_from_c6(t4, r1, r2, c6, NUMPY), axis=-1)
+
+
+def leg_ik_rates(side: str, position, velocity, acceleration) -> tuple[np.ndarray, np.ndarray]:
+    """Rates and accelerations of ``leg_ik``'s joints along a path of the sole target: the
+    IK's formulas differentiated exactly (``robonova.kinematics.jet``), no finite differences.
+
+    Args: the sole point in the torso frame (m) and its first and second time derivatives
+    (m/s, m/s²), each of shape (N, 3), within reach (``leg_ik`` checks it). Returns two (N, 5)
+    arrays: rad/s and rad/s², in ``leg_ik``'s joint order.
+    """
+    s = _sign(side)
+    p, v, a = (np.asarray(x, dtype=float) for x in (position, velocity, acceleration))
+    px, py, pz = (Jet(p[..., i], v[..., i], a[..., i]) for i in range(3))
+    thetas = leg_from_c6(*leg_formulas(s, px, py, pz, JET), JET)
+    return np.stack([th.d for th in thetas], axis=-1), np.stack([th.dd for th in thetas], axis=-1)
 
 
 def arm_ik(side: str, position, branch: str = "limits", limits=None) -> np.ndarray:

@@ -14,6 +14,7 @@ Lengths are in metres (Table 2.1), angles in radians.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 from math import pi
 
 import numpy as np
@@ -176,6 +177,21 @@ def _joint_transform_np(row: ResolvedRow, q) -> np.ndarray:
 
 def chain_rows(end_frame: str) -> list[ResolvedRow]:
     """Rows from the torso down to ``end_frame``, in order."""
+    return [row for row, _ in _chain(end_frame)]
+
+
+@lru_cache(maxsize=None)
+def _chain(end_frame: str) -> tuple[tuple[ResolvedRow, np.ndarray], ...]:
+    """``chain_rows`` with each row's ``constant_part``, computed once per frame (read-only)."""
+    out = []
+    for row in _chain_rows(end_frame):
+        C = constant_part(row)
+        C.flags.writeable = False
+        out.append((row, C))
+    return tuple(out)
+
+
+def _chain_rows(end_frame: str) -> list[ResolvedRow]:
     by_frame = {r.frame: r for r in rows()}
     if end_frame not in by_frame:
         raise KeyError(f"no K-K frame named {end_frame!r}; frames: {sorted(by_frame)}")
@@ -223,8 +239,7 @@ def chain_transforms(end_frame: str, q: dict) -> list:
     out = []
     bottom = np.zeros((1, 4, n))
     bottom[0, 3] = 1.0
-    for row in chain_rows(end_frame):
-        C = constant_part(row)
+    for row, C in _chain(end_frame):
         if T is None:
             A = np.repeat(C[:3, :, None], n, axis=2)
         else:

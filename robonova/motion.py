@@ -1,0 +1,86 @@
+"""A walk's motion: what the ZMP, the torques and the servo targets are computed from.
+
+``Motion`` holds, per sample, the torso's position and its first two time derivatives, the 18
+joints and theirs, the phase and the soles (SI, world frame, ``robonova.joints.NAMES`` order).
+The planner makes it from its own splines, with exact derivatives
+(``robonova.planners.plan.joint_motion``); a gait table read from a file has only its samples,
+and ``Motion.from_samples`` (``GaitTable.motion()``) takes the rates and accelerations of the
+clamped cubic spline through them (``robonova.interp``), the curve ``robonova send`` resamples a
+table with. docs/torque.md, "The motion".
+
+Its fields are keyword-only: a later field (the torso's and the soles' yaw, for turning) comes
+with a default and changes no caller.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+from .errors import InvalidInput
+from .interp import ClampedCubic
+from .joints import COUNT
+
+PHASES = ("double", "left", "right")
+
+
+def _array(name: str, x, shape: tuple) -> np.ndarray:
+    a = np.asarray(x, dtype=float)
+    if a.shape != shape or not np.all(np.isfinite(a)):
+        raise InvalidInput(f"{name} must be finite numbers of shape {shape}, got shape {a.shape}")
+    return a
+
+
+@dataclass(frozen=True, kw_only=True)
+class Motion:
+    """Samples of an upright-torso motion (N samples; checked when made: shapes, finite values,
+    phases). ``dbase``/``ddbase`` and ``dq``/``ddq`` are the first and second time derivatives of
+    ``base`` and ``q``; at a sample where an acceleration steps (a phase change) the
+    acceleration is the mean of its two sides."""
+
+    t: np.ndarray  # (N,) s
+    base: np.ndarray  # (N, 3) m: the torso origin in the world
+    dbase: np.ndarray  # (N, 3) m/s
+    ddbase: np.ndarray  # (N, 3) m/s²
+    q: np.ndarray  # (N, 18) rad, robonova.joints.NAMES order
+    dq: np.ndarray  # (N, 18) rad/s
+    ddq: np.ndarray  # (N, 18) rad/s²
+    phase: np.ndarray  # (N,) "double", "left" or "right" (the foot that alone carries the robot)
+    l_sole: np.ndarray  # (N, 3) m: the soles' points in the world
+    r_sole: np.ndarray  # (N, 3) m
+
+    def __post_init__(self):
+        t = np.asarray(self.t, dtype=float).ravel()
+        n = len(t)
+        object.__setattr__(self, "t", t)
+        for f in fields(self):
+            if f.name in ("t", "phase"):
+                continue
+            shape = (n, COUNT) if f.name in ("q", "dq", "ddq") else (n, 3)
+            object.__setattr__(self, f.name, _array(f.name, getattr(self, f.name), shape))
+        phase = np.asarray(self.phase).astype(str)
+        if phase.shape != (n,) or not np.all(np.isin(phase, PHASES)):
+            raise InvalidInput(f"phase must be {n} values among double, left, right")
+        object.__setattr__(self, "phase", phase)
+
+    def __len__(self) -> int:
+        return len(self.t)
+
+    def sole(self, side: str) -> np.ndarray:
+        return self.l_sole if side == "left" else self.r_sole
+
+    @classmethod
+    def from_samples(cls, t, base, q, phase, l_sole, r_sole) -> Motion:
+        """The motion through a table's samples: rates and accelerations of the clamped cubic
+        spline through them (at rest at both ends; ``robonova.interp.ClampedCubic``), the
+        curve ``robonova send`` resamples a table with."""
+        base, q = np.asarray(base, dtype=float), np.asarray(q, dtype=float)
+        if base.ndim != 2 or q.ndim != 2 or base.shape[1] != 3 or len(base) != len(q):
+            raise InvalidInput(f"base (N, 3) and q (N, {COUNT}) must have one row per sample, got shapes "
+                               f"{base.shape} and {q.shape}")
+        x = np.hstack([base, q])  # one spline for both: each column is fitted on its own
+        cs = ClampedCubic(t, x)
+        d1, d2 = cs(cs.t, 1), cs(cs.t, 2)
+        return cls(t=t, base=base, dbase=d1[:, :3], ddbase=d2[:, :3], q=q, dq=d1[:, 3:], ddq=d2[:, 3:],
+                   phase=phase, l_sole=l_sole, r_sole=r_sole)
