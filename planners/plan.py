@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from .. import joints
-from ..dynamics.torque import commanded_targets
+from ..dynamics.torque import commanded_targets, torque_profile
 from ..dynamics.zmp import com_and_zmp
 from ..errors import OutOfReach, Unreachable
 from ..kinematics import ik
@@ -78,8 +78,7 @@ def build_table(robot_ff: Robot, motion: Motion, meta) -> GaitTable:
 def plan_evaluated(p: GaitParams, robot_ff: Robot | None = None,
                    preset: str | None = None) -> tuple[GaitTable, Evaluation]:
     """Plan the parametrized walk of ``p``: the gait table (with its summary) and the
-    evaluation the summary was made from (evaluated once, the torques once: those of the
-    planned motion, exact rates)."""
+    evaluation the summary was made from (evaluated once, the torques computed once)."""
     from ..errors import InvalidInput
 
     if not isinstance(p, GaitParams):
@@ -91,14 +90,17 @@ def plan_evaluated(p: GaitParams, robot_ff: Robot | None = None,
     meta = {"planner": "parametric", "preset": preset, "parameters": p.as_dict(),
             "urdf_sha256": robot_ff.hash}
     table = build_table(robot_ff, motion, meta)
-    ev = evaluate(robot_ff, table, motion=motion)
-    return with_targets(table, ev, motion).with_summary(summarize(ev, table.duration, p.distance, p.steps)), ev
+    # the torques of the table's samples through their clamped spline, the curve send plays and
+    # check computes them on (docs/torque.md, "The motion"): computed once, the summary's and the targets'
+    played = table.motion()
+    ev = evaluate(robot_ff, table, torque=torque_profile(robot_ff, played, strict=False))
+    return with_targets(table, ev, played).with_summary(summarize(ev, table.duration, p.distance, p.steps)), ev
 
 
 def with_targets(table: GaitTable, ev: Evaluation, motion: Motion | None = None) -> GaitTable:
     """The table with its servo targets: the planned joints plus the deflection each position
     servo loses under the evaluation's torques (docs/torque.md, "Servo sag"), at the rates of
-    ``motion`` (default: the table's, ``GaitTable.motion()``)."""
+    ``motion``, the one the torques were computed on (default: the table's, ``GaitTable.motion()``)."""
     from dataclasses import replace
 
     dq = (table.motion() if motion is None else motion).dq

@@ -14,7 +14,7 @@ Lengths are in metres (Table 2.1), angles in radians.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cache
 from math import pi
 
 import numpy as np
@@ -180,7 +180,7 @@ def chain_rows(end_frame: str) -> list[ResolvedRow]:
     return [row for row, _ in _chain(end_frame)]
 
 
-@lru_cache(maxsize=None)
+@cache
 def _chain(end_frame: str) -> tuple[tuple[ResolvedRow, np.ndarray], ...]:
     """``chain_rows`` with each row's ``constant_part``, computed once per frame (read-only)."""
     out = []

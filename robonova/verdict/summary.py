@@ -17,10 +17,9 @@ import numpy as np
 
 from .. import joints
 from ..dynamics.support import zmp_margin
-from ..dynamics.torque import TorqueProfile, torque_profile, torque_profile_from_table
+from ..dynamics.torque import TorqueProfile, torque_profile_from_table
 from ..errors import TableError
 from ..kinematics import margins as _margins
-from ..motion import Motion
 from ..robot import Robot, kk, robot_data
 
 if TYPE_CHECKING:  # the table's sidecar holds a Summary: table.py imports this module
@@ -223,11 +222,12 @@ def sole_fk_error(table: GaitTable) -> float:
 
 
 def evaluate(robot: Robot, table: GaitTable, bus_commands_per_s: float | None = None,
-             motion: Motion | None = None) -> Evaluation:
+             torque: TorqueProfile | None = None) -> Evaluation:
     """Every figure of ``table`` for ``robot`` (the free-flyer model: the torques need it); the
-    bus capacity defaults to the robot data's. Torques are those of ``motion``: the planner
-    passes its own (exact rates); by default the table's samples' (their clamped cubic spline,
-    the curve ``robonova send`` resamples), what ``check`` of a written table computes."""
+    bus capacity defaults to the robot data's. Torques come from the table's samples (their
+    clamped cubic spline, the curve ``robonova send`` resamples), so ``check`` of a written
+    table and the planner's own summary agree; ``torque``: those torques when the caller has
+    computed them already (the planner, which makes its servo targets from the same profile)."""
     rects = robot.sole_rectangle("left"), robot.sole_rectangle("right")
     zm = zmp_margin(table.zmp, table.phase, table.l_sole[:, :2], table.r_sole[:, :2], *rects)
     m = _margins.margins(table.joints, robot.lower, robot.upper)
@@ -238,8 +238,7 @@ def evaluate(robot: Robot, table: GaitTable, bus_commands_per_s: float | None = 
     speed = np.vstack([step, step[-1:]])
     moving = np.ptp(table.joints, axis=0) > MOVING
     capacity = bus_capacity() if bus_commands_per_s is None else float(bus_commands_per_s)
-    # the FK test judges the sole columns
-    torque = (torque_profile_from_table(robot, table, strict=False) if motion is None
-              else torque_profile(robot, motion, strict=False))
+    if torque is None:  # the FK test judges the sole columns
+        torque = torque_profile_from_table(robot, table, strict=False)
     return Evaluation(table.t, zm, m.joint_limit, m.singular, expl, speed, float(robot.velocity_limit.min()),
                       table.sample_period, moving, sole_fk_error(table), capacity, torque)
