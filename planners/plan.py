@@ -54,15 +54,18 @@ def joint_motion(p: GaitParams, t: np.ndarray) -> Motion:
     """The walk's ``Motion`` at times ``t``: task positions, the legs from the analytic IK, and
     their exact rates and accelerations from the walk's splines (``walk.evaluate`` with
     ``d = 1``, ``walk.acceleration``) carried through the IK's formulas
-    (``ik.leg_ik_rates``): no finite differences, no spline fitted to the samples."""
+    (``ik.leg_ik_motion``): no finite differences, no spline fitted to the samples."""
     t = np.asarray(t, dtype=float)
     task, rate, acc = walk.evaluate(p, t), walk.evaluate(p, t, 1), walk.acceleration(p, t)
-    q = joints_from_task(task)  # checks reach, naming the side and the time
-    dq, ddq = np.zeros_like(q), np.zeros_like(q)
+    q, dq, ddq = (np.zeros((len(t), joints.COUNT)) for _ in range(3))
     for side in joints.SIDES:
         rel = [(x.l_sole if side == "left" else x.r_sole) - x.base for x in (task, rate, acc)]
         cols = joints.LEG_COLUMNS[side]
-        dq[:, cols], ddq[:, cols] = ik.leg_ik_rates(side, *rel)
+        try:
+            q[:, cols], dq[:, cols], ddq[:, cols] = ik.leg_ik_motion(side, *rel)
+        except Unreachable:
+            joints_from_task(task)  # raises OutOfReach, naming the side, the time and what to lower
+            raise
     return Motion(t=t, base=task.base, dbase=rate.base, ddbase=acc.base, q=q, dq=dq, ddq=ddq, phase=task.phase,
                   l_sole=task.l_sole, r_sole=task.r_sole)
 

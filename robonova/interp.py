@@ -32,13 +32,15 @@ class ClampedCubic:
         b[-1], a[-1], r[-1] = h[-1] / 3, h[-1] / 6, -slope[-1]
         a[1:-1], b[1:-1], c[1:-1] = h[:-1] / 6, (h[:-1] + h[1:]) / 3, h[1:] / 6
         r[1:-1] = slope[1:] - slope[:-1]
-        # Thomas algorithm (diagonally dominant: stable without pivoting)
-        cp, rp = np.zeros(n), np.zeros_like(flat)
-        cp[0], rp[0] = c[0] / b[0], r[0] / b[0]
+        # Thomas algorithm (diagonally dominant: stable without pivoting); the coefficients'
+        # recurrence on Python floats, the right-hand sides' on rows (the same operations)
+        al, bl, cl = a.tolist(), b.tolist(), c.tolist()
+        cp, rp = [0.0] * n, np.zeros_like(flat)
+        cp[0], rp[0] = cl[0] / bl[0], r[0] / bl[0]
         for i in range(1, n):
-            den = b[i] - a[i] * cp[i - 1]
-            cp[i] = c[i] / den
-            rp[i] = (r[i] - a[i] * rp[i - 1]) / den
+            den = bl[i] - al[i] * cp[i - 1]
+            cp[i] = cl[i] / den
+            rp[i] = (r[i] - al[i] * rp[i - 1]) / den
         m = np.zeros_like(flat)
         m[-1] = rp[-1]
         for i in range(n - 2, -1, -1):

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from robonova.dynamics import torque, zmp
-from robonova.errors import InvalidInput
+from robonova.errors import InvalidInput, OutOfReach, Unreachable
 from robonova.interp import ClampedCubic
 from robonova.kinematics import ik, jet
 from robonova.motion import Motion
@@ -52,7 +52,7 @@ def test_exact_rates_equal_the_former_central_differences(preset):
     assert np.abs(m.ddq).max() > 10  # the walk moves: the comparison is not of zeros
 
 
-def test_leg_ik_rates_against_finite_differences(rng):
+def test_leg_ik_motion_against_finite_differences(rng):
     """The IK's formulas on jets against central differences of ``leg_ik`` along random smooth
     paths of the sole (h = 1e-5 s: the differences' error is below 1e-6 rad/s, 1e-3 rad/s²)."""
     h = 1e-5
@@ -63,8 +63,9 @@ def test_leg_ik_rates_against_finite_differences(rng):
         def path(t, p0=p0, v0=v0, a0=a0, w=w):
             return p0 + v0 * t + a0 * t**2 / 2 + 0.01 * np.sin(w * 20 * t)
 
-        dq, ddq = ik.leg_ik_rates(side, path(0.0), v0 + 0.2 * w, a0)  # the path's rate and acceleration at 0
+        q0, dq, ddq = ik.leg_ik_motion(side, path(0.0), v0 + 0.2 * w, a0)  # the path's rate and acceleration at 0
         q = [ik.leg_ik(side, path(d)) for d in (-h, 0.0, h)]
+        np.testing.assert_array_equal(q0, q[1])  # the angles are leg_ik's, to the bit
         np.testing.assert_allclose(dq, (q[2] - q[0]) / (2 * h), atol=1e-6)
         np.testing.assert_allclose(ddq, (q[2] - 2 * q[1] + q[0]) / h**2, atol=1e-3)
         assert np.abs(ddq).max() > 0.1
@@ -138,8 +139,16 @@ def test_motion_checks_what_it_holds():
         Motion(**{**ok, "phase": ["double", "hop", "left"]})
     with pytest.raises(TypeError):  # keyword-only: a field added later (yaw) moves no caller's argument
         Motion(*ok.values())
+    with pytest.raises(Unreachable, match="left leg"):
+        ik.leg_ik_motion("left", [[0.0, 0.028, -0.5]], np.zeros(3), np.zeros(3))
     with pytest.raises(InvalidInput, match="one row per sample"):
         Motion.from_samples(ok["t"], np.zeros((n, 3)), np.zeros((n + 1, 18)), ok["phase"], ok["base"], ok["base"])
+
+
+def test_a_walk_out_of_reach_is_named_by_side_and_time():
+    p = params.load_preset("default").replace(step_length=0.11)  # the CLI test's: within the bounds, not the reach
+    with pytest.raises(OutOfReach, match=r"^left leg out of reach at t = 0\.650 s by 2\.6 mm .*step_length"):
+        plan.joint_motion(p, walk.sample_times(p))
 
 
 def test_a_plan_computes_its_torques_once_on_its_own_motion(robot_ff, monkeypatch):

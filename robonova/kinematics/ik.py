@@ -142,19 +142,23 @@ def leg_ik(side: str, position) -> np.ndarray:
     return np.stack(leg_from_c6(t4, r1, r2, c6, NUMPY), axis=-1)
 
 
-def leg_ik_rates(side: str, position, velocity, acceleration) -> tuple[np.ndarray, np.ndarray]:
-    """Rates and accelerations of ``leg_ik``'s joints along a path of the sole target: the
+def leg_ik_motion(side: str, position, velocity, acceleration) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``leg_ik`` along a path of the sole target, with the joints' rates and accelerations: the
     IK's formulas differentiated exactly (``robonova.kinematics.jet``), no finite differences.
 
     Args: the sole point in the torso frame (m) and its first and second time derivatives
-    (m/s, m/s²), each of shape (N, 3), within reach (``leg_ik`` checks it). Returns two (N, 5)
-    arrays: rad/s and rad/s², in ``leg_ik``'s joint order.
+    (m/s, m/s²), each of shape (N, 3). Returns three (N, 5) arrays, rad, rad/s and rad/s², in
+    ``leg_ik``'s joint order; the angles are ``leg_ik``'s to the bit. Raises what ``leg_ik`` raises.
     """
     s = _sign(side)
-    p, v, a = (np.asarray(x, dtype=float) for x in (position, velocity, acceleration))
+    p = _targets(position, f"{side} leg")
+    v, a = (np.broadcast_to(np.asarray(x, dtype=float), p.shape) for x in (velocity, acceleration))
     px, py, pz = (Jet(p[..., i], v[..., i], a[..., i]) for i in range(3))
-    thetas = leg_from_c6(*leg_formulas(s, px, py, pz, JET), JET)
-    return np.stack([th.d for th in thetas], axis=-1), np.stack([th.dd for th in thetas], axis=-1)
+    t4, r1, r2, c6 = leg_formulas(s, px, py, pz, JET)
+    if np.any(np.abs(c6.x) > 1):
+        leg_ik(side, p)  # raises Unreachable, naming the first target out of reach
+    thetas = leg_from_c6(t4, r1, r2, c6, JET)
+    return tuple(np.stack([getattr(th, k) for th in thetas], axis=-1) for k in ("x", "d", "dd"))  # type: ignore[return-value]
 
 
 def arm_ik(side: str, position, branch: str = "limits", limits=None) -> np.ndarray:

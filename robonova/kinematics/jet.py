@@ -4,7 +4,7 @@ A ``Jet`` (x, x', x'') carries the derivatives of a quantity along time through 
 the few functions of ``robonova.kinematics.backend`` (sin, cos, atan2, sqrt): the chain rule
 applied exactly (forward-mode differentiation to second order). ``JET`` is that backend: the
 analytic IK evaluated on the jets of a sole target gives the joints' exact rates and
-accelerations (``robonova.kinematics.ik.leg_ik_rates``), from the very formulas that give the
+accelerations (``robonova.kinematics.ik.leg_ik_motion``), from the very formulas that give the
 angles.
 """
 

@@ -14,7 +14,7 @@ Lengths are in metres (Table 2.1), angles in radians.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import cache
+from functools import cache, lru_cache
 from math import pi
 
 import numpy as np
@@ -226,13 +226,33 @@ def joint_names() -> list[str]:
     return ordered
 
 
+#: the most samples whose chain transforms are remembered (``_remembered``)
+REMEMBER_SAMPLES = 5000
+
+
 def chain_transforms(end_frame: str, q: dict) -> list:
     """[^{torso}T_j for every row of the chain to ``end_frame``], in order (see ``fk``).
 
     In structure-of-arrays form: each transform is
     kept as a (3, 4, N) block (N samples contiguous), T_prev @ C_j is 12 weighted sums of
-    rows and the joint's Rz(θ) Tz(r) mixes two columns; returned as (N, 4, 4) views."""
+    rows and the joint's Rz(θ) Tz(r) mixes two columns; returned as (N, 4, 4) arrays.
+    The last few results are remembered by the chain's joint values (a table's evaluation asks
+    for the same legs' chains for its torques, its FK error and its singular margins)."""
     lead = _leading(q)
+    if lead.size > REMEMBER_SAMPLES:
+        return _chain_transforms(end_frame, q, lead)
+    values = tuple((row.joint, np.asarray(q.get(row.joint, 0.0), dtype=float)) for row, _ in _chain(end_frame) if row.joint)
+    key = tuple((j, v.shape, v.tobytes()) for j, v in values)
+    return [T.copy() for T in _remembered(end_frame, lead.shape, key)]
+
+
+@lru_cache(maxsize=8)
+def _remembered(end_frame: str, shape: tuple, key: tuple) -> tuple:
+    q = {j: np.frombuffer(b).reshape(s) for j, s, b in key}
+    return tuple(_chain_transforms(end_frame, q, np.zeros(shape)))
+
+
+def _chain_transforms(end_frame: str, q: dict, lead: np.ndarray) -> list:
     shape = lead.shape
     n = int(np.prod(shape)) if shape else 1
     T = None
