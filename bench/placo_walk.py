@@ -13,7 +13,7 @@ the URDF is loaded from its text with robonova's ``torso``, ``l_sole`` and ``r_s
 
 Run by bench/plan.py, in its own process when PlaCo is installed in another environment (PlaCo
 pins its own Pinocchio): ``python placo_walk.py URDF JSON`` reads a line per plan on stdin and
-answers the plan's time in seconds.
+answers the plan's wall-clock and CPU times in seconds.
 """
 
 from __future__ import annotations
@@ -100,10 +100,11 @@ class Walk:
                          traj.get_R_world_trunk(t)))
         return traj, rows
 
-    def time_one(self) -> float:
-        t0 = time.perf_counter()
+    def time_one(self) -> tuple[float, float]:
+        """(wall, CPU) seconds of one plan."""
+        t0, c0 = time.perf_counter(), time.process_time()
         self.plan()
-        return time.perf_counter() - t0
+        return time.perf_counter() - t0, time.process_time() - c0
 
     def describe(self) -> dict:
         traj, rows = self.plan()
@@ -126,7 +127,7 @@ def main():
     for line in sys.stdin:
         if line.strip() != "plan":
             break
-        print(repr(w.time_one()), flush=True)
+        print(json.dumps(w.time_one()), flush=True)
 
 
 if __name__ == "__main__":

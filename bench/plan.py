@@ -51,7 +51,7 @@ class InProcess:
         self.walk = pw.Walk(str(robonova.URDF_PATH), walk)
         self.info = self.walk.describe()
 
-    def time_one(self) -> float:
+    def time_one(self) -> tuple[float, float]:
         return self.walk.time_one()
 
     def close(self):
@@ -69,10 +69,11 @@ class Worker:
             raise RuntimeError(f"{python} bench/placo_walk.py exited with {self.proc.wait()} before planning")
         self.info = json.loads(line)
 
-    def time_one(self) -> float:
+    def time_one(self) -> tuple[float, float]:
         self.proc.stdin.write("plan\n")
         self.proc.stdin.flush()
-        return float(self.proc.stdout.readline())
+        wall, cpu = json.loads(self.proc.stdout.readline())
+        return wall, cpu
 
     def close(self):
         self.proc.stdin.close()
@@ -101,23 +102,23 @@ def versus_placo(robot, repeats: int, python: str | None):
     runner, why = placo_runner(python, placo_walk(thesis, table, robot))
     ours, theirs = [], []
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         plan.plan(thesis, robot)
-        ours.append(time.perf_counter() - t0)
+        ours.append((time.perf_counter() - t0, time.process_time() - c0))
         if runner is not None:
             theirs.append(runner.time_one())
-    ms = statistics.median(ours) * 1000
+    ms, cpu = (statistics.median(x) * 1000 for x in zip(*ours))
     print(f"thesis-2016, 4 steps, {thesis.sample_period * 1000:.0f} ms samples ({len(table)} samples, {thesis.duration:.1f} s):"
-          f" robonova plans it (torques, targets, summary) in {ms:.1f} ms (median of {repeats})")
+          f" robonova plans it (torques, targets, summary) in {ms:.1f} ms ({cpu:.1f} ms CPU; medians of {repeats})")
     if runner is None:
         print(f"PlaCo: not measured: {why}")
         return
     runner.close()
-    pm = statistics.median(theirs) * 1000
+    pm, pcpu = (statistics.median(x) * 1000 for x in zip(*theirs))
     info = runner.info
     print(f"PlaCo's walk pattern generator, the same steps at the same sampling ({info['samples']} samples, "
-          f"{info['duration']:.1f} s): {pm:.1f} ms (median of {repeats}, interleaved)")
-    print(f"ratio robonova / PlaCo: {ms / pm:.2f} (target <= 0.25)")
+          f"{info['duration']:.1f} s): {pm:.1f} ms ({pcpu:.1f} ms CPU; medians of {repeats}, interleaved)")
+    print(f"ratio robonova / PlaCo: {ms / pm:.2f} wall-clock, {cpu / pcpu:.2f} CPU (target <= 0.25)")
 
 
 def main(argv=None):
