@@ -162,5 +162,5 @@ def acceleration(p, t) -> TaskSamples:
     t = np.asarray(t, dtype=float)
     n = len(t)
     both = evaluate(p, np.concatenate([t - SIDE, t + SIDE]), d=2)
-    mean = [(x[:n] + x[n:]) / 2 for x in (both.base, both.l_sole, both.r_sole)]
-    return TaskSamples(t, *mean, both.phase[n:], both.support[n:])
+    base, l_sole, r_sole = ((x[:n] + x[n:]) / 2 for x in (both.base, both.l_sole, both.r_sole))
+    return TaskSamples(t, base, l_sole, r_sole, both.phase[n:], both.support[n:])
