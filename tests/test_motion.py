@@ -179,3 +179,24 @@ def test_the_planned_zmp_is_that_of_the_exact_motion(robot_ff):
     exact = zmp.com_and_zmp(robot_ff, plan.joint_motion(p, table.t))[1]
     np.testing.assert_array_equal(table.zmp, exact)
     assert np.abs(zmp.com_and_zmp(robot_ff, table.motion())[1] - exact).max() > 1e-3
+
+
+def test_remembered_chain_transforms_are_the_computed_ones(rng):
+    """The K-K chains a table's evaluation asks for three times are computed once (kk.chain_transforms
+    remembers the last few by their joint values): equal to the computation, by value, and a
+    caller writing into a result changes no later one."""
+    from robonova.joints import NAMES
+    from robonova.robot import kk
+
+    q = {j: rng.uniform(-0.5, 0.5, 50) for j in NAMES}
+    fresh = kk._chain_transforms("l_sole", q, kk._leading(q))
+    first = kk.chain_transforms("l_sole", q)
+    first[-1][:] = 0.0
+    again = kk.chain_transforms("l_sole", {j: q[j].copy() for j in NAMES if j.startswith("l_")})  # other arrays
+    for a, b in zip(again, fresh):
+        np.testing.assert_array_equal(a, b)
+    moved = {**q, "l_knee": q["l_knee"] + 1e-9}
+    assert not np.array_equal(kk.chain_transforms("l_sole", moved)[-1], fresh[-1])
+    n = kk.REMEMBER_SAMPLES + 1  # past what is remembered: computed, the same way
+    big = {j: np.resize(v, n) for j, v in q.items()}
+    np.testing.assert_array_equal(kk.chain_transforms("l_sole", big)[-1][:50], fresh[-1])
