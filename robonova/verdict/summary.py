@@ -221,11 +221,13 @@ def sole_fk_error(table: GaitTable) -> float:
     return err
 
 
-def evaluate(robot: Robot, table: GaitTable, bus_commands_per_s: float | None = None) -> Evaluation:
+def evaluate(robot: Robot, table: GaitTable, bus_commands_per_s: float | None = None,
+             torque: TorqueProfile | None = None) -> Evaluation:
     """Every figure of ``table`` for ``robot`` (the free-flyer model: the torques need it); the
     bus capacity defaults to the robot data's. Torques come from the table's samples (their
     clamped cubic spline, the curve ``robonova send`` resamples), so ``check`` of a written
-    table and the planner's own summary agree."""
+    table and the planner's own summary agree; ``torque``: those torques when the caller has
+    computed them already (the planner, which makes its servo targets from the same profile)."""
     rects = robot.sole_rectangle("left"), robot.sole_rectangle("right")
     zm = zmp_margin(table.zmp, table.phase, table.l_sole[:, :2], table.r_sole[:, :2], *rects)
     m = _margins.margins(table.joints, robot.lower, robot.upper)
@@ -236,6 +238,7 @@ def evaluate(robot: Robot, table: GaitTable, bus_commands_per_s: float | None = 
     speed = np.vstack([step, step[-1:]])
     moving = np.ptp(table.joints, axis=0) > MOVING
     capacity = bus_capacity() if bus_commands_per_s is None else float(bus_commands_per_s)
-    torque = torque_profile_from_table(robot, table, strict=False)  # the FK test judges the sole columns
+    if torque is None:  # the FK test judges the sole columns
+        torque = torque_profile_from_table(robot, table, strict=False)
     return Evaluation(table.t, zm, m.joint_limit, m.singular, expl, speed, float(robot.velocity_limit.min()),
                       table.sample_period, moving, sole_fk_error(table), capacity, torque)
