@@ -23,7 +23,7 @@ out.mkdir(parents=True, exist_ok=True)
 base = params.load_preset("default").replace(steps=2)
 spec = sweep.SweepSpec(base.as_dict(), (sweep.parse_axis("step_length=0.02:0.04:3"),
                                         sweep.parse_axis("body_height=0.17:0.19:3")))
-results = sorted(sweep.run(spec), key=lambda r: r["point"])  # planned and checked, point by point
+results = sorted(sweep.run(spec), key=lambda r: r.point)  # planned and checked, point by point
 with open(out / "sweep.csv", "w", newline="", encoding="utf-8") as f:
     w = csv.writer(f, lineterminator="\n")
     w.writerow(sweep.header(spec))
@@ -31,16 +31,16 @@ with open(out / "sweep.csv", "w", newline="", encoding="utf-8") as f:
 counts = sweep.counts(results)
 print(f"{spec.size} points: {counts['pass']} pass, {counts['fail']} fail, {counts['error']} not planned")
 for r in results:
-    m = r.get("margins", {})
-    print(f"  L_p = {r['params']['step_length']:.3f} m, h = {r['params']['body_height']:.3f} m: {r['status']:5s} "
+    m = r.margins or {}
+    print(f"  L_p = {r.params['step_length']:.3f} m, h = {r.params['body_height']:.3f} m: {r.status.value:11s} "
           f"ZMP margin {m.get('zmp', float('nan')) * 1000:5.1f} mm, torque ratio {m.get('peak_torque_ratio', float('nan')):.3f}")
 plot_file(out / "sweep.csv", out / "sweep.png", margin="zmp")
 
-planned = [r for r in results if "zmp" in r.get("margins", {})]
-best = max(planned, key=lambda r: r["margins"]["zmp"])
+planned = [r for r in results if r.status.planned]
+best = max(planned, key=lambda r: r.margins["zmp"])
 robot = load(free_flyer=True)
-table = plan.plan(base.replace(**best["params"]), robot, preset="default")
+table = plan.plan(base.replace(**best.params), robot, preset="default")
 gait_table.write(table, out / "best.csv")
-plot_gait(table, out / "best.png", robot, title=f"the grid's largest ZMP margin: {best['params']}")
-print(f"best: {best['params']}, ZMP margin {best['margins']['zmp'] * 1000:.1f} mm")
+plot_gait(table, out / "best.png", robot, title=f"the grid's largest ZMP margin: {best.params}")
+print(f"best: {best.params}, ZMP margin {best.margins['zmp'] * 1000:.1f} mm")
 print(f"wrote sweep.csv, sweep.png, best.csv (and .json) and best.png in {out}")

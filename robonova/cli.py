@@ -92,8 +92,8 @@ def main(argv=None) -> int:
     except BrokenPipeError:  # e.g. `robonova send --dry-run | head`
         return 0
     except OSError as e:
-        where = f" {e.filename}" if getattr(e, "filename", None) else ""
-        print(f"robonova {args.command}: error:{where}: {e.strerror or e}", file=sys.stderr)
+        where = f" {e.filename}:" if getattr(e, "filename", None) else ""
+        print(f"robonova {args.command}: error:{where} {e.strerror or e}", file=sys.stderr)
         return 2
     finally:
         for s, h in handlers.items():

@@ -13,6 +13,8 @@ from __future__ import annotations
 
 import math
 import os
+import re
+import stat
 import tempfile
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
@@ -100,6 +102,63 @@ def to_json(obj, **kwargs) -> str:
     return json.dumps(_finite(obj), allow_nan=False, **kwargs)
 
 
+#: the deepest nesting of arrays and objects a JSON file or request may have
+MAX_JSON_DEPTH = 64
+#: the most characters one JSON number may have (a 400-digit number is not a figure robonova reads)
+MAX_JSON_NUMBER = 40
+_STRINGS = re.compile(r'"(?:[^"\\]|\\.)*"')
+_BRACKETS = re.compile(r"[\[\]{}]")
+
+
+def loads_json(text: str | bytes, what: str = "JSON", max_depth: int = MAX_JSON_DEPTH):
+    """``text`` parsed as JSON, bounded: nesting deeper than ``max_depth``, a number longer than
+    ``MAX_JSON_NUMBER`` characters (or not finite), NaN and infinities are refused, like any
+    malformed text, by an ``InvalidInput`` that starts with ``what`` (never a RecursionError or
+    an OverflowError)."""
+    import json
+
+    if isinstance(text, (bytes, bytearray)):
+        try:
+            text = bytes(text).decode("utf-8")
+        except UnicodeDecodeError as e:
+            raise InvalidInput(f"{what}: not UTF-8 text (byte {e.start})") from None
+    if not isinstance(text, str):
+        raise InvalidInput(f"{what}: expected JSON text, not {type(text).__name__}")
+    depth = deepest = 0
+    for m in _BRACKETS.finditer(_STRINGS.sub("", text)):
+        depth += 1 if m.group() in "[{" else -1
+        if depth > deepest:
+            deepest = depth
+            if deepest > max_depth:
+                raise InvalidInput(f"{what}: nested more than {max_depth} deep: not JSON robonova reads")
+
+    def number(kind):
+        def parse(s: str):
+            if len(s) > MAX_JSON_NUMBER:
+                raise _JsonNumber(f"a number of {len(s)} characters ({s[:12]}…)")
+            v = kind(s)
+            if isinstance(v, float) and not math.isfinite(v):
+                raise _JsonNumber(f"{s} is not a finite number")
+            return v
+        return parse
+
+    def constant(name):
+        raise _JsonNumber(f"{name} is not a number")
+
+    try:
+        return json.loads(text, parse_int=number(int), parse_float=number(float), parse_constant=constant)
+    except _JsonNumber as e:
+        raise InvalidInput(f"{what}: {e}: not JSON robonova reads") from None
+    except RecursionError:  # pragma: no cover - bounded above
+        raise InvalidInput(f"{what}: nested too deeply") from None
+    except ValueError as e:
+        raise InvalidInput(f"{what}: not valid JSON ({e})") from None
+
+
+class _JsonNumber(ValueError):
+    pass
+
+
 def _finite(o):
     if isinstance(o, bool) or o is None or isinstance(o, (str, int)):
         return o
@@ -122,6 +181,7 @@ def check_writable(path, what: str = "output") -> Path:
     folder = path.parent if str(path.parent) else Path(".")
     if path.is_dir():
         raise InvalidInput(f"{what} {path}: is a folder")
+    refuse_special(path, what)
     if not folder.is_dir():
         raise InvalidInput(f"{what} {path}: no folder {folder}")
     if not os.access(folder, os.W_OK | os.X_OK):
@@ -149,10 +209,35 @@ def refuse_overwrite(output, inputs, what: str = "output") -> None:
             raise InvalidInput(f"{what} {output} is an input of this command ({i}): choose another file")
 
 
+_KINDS = ((stat.S_ISDIR, "a folder"), (stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"),
+          (stat.S_ISFIFO, "a FIFO"), (stat.S_ISSOCK, "a socket"))
+
+
+def refuse_special(path, what: str = "") -> None:
+    """An ``InvalidInput`` if ``path`` exists and is not a regular file (nor a link): a write
+    renames a new file over its target, which would replace a device node such as /dev/null."""
+    try:
+        mode = os.lstat(path).st_mode
+    except OSError:
+        return
+    if stat.S_ISREG(mode) or stat.S_ISLNK(mode):
+        return
+    kind = next((name for test, name in _KINDS if test(mode)), "not a regular file")
+    raise InvalidInput(f"{what + ' ' if what else ''}{path}: is {kind}, not a regular file: robonova writes only files")
+
+
+def _named(e: OSError, path) -> OSError:
+    """``e`` with the file it concerns (a write's ENOSPC names none)."""
+    if e.filename is None and e.errno is not None:
+        return OSError(e.errno, os.strerror(e.errno), str(path))
+    return e
+
+
 class _Temp:
     """A temporary file beside ``path``: unnamed (O_TMPFILE) where the system allows."""
 
     def __init__(self, path: Path, binary: bool):
+        refuse_special(path)
         self.path = path
         self.name: str | None = None
         folder = str(path.parent) or "."
@@ -209,18 +294,25 @@ def atomic_open(path, mode: str = "w", **kwargs) -> Iterator[IO[Any]]:
     """Open a temporary file beside ``path``; on success it replaces ``path``, on any error
     (or a signal turned into an exception) nothing of it remains."""
     path = Path(path)
-    temp = _Temp(path, "b" in mode)
+    try:
+        temp = _Temp(path, "b" in mode)
+    except OSError as e:
+        raise _named(e, path) from None
     try:
         with os.fdopen(temp.fd, mode, closefd=False, **kwargs) as f:
             yield f
             f.flush()
             os.fsync(f.fileno())
         temp.install()
+    except OSError as e:
+        temp.discard()
+        raise _named(e, path) from None
     except BaseException:
         temp.discard()
         raise
     finally:
-        os.close(temp.fd)
+        if temp.fd >= 0:
+            os.close(temp.fd)
 
 
 def write_text(path, text: str) -> None:
@@ -240,15 +332,20 @@ def write_pair(first: tuple[Path, str], second: tuple[Path, str]) -> None:
     """
     (p1, t1), (p2, t2) = first, second
     p1, p2 = Path(p1), Path(p2)
+    refuse_special(p1)
+    refuse_special(p2)
     temps = []
     try:
         for p, text in ((p1, t1), (p2, t2)):
-            tmp = _Temp(p, False)
-            temps.append(tmp)
-            with os.fdopen(tmp.fd, "w", closefd=False, encoding="utf-8") as f:
-                f.write(text)
-                f.flush()
-                os.fsync(f.fileno())
+            try:
+                tmp = _Temp(p, False)
+                temps.append(tmp)
+                with os.fdopen(tmp.fd, "w", closefd=False, encoding="utf-8") as f:
+                    f.write(text)
+                    f.flush()
+                    os.fsync(f.fileno())
+            except OSError as e:
+                raise _named(e, p) from None
         # the old first file, kept in memory (not as a file a kill could leave behind) until the
         # second is in place
         old = p1.read_bytes() if p1.is_file() else None

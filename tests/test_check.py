@@ -104,18 +104,18 @@ def test_sweep_grid_with_unreachable_points(tmp_path, capsys):
     results = doc["results"]
     assert len(results) == 9 and [r["point"] for r in results] == list(range(9))
     high = [r for r in results if r["params"]["body_height"] == pytest.approx(0.197)]
-    assert all(r["status"] == "error" and r["reason"].startswith("invalid: parameter body_height") for r in high)
-    ok = [r for r in results if r["status"] != "error"]
+    assert all(r["status"] == "invalid" and r["reason"].startswith("parameter body_height") for r in high)
+    ok = [r for r in results if r["status"] != "invalid"]
     assert all({"zmp", "joint_limit", "singular", "peak_joint_speed"} <= set(r["margins"]) for r in ok)
     rows = list(csv.DictReader(out.open()))
-    assert len(rows) == 9 and rows[0]["step_length"] == "0.01" and rows[-1]["status"] == "error"
+    assert len(rows) == 9 and rows[0]["step_length"] == "0.01" and rows[-1]["status"] == "invalid"
     assert main(["plot", str(out), "-o", str(tmp_path / "sweep.png")]) == 0
     assert (tmp_path / "sweep.png").read_bytes()[:4] == b"\x89PNG"
 
 
 def in_grid_order(spec, executor=None):
     try:
-        return sorted(sweep.run(spec, executor), key=lambda r: r["point"])
+        return sorted(sweep.run(spec, executor), key=lambda r: r.point)
     finally:
         if executor is not None:
             executor.shutdown()
@@ -127,8 +127,8 @@ def test_serial_and_parallel_sweeps_agree():
     spec = sweep.SweepSpec(base.as_dict(), axes)
     serial = in_grid_order(spec)
     parallel = in_grid_order(spec, executors.local(2))
-    assert serial == parallel and len(serial) == 8 and [r["point"] for r in serial] == list(range(8))
-    assert [r["params"] for r in serial] == [spec.point(i) for i in range(8)]
+    assert serial == parallel and len(serial) == 8 and [r.point for r in serial] == list(range(8))
+    assert [r.params for r in serial] == [spec.point(i) for i in range(8)]
 
 
 @pytest.mark.parametrize("spec,needle", [("step_length", "expected name=start:stop:count"),
@@ -147,7 +147,7 @@ def test_optimized_sweep_serial_equals_parallel():
     serial = in_grid_order(spec)
     parallel = in_grid_order(spec, executors.local(2))
     assert serial == parallel
-    assert all(r["status"] == "pass" and r["margins"]["zmp"] >= 0.005 for r in serial)
+    assert all(r.status == "pass" and r.margins["zmp"] >= 0.005 for r in serial)
 
 
 def test_stance_knee_over_the_torque_line_fails_naming_joint_and_time(tmp_path, capsys):

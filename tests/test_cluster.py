@@ -85,7 +85,7 @@ def spec_of(n=3, **kw) -> sweep.SweepSpec:
 
 def in_order(spec, executor=None, **kw):
     try:
-        return sorted(sweep.run(spec, executor, **kw), key=lambda r: r["point"])
+        return sorted(sweep.run(spec, executor, **kw), key=lambda r: r.point)
     finally:
         if executor is not None:
             executor.shutdown()
@@ -133,7 +133,7 @@ def test_simulated_sweep_same_on_the_cluster_as_local_and_serial(cluster, tmp_pa
     serial = in_order(spec)
     local = in_order(spec, executors.local(2))
     assert serial == local and all("simulation" in r for r in serial)
-    assert all(r["simulation"]["runs"] == 1 for r in serial)
+    assert all(r.simulation["runs"] == 1 for r in serial)
 
     out = tmp_path / "sweep.csv"
     argv = ["sweep", *BASE, "--param", "step_length=0.01:0.03:2", "--simulate-runs", "1", "--seed", "5",
@@ -182,7 +182,7 @@ def test_point_that_raises_is_an_error_row_and_the_sweep_goes_on(cluster, where)
     spec = spec_of(3)
     ex = {"serial": lambda: None, "local": lambda: executors.local(2), "dask": lambda: dask_executor(cluster)}[where]()
     got = in_order(spec, ex, point=RaiseAt(0))
-    assert got[0] == sweep.error_row(spec, 0, "failed: RuntimeError: a bug at point 0")
+    assert got[0] == sweep.error_row(spec, 0, "RuntimeError: a bug at point 0")
     assert got[1:] == in_order(spec)[1:]
 
 
@@ -191,8 +191,8 @@ def test_point_that_keeps_killing_dask_workers_is_an_error_row(cluster, tmp_path
     got = in_order(spec, dask_executor(cluster), point=KillAt(2, tmp_path / "killed", always=True))
     serial = in_order(spec)
     assert got[:2] == serial[:2]
-    assert got[2]["status"] == "error" and got[2]["point"] == 2 and got[2]["params"] == spec.point(2)
-    assert got[2]["reason"].startswith("failed: KilledWorker")
+    assert got[2].status == "failed" and got[2].point == 2 and got[2].params == spec.point(2)
+    assert got[2].reason.startswith("KilledWorker")
 
 
 def test_killed_local_process_point_is_retried_or_reported(tmp_path):
@@ -204,7 +204,7 @@ def test_killed_local_process_point_is_retried_or_reported(tmp_path):
     ex = executors.local(2)
     got = in_order(spec, ex, point=KillAt(1, tmp_path / "always", always=True))
     assert [got[0], got[2]] == [serial[0], serial[2]]  # its neighbours were re-run alone and came through
-    assert got[1] == sweep.error_row(spec, 1, "failed: the worker process died computing it (3 times)")
+    assert got[1] == sweep.error_row(spec, 1, "the worker process died computing it (3 times)")
 
 
 # --- resume, size bound ------------------------------------------------------------------------
@@ -271,10 +271,10 @@ def test_worker_that_joined_later_with_another_robonova_fails_its_points(cluster
     workers = cluster.workers()
     client = Client(cluster.scheduler_address, set_as_default=False)
     got = in_order(spec, executors.DaskExecutor(client, other))  # closes the client
-    assert [r["status"] for r in got] == ["error", "error"]
+    assert [r.status for r in got] == ["failed", "failed"]
     for r in got:
-        assert r["reason"].startswith("failed: ExecutorError: worker tcp://")
-        assert any(f"worker {w} runs robonova" in r["reason"] for w in workers) and "this client 0.0.1" in r["reason"]
+        assert r.reason.startswith("ExecutorError: worker tcp://")
+        assert any(f"worker {w} runs robonova" in r.reason for w in workers) and "this client 0.0.1" in r.reason
 
 
 def test_scheduler_address_that_is_not_one_is_refused_in_one_line(capsys):

@@ -241,8 +241,13 @@ def test_a_sweep_resumes_from_any_damaged_results_file(originals, data):
     blob = data.draw(mutated(originals[which]))
     d = setup(originals, ["sweep.csv", "sweep.json"], {which: blob})
     try:
+        before = (d / "sweep.csv").read_bytes()
         code, _, err = run(d, ["sweep", "--steps", "0", "--param", "step_length=0.01:0.02:2", "-o", str(d / "sweep.csv")],
                            ("sweep.csv", "sweep.json"))
+        if code == 2:  # finished rows beside a damaged sidecar: refused, the rows kept
+            assert which == "sweep.json" and "finished row" in err, err
+            assert (d / "sweep.csv").read_bytes() == before and (d / "sweep.json").read_bytes() == blob
+            return
         assert code == 0, err
         rows = (d / "sweep.csv").read_text(encoding="utf-8").splitlines()
         assert len(rows) == 3 and rows[1].startswith("0,") and rows[2].startswith("1,"), rows

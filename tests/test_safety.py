@@ -262,16 +262,16 @@ def test_a_point_that_raises_becomes_an_error_row(monkeypatch):
         return real(spec_, i)
 
     monkeypatch.setattr(sw, "evaluate_point", flaky)
-    rows = sorted(sw.run(s), key=lambda r: r["point"])
-    assert [r["status"] for r in rows] == ["pass", "error", "pass"]
-    assert rows[1]["reason"] == "failed: ZeroDivisionError: a bug in one point"
-    assert sw.csv_row(s, rows[1])[-1] == "failed: ZeroDivisionError: a bug in one point"
+    rows = sorted(sw.run(s), key=lambda r: r.point)
+    assert [r.status.value for r in rows] == ["pass", "failed", "pass"]
+    assert rows[1].reason == "ZeroDivisionError: a bug in one point"
+    assert sw.csv_row(s, rows[1])[-1] == "ZeroDivisionError: a bug in one point"
 
 
 def test_an_invalid_point_is_a_row_not_a_crash(capsys):
     code, out, err = cli(capsys, ["sweep", "--steps", "0", "--param", "hip_half_width=0.028:0.5:2"])
     rows = list(csv.reader(io.StringIO(out)))
-    assert code == 0 and [r[2] for r in rows[1:]] == ["pass", "error"]
+    assert code == 0 and [r[2] for r in rows[1:]] == ["pass", "invalid"]
     assert "hip_half_width" in rows[2][-1]
 
 
@@ -357,7 +357,7 @@ def test_a_resumed_sweep_computes_its_failed_points_again(tmp_path, capsys, monk
     out.unlink()
     monkeypatch.setattr(sw, "evaluate_point", flaky)
     assert cli(capsys, argv)[0] == 0
-    assert "failed: ZeroDivisionError" in out.read_text(encoding="utf-8")
+    assert ",failed,,,,,,,,,,,ZeroDivisionError: a bug in one point" in out.read_text(encoding="utf-8")
     monkeypatch.setattr(sw, "evaluate_point", real)
     code, _, err = cli(capsys, argv)
     assert code == 0 and "3 points, 2 already in" in err

@@ -44,6 +44,7 @@ def sweep(args) -> int:
     from ..sweeps import executors
     from ..sweeps import sweep as sw
     from ..sweeps.results import ResultsFile
+    from ..sweeps.row import Status
     from ..sweeps.sweep import SweepSpec
 
     base, _ = gait_params(args)
@@ -60,6 +61,7 @@ def sweep(args) -> int:
     spec = SweepSpec(base.as_dict(), axes, th, {"zmp_margin": ZMP_MARGIN} if args.optimize else None,
                      args.simulate_runs, args.seed, urdf_text)
     sw.check_size(spec, args.max_points, n_jobs)
+    sw.check_points(spec)
     if args.output:
         if not str(args.output).lower().endswith(".csv"):
             raise InvalidInput(f"-o {args.output}: a sweep's results are a .csv file")
@@ -88,10 +90,10 @@ def sweep(args) -> int:
             results.append(r)
             if results_file is not None:
                 results_file.add(r)
-            if str(r.get("reason") or "").startswith("failed:"):
-                values = ", ".join(f"{k}={v}" for k, v in r["params"].items())
-                print(f"sweep: point {r['point']} ({values}) {r['reason']}", file=sys.stderr, flush=True)
-            progress.add(r["status"])
+            if r.status is Status.FAILED:
+                values = ", ".join(f"{k}={v}" for k, v in r.params.items())
+                print(f"sweep: point {r.point} ({values}) failed: {r.reason}", file=sys.stderr, flush=True)
+            progress.add(r.status.value)
 
         sw.run(spec, executor, done, on_result)
     finally:
@@ -99,13 +101,13 @@ def sweep(args) -> int:
             executor.shutdown(wait=False, cancel_futures=True)
         if results_file is not None:
             results_file.close()
-    results.sort(key=lambda r: r["point"])
+    results.sort(key=lambda r: r.point)
     if results_file is not None:
         print(f"wrote {args.output}: {len(results_file.rows)} of {total} points", file=sys.stderr)
     if args.json:
-        print(files.to_json({"schema": "robonova-sweep", "version": 2, "base": base.as_dict(),
+        print(files.to_json({"schema": "robonova-sweep", "version": 3, "base": base.as_dict(),
                              "axes": {a.name: list(a.values) for a in axes}, "thresholds": th.as_dict(),
-                             "resumed_points": sorted(done), "results": results}, indent=2))
+                             "resumed_points": sorted(done), "results": [r.as_dict() for r in results]}, indent=2))
     elif not args.output:
         w = csv.writer(sys.stdout, lineterminator="\n")
         w.writerow(sw.header(spec))

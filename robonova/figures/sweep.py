@@ -75,12 +75,14 @@ def plot_sweep(path, out, margin: str = "zmp"):
 
 def _simulate_runs(path) -> int | None:
     """``--simulate-runs`` of the sweep, from its sidecar (None: no readable sidecar)."""
-    import json
     from pathlib import Path
 
+    from ..errors import RobonovaError
+    from ..files import loads_json, read_text
+
     try:
-        n = json.loads(Path(path).with_suffix(".json").read_text(encoding="utf-8")).get("simulate_runs")
-    except (OSError, ValueError, AttributeError):
+        n = loads_json(read_text(Path(path).with_suffix(".json"), limit=2**20)).get("simulate_runs")
+    except (RobonovaError, AttributeError):
         return None
     return n if isinstance(n, int) and n > 0 else None
 

@@ -13,15 +13,17 @@ from __future__ import annotations
 import csv
 import io
 import json
-import math
 import os
 from pathlib import Path
 
-from ..errors import TableError
-from ..files import read_text, write_text
+from ..errors import InvalidInput, RobonovaError, TableError
+from ..files import loads_json, read_text, write_text
+from .row import SweepResult
 from .sweep import SweepSpec, csv_row, header
 
-SCHEMA, VERSION = "robonova-sweep", 2
+SCHEMA, VERSION = "robonova-sweep", 3
+#: sidecar versions whose rows a resume reads (2: status ``error`` with a prefixed reason)
+READS = (2, 3)
 
 
 def sidecar(path) -> Path:
@@ -33,18 +35,26 @@ class ResultsFile:
 
     def __init__(self, path, spec: SweepSpec):
         self.path, self.spec = Path(path), spec
-        self.rows: dict[int, list[str]] = {}  # point -> the row as written
+        self.rows: dict[int, SweepResult] = {}  # point -> its result, as written
         self.resumed = 0
 
     def open(self) -> ResultsFile:
-        """Read the rows a same-fingerprint earlier run left, or start the file over."""
-        meta = self._sidecar()
-        if meta.get("fingerprint") == self.spec.fingerprint() and self.path.exists():
-            try:
+        """Read the rows a same-fingerprint earlier run left, or start the file over; refuse
+        (``InvalidInput``, the files untouched) when the CSV holds finished rows but the sidecar
+        that says which sweep made them is missing or damaged."""
+        meta, damage = self._sidecar()
+        if self.path.exists():
+            if damage is not None:
+                held = self._finished_rows()
+                if held:
+                    side = sidecar(self.path)
+                    raise InvalidInput(
+                        f"-o {self.path}: holds {held} finished row{'s' if held > 1 else ''} but its sidecar {side} "
+                        f"{damage}, so which sweep made them is unknown: restore {side.name}, or move {self.path.name} "
+                        "away to start over")
+            elif meta.get("fingerprint") == self.spec.fingerprint():
                 self.rows = self._read_rows()
-            except TableError:  # damaged past reading (binary, not UTF-8): its points are computed again
-                self.rows = {}
-            self.resumed = len(self.rows)
+                self.resumed = len(self.rows)
         if not self.rows:
             write_text(self.path, _line(header(self.spec)))
         else:  # rewrite what was read (a row cut by a kill is dropped), then append
@@ -53,10 +63,9 @@ class ResultsFile:
         self._f = open(self.path, "a", newline="", encoding="utf-8")  # noqa: SIM115 - closed in close()
         return self
 
-    def add(self, result: dict) -> None:
-        row = [str(c) for c in csv_row(self.spec, result)]
-        self.rows[int(result["point"])] = row
-        self._f.write(_line(row))
+    def add(self, result: SweepResult) -> None:
+        self.rows[int(result.point)] = result
+        self._f.write(_line(csv_row(self.spec, result)))
         self._f.flush()
 
     def close(self) -> None:
@@ -67,60 +76,60 @@ class ResultsFile:
         self._write_sidecar(complete)
 
     def done(self) -> set[int]:
-        """The points a resumed sweep skips: every row written but those whose computation
-        failed (``failed: …``: a worker that died, a worker refused), which it computes again."""
-        return {k for k, row in self.rows.items() if not row[-1].startswith("failed:")}
+        """The points a resumed sweep skips: every row written but those not computed
+        (status ``failed``: a worker that died, a worker refused), which it computes again."""
+        return {k for k, r in self.rows.items() if r.status.final}
 
     # --- internals ----------------------------------------------------------------------
 
-    def _sidecar(self) -> dict:
+    def _sidecar(self) -> tuple[dict, str | None]:
+        """(the sidecar, None), or ({}, what is wrong with it)."""
         side = sidecar(self.path)
         if not side.exists():
-            return {}
+            return {}, "is missing"
         try:
-            meta = json.loads(read_text(side, limit=2**20, error=lambda p, r: TableError(p, r)))
-        except (TableError, ValueError):
-            return {}
-        return meta if isinstance(meta, dict) and meta.get("schema") == SCHEMA else {}
+            meta = loads_json(read_text(side, limit=2**20, error=lambda p, r: TableError(p, r)), str(side))
+        except RobonovaError as e:
+            return {}, f"is damaged ({e})"
+        if not isinstance(meta, dict) or meta.get("schema") != SCHEMA or meta.get("version") not in READS:
+            return {}, f"is not a robonova-sweep sidecar of version {' or '.join(map(str, READS))}"
+        if not isinstance(meta.get("fingerprint"), str):
+            return {}, "has no fingerprint"
+        return meta, None
 
-    def _read_rows(self) -> dict[int, list[str]]:
-        text = read_text(self.path, error=lambda p, r: TableError(p, r))
-        rows = list(csv.reader(io.StringIO(text)))
-        if not rows or rows[0] != header(self.spec):
-            return {}
-        out = {}
-        for row in rows[1:]:
-            if self._row_ok(row):
-                out[int(row[0])] = row
-            # else: a row cut short by an interruption, or damaged: its point is computed again
-        return out
+    def _lines(self) -> list[str]:
+        """The finished lines of the CSV (each ends with a newline: a last line cut short by a
+        kill, even inside a quoted cell, is not one); [] if it is not this sweep's."""
+        try:
+            text = read_text(self.path, error=lambda p, r: TableError(p, r))
+        except TableError:
+            return []
+        lines = text.split("\n")[:-1]  # the piece after the last newline is not finished
+        if not lines or lines[0] != _line(header(self.spec))[:-1]:
+            return []
+        return lines[1:]
 
-    def _row_ok(self, row: list[str]) -> bool:
-        """Whether ``row`` is one this sweep wrote: its grid index, that point's parameters, a
-        status and numbers where numbers go."""
+    def _finished_rows(self) -> int:
+        """How many rows of the CSV look finished (without a sidecar: rows of some sweep)."""
+        return sum(1 for line in self._lines() if _cells(line) is not None)
+
+    def _read_rows(self) -> dict[int, SweepResult]:
         spec = self.spec
-        cols = header(spec)
-        if len(row) != len(cols) or not row[0].isascii() or not row[0].isdigit() or int(row[0]) >= spec.size:
-            return False
-        point = spec.point(int(row[0]))
-        if row[1:1 + len(spec.axes)] != [str(point[a.name]) for a in spec.axes]:
-            return False
-        cell = dict(zip(cols, row))
-        if cell["status"] not in ("pass", "fail", "error") or cell["bus_fits"] not in ("", "true", "false"):
-            return False
-        for c in ("zmp_margin", "joint_limit_margin", "singular_margin", "peak_joint_speed", "peak_torque_ratio",
-                  "walked", "walked_flat"):
-            if cell[c] == "":
+        axes = [a.name for a in spec.axes]
+        out = {}
+        for line in self._lines():
+            row = _cells(line)
+            if row is None or not row or not row[0].isascii() or not row[0].isdigit() or int(row[0]) >= spec.size:
                 continue
             try:
-                if not math.isfinite(float(cell[c])):
-                    return False
+                r = SweepResult.from_csv(row, axes, spec.point(int(row[0])))
             except ValueError:
-                return False
-        return True
+                continue  # damaged: its point is computed again
+            out[r.point] = r
+        return out
 
     def _rewrite(self, complete: bool) -> None:
-        text = _line(header(self.spec)) + "".join(_line(self.rows[k]) for k in sorted(self.rows))
+        text = _line(header(self.spec)) + "".join(_line(csv_row(self.spec, self.rows[k])) for k in sorted(self.rows))
         write_text(self.path, text)
 
     def _write_sidecar(self, complete: bool) -> None:
@@ -131,6 +140,15 @@ class ResultsFile:
                 "optimize": spec.optimize, "simulate_runs": spec.simulate_runs, "seed": spec.seed,
                 "columns": header(spec), "pid": os.getpid()}
         write_text(sidecar(self.path), json.dumps(meta, indent=2, allow_nan=False) + "\n")
+
+
+def _cells(line: str) -> list[str] | None:
+    """The cells of one CSV line, or None if it is not one whole row (an open quote)."""
+    try:
+        rows = list(csv.reader([line], strict=True))
+    except csv.Error:
+        return None
+    return rows[0] if len(rows) == 1 else None
 
 
 def _line(row) -> str:

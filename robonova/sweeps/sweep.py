@@ -30,6 +30,7 @@ from ..errors import InvalidInput, OptimizationError, OutOfReach, ParameterError
 from ..parallel import RETRIES, Processes, duration, run_all
 from ..planners.params import NAMES, GaitParams
 from ..verdict.check import Thresholds, judge
+from .row import RESULT_COLUMNS, Status, SweepResult, counts
 
 #: the most grid points a sweep takes unless raised (``--max-points``)
 MAX_POINTS = 10_000
@@ -130,6 +131,21 @@ def check_size(spec: SweepSpec, max_points: int, jobs: int) -> None:
                            "use fewer or coarser --param axes, or raise --max-points")
 
 
+def check_points(spec: SweepSpec) -> None:
+    """Refuse a grid none of whose points has valid parameters, before anything is computed
+    (``InvalidInput`` naming the first point's fault): it would give only ``invalid`` rows."""
+    first = None
+    for i in range(spec.size):
+        try:
+            GaitParams(**{**spec.base, **spec.point(i)})
+            return
+        except ParameterError as e:
+            first = first or e
+    if first is not None:
+        raise InvalidInput(f"no point of the grid has valid parameters ({spec.size} point{'s' if spec.size > 1 else ''}); "
+                           f"point 0: {first}")
+
+
 _duration = duration
 
 
@@ -177,14 +193,17 @@ def _prepare(spec: SweepSpec, index: int) -> None:
     ctx.optimizer.prepare(p, (spec.optimize or {}).get("objective", "margin"))
 
 
-def evaluate_point(spec: SweepSpec, index: int) -> dict:
+def evaluate_point(spec: SweepSpec, index: int) -> SweepResult:
     """The result of grid point ``index`` (never raises for the point's own failures)."""
     values = spec.point(index)
-    result: dict = {"point": index, "params": values, "status": "error", "reason": None}
+
+    def not_planned(status: Status, e: Exception) -> SweepResult:
+        return SweepResult(index, values, status, str(e))
+
     try:
         p = GaitParams(**{**spec.base, **values})
     except ParameterError as e:
-        return {**result, "reason": f"invalid: {e}"}
+        return not_planned(Status.INVALID, e)
     ctx = _context(spec.urdf_text, spec.optimize is not None)
     try:
         if ctx.optimizer is not None:
@@ -195,22 +214,21 @@ def evaluate_point(spec: SweepSpec, index: int) -> dict:
 
             table, ev = planner.plan_evaluated(p, ctx.robot)
     except OutOfReach as e:
-        return {**result, "reason": f"unreachable: {e}"}
+        return not_planned(Status.UNREACHABLE, e)
     except OptimizationError as e:
-        return {**result, "reason": f"not optimised: {e}"}
+        return not_planned(Status.NOT_OPTIMISED, e)
     except RobonovaError as e:
-        return {**result, "reason": f"not planned: {e}"}
+        return not_planned(Status.NOT_PLANNED, e)
     report = judge(ev, spec.thresholds)
     moving = [k for k, v in report.limbs.items() if v.moving] or list(report.limbs)
-    result.update(status="pass" if report.ok else "fail",
-                  margins={"zmp": report.zmp.min_margin,
-                           "joint_limit": min(v.min_limit_margin for v in report.joints.values()),
-                           "singular": min(report.limbs[k].min_singular_margin for k in moving),
-                           "peak_joint_speed": report.speed.peak, "peak_torque_ratio": report.torque.peak_ratio},
-                  bus_fits=report.bus.fits, failures=[asdict(f) for f in report.failures])
-    if spec.simulate_runs:
-        result["simulation"] = _simulate(table, spec, index, ctx)
-    return result
+    return SweepResult(
+        index, values, Status.PASS if report.ok else Status.FAIL,
+        margins={"zmp": report.zmp.min_margin,
+                 "joint_limit": min(v.min_limit_margin for v in report.joints.values()),
+                 "singular": min(report.limbs[k].min_singular_margin for k in moving),
+                 "peak_joint_speed": report.speed.peak, "peak_torque_ratio": report.torque.peak_ratio},
+        bus_fits=report.bus.fits, failures=tuple(asdict(f) for f in report.failures),
+        simulation=_simulate(table, spec, index, ctx) if spec.simulate_runs else None)
 
 
 def point_seed(seed: int, index: int) -> int:
@@ -234,27 +252,28 @@ def _simulate(table, spec: SweepSpec, index: int, ctx: _Context) -> dict:
 
 # --- the grid ------------------------------------------------------------------------------
 
-def error_row(spec: SweepSpec, index: int, reason: str) -> dict:
-    """The result of a point whose evaluation itself failed (a worker died, a bug)."""
-    return {"point": index, "params": spec.point(index), "status": "error", "reason": reason}
+def error_row(spec: SweepSpec, index: int, reason: str) -> SweepResult:
+    """The result of a point whose evaluation itself failed (a worker died, a bug): ``failed``."""
+    return SweepResult(index, spec.point(index), Status.FAILED, reason)
 
 
 def run(spec: SweepSpec, executor: Executor | None = None, done: Iterable[int] = (),
-        on_result: Callable[[dict], None] | None = None, point: Callable[[SweepSpec, int], dict] | None = None,
-        retries: int = RETRIES) -> list[dict]:
+        on_result: Callable[[SweepResult], None] | None = None,
+        point: Callable[[SweepSpec, int], SweepResult] | None = None,
+        retries: int = RETRIES) -> list[SweepResult]:
     """Every point not in ``done``, as results (in the order they finish; each also passed to
     ``on_result`` as it arrives). Without an executor the points run here, one after another.
     A point that raises, or whose worker dies (``retries`` times, ``robonova.parallel``),
     becomes an error row naming it. ``point`` is what computes one (``evaluate_point``)."""
     skip = set(done)
     todo = [i for i in range(spec.size) if i not in skip]
-    out: list[dict] = []
+    out: list[SweepResult] = []
     if spec.optimize is not None and todo and isinstance(executor, Processes):
         _prepare(spec, todo[0])
 
     def deliver(i, r, error):
         if error is not None:
-            r = error_row(spec, i, f"failed: {error}")
+            r = error_row(spec, i, error)
         out.append(r)
         if on_result is not None:
             on_result(r)
@@ -265,35 +284,14 @@ def run(spec: SweepSpec, executor: Executor | None = None, done: Iterable[int] =
 
 # --- rows -----------------------------------------------------------------------------------
 
-RESULT_COLUMNS = ("status", "zmp_margin", "joint_limit_margin", "singular_margin", "peak_joint_speed",
-                  "peak_torque_ratio", "bus_fits", "walked", "walked_flat", "worst_run", "failed_checks", "reason")
-
-
 def header(spec: SweepSpec) -> list[str]:
     return ["point", *[a.name for a in spec.axes], *RESULT_COLUMNS]
 
 
-def csv_row(spec: SweepSpec, r: dict) -> list:
-    m = r.get("margins", {})
-    s = r.get("simulation") or {}
-
-    def cell(k):
-        return "" if k not in m else f"{m[k]:.6g}"
-
-    return [r["point"], *[r["params"][a.name] for a in spec.axes], r["status"], cell("zmp"), cell("joint_limit"),
-            cell("singular"), cell("peak_joint_speed"), cell("peak_torque_ratio"),
-            "" if "bus_fits" not in r else str(r["bus_fits"]).lower(),
-            "" if not s else f"{s['share_walked']:.4g}", "" if not s else f"{s['share_flat']:.4g}",
-            "" if not s else f"{s['worst_run']}: {s['worst']}",
-            " ".join(sorted({f["check"] for f in r.get("failures", [])})), r.get("reason") or ""]
+def csv_row(spec: SweepSpec, r: SweepResult) -> list[str]:
+    """``r``'s CSV form under ``header(spec)``."""
+    return r.csv_row([a.name for a in spec.axes])
 
 
-def counts(rows: Iterable[dict]) -> dict[str, int]:
-    out = {"pass": 0, "fail": 0, "error": 0}
-    for r in rows:
-        out[r["status"]] = out.get(r["status"], 0) + 1
-    return out
-
-
-__all__ = ["Axis", "MAX_POINTS", "RESULT_COLUMNS", "SweepSpec", "check_size", "csv_row", "evaluate_point",
-           "grid_size", "header", "parse_axis", "point_seed", "run"]
+__all__ = ["Axis", "MAX_POINTS", "RESULT_COLUMNS", "Status", "SweepResult", "SweepSpec", "check_points", "check_size",
+           "counts", "csv_row", "error_row", "evaluate_point", "grid_size", "header", "parse_axis", "point_seed", "run"]

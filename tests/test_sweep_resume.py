@@ -1,0 +1,164 @@
+"""A sweep's rows as typed results, and a resume that never discards finished rows
+(docs/schemas.md, "Sweeps")."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from robonova.cli import main
+from robonova.planners import params
+from robonova.sweeps import sweep as sw
+from robonova.sweeps.results import ResultsFile
+from robonova.sweeps.row import Status, SweepResult
+from robonova.verdict.check import Thresholds
+
+ARGV = ["sweep", "--steps", "0", "--param", "body_height=0.17:0.197:3"]  # point 0 fails, 1 passes, 2 is invalid
+
+
+def cli(capsys, argv):
+    code = main([str(a) for a in argv])
+    cap = capsys.readouterr()
+    return code, cap.out, cap.err
+
+
+def spec(n=3, **kw):
+    base = params.load_preset("default").replace(steps=0).as_dict()
+    return sw.SweepSpec(base, (sw.parse_axis(f"step_length=0.01:0.03:{n}"),), Thresholds(), **kw)
+
+
+@pytest.fixture
+def finished(tmp_path, capsys):
+    """A finished sweep's CSV and sidecar, and the CSV's text."""
+    out = tmp_path / "sweep.csv"
+    assert cli(capsys, [*ARGV, "-o", out])[0] == 0
+    return out, out.read_text(encoding="utf-8")
+
+
+# --- typed rows ---------------------------------------------------------------------------------
+
+def test_rows_carry_their_status_and_read_back_as_the_same_result(finished):
+    out, text = finished
+    s = sw.SweepSpec(params.load_preset("default").replace(steps=0).as_dict(), (sw.parse_axis("body_height=0.17:0.197:3"),))
+    lines = text.splitlines()
+    assert [line.split(",")[2] for line in lines[1:]] == ["fail", "pass", "invalid"]
+    assert lines[3].endswith(',"parameter body_height = 0.197 must be < 0.1963 m: with hip_rise 0.0 m the torso would '
+                             'rise to 0.1970 m, above the 0.1963 m the straight support leg reaches"')
+    computed = sorted(sw.run(s), key=lambda r: r.point)
+    for r, line in zip(computed, lines[1:]):
+        row = next(iter(__import__("csv").reader([line])))
+        back = SweepResult.from_csv(row, ["body_height"], s.point(r.point))
+        assert back.csv_row(["body_height"]) == row == sw.csv_row(s, r)
+        assert back.status is r.status and back.reason == r.reason
+    assert computed[2].as_dict() == {"point": 2, "params": {"body_height": 0.197}, "status": "invalid",
+                                     "reason": computed[2].reason}
+    assert set(computed[0].as_dict()) == {"point", "params", "status", "reason", "margins", "bus_fits", "failures"}
+
+
+def test_status_says_what_a_resume_keeps():
+    assert [s.value for s in Status] == ["pass", "fail", "invalid", "unreachable", "not optimised", "not planned", "failed"]
+    assert [s for s in Status if not s.final] == [Status.FAILED]
+    assert [s for s in Status if s.planned] == [Status.PASS, Status.FAIL]
+
+
+def test_a_reason_is_written_on_one_line(tmp_path):
+    s = spec()
+    f = ResultsFile(tmp_path / "sweep.csv", s).open()
+    f.add(sw.error_row(s, 0, "ValueError: two\nlines"))
+    f.close()
+    lines = (tmp_path / "sweep.csv").read_text(encoding="utf-8").splitlines()
+    assert len(lines) == 2 and lines[1].endswith(",failed,,,,,,,,,,,ValueError: two lines")
+
+
+def test_rows_of_a_version_2_file_are_resumed_with_their_status(tmp_path, capsys):
+    # version 2 wrote status "error" and the status as a prefix of reason; the columns, hence the
+    # fingerprint, are unchanged: a sweep interrupted before the upgrade resumes, keeping its rows
+    out = tmp_path / "sweep.csv"
+    assert cli(capsys, [*ARGV, "-o", out])[0] == 0
+    whole = out.read_text(encoding="utf-8")
+    lines = whole.splitlines(keepends=True)
+    v2 = lines[0] + lines[1] + lines[3].replace(',invalid,', ',error,').replace(',"parameter', ',"invalid: parameter')
+    out.write_text(v2, encoding="utf-8")
+    side = tmp_path / "sweep.json"
+    side.write_text(json.dumps({**json.loads(side.read_text()), "version": 2, "complete": False}), encoding="utf-8")
+    code, _, err = cli(capsys, [*ARGV, "-o", out])
+    assert code == 0 and "3 points, 2 already in" in err
+    assert out.read_text(encoding="utf-8") == whole
+
+
+# --- a resume never discards finished rows ---------------------------------------------------------
+
+def test_a_last_row_cut_inside_its_quoted_reason_is_computed_again(finished, capsys):
+    out, whole = finished
+    cut = whole[:whole.index("must be <")]  # inside the quoted reason of point 2, the last row
+    assert cut.count('"') % 2 == 1
+    out.write_text(cut, encoding="utf-8")
+    side = out.with_suffix(".json")
+    side.write_text(json.dumps({**json.loads(side.read_text()), "complete": False}), encoding="utf-8")
+    code, _, err = cli(capsys, [*ARGV, "-o", out])
+    assert code == 0 and "3 points, 2 already in" in err  # point 2 is not finished: computed again
+    assert out.read_text(encoding="utf-8") == whole
+
+
+def test_a_last_row_without_its_newline_is_not_finished(finished, capsys):
+    out, whole = finished
+    out.write_text(whole[:-1], encoding="utf-8")  # every cell there, the row's end not
+    code, _, err = cli(capsys, [*ARGV, "-o", out])
+    assert code == 0 and "3 points, 2 already in" in err
+    assert out.read_text(encoding="utf-8") == whole
+
+
+@pytest.mark.parametrize("damage", ["missing", "cut in half", "a JSON list", "nested 100 000 deep", "another schema"])
+def test_a_damaged_sidecar_is_refused_and_the_rows_kept(finished, capsys, damage):
+    out, whole = finished
+    side = out.with_suffix(".json")
+    good = side.read_text(encoding="utf-8")
+    bad = {"missing": None, "cut in half": good[:len(good) // 2], "a JSON list": json.dumps([json.loads(good)]),
+           "nested 100 000 deep": "[" * 100_000 + "]" * 100_000,
+           "another schema": json.dumps({**json.loads(good), "schema": "robonova-gait"})}[damage]
+    if bad is None:
+        side.unlink()
+    else:
+        side.write_text(bad, encoding="utf-8")
+    code, _, err = cli(capsys, [*ARGV, "-o", out])
+    assert code == 2 and len(err.strip().splitlines()) == 1 and "Traceback" not in err
+    assert f"holds 3 finished rows but its sidecar {side}" in err and "move sweep.csv away" in err
+    assert out.read_text(encoding="utf-8") == whole  # untouched
+    assert (not side.exists()) if bad is None else side.read_text(encoding="utf-8") == bad
+
+
+def test_a_missing_sidecar_beside_a_csv_without_rows_starts_over(tmp_path, capsys):
+    out = tmp_path / "sweep.csv"
+    out.write_text(",".join(sw.header(spec())) + "\n", encoding="utf-8")  # another sweep's header: no rows of ours
+    code, _, err = cli(capsys, [*ARGV, "-o", out])
+    assert code == 0 and "already in" not in err
+    assert len(out.read_text(encoding="utf-8").splitlines()) == 4
+
+
+def test_the_resume_fingerprint_includes_the_seed(tmp_path):
+    # a resume with another --seed would reuse rows whose robustness runs were drawn with the old one
+    assert spec(seed=1).fingerprint() != spec(seed=0).fingerprint()
+    f = ResultsFile(tmp_path / "sweep.csv", spec(seed=0)).open()
+    f.add(sw.evaluate_point(spec(seed=0), 0))
+    f.close()  # 1 of 3 points: incomplete
+    again = ResultsFile(tmp_path / "sweep.csv", spec(seed=0)).open()
+    again.close()
+    assert again.resumed == 1
+    other = ResultsFile(tmp_path / "sweep.csv", spec(seed=7)).open()
+    other.close()
+    assert other.resumed == 0 and other.done() == set()
+
+
+# --- refused before computing -------------------------------------------------------------------
+
+def test_a_grid_of_only_invalid_points_is_refused_before_computing(tmp_path, capsys, monkeypatch):
+    def never(*a):
+        raise AssertionError("a point was computed")
+
+    monkeypatch.setattr(sw, "evaluate_point", never)
+    out = tmp_path / "sweep.csv"
+    code, _, err = cli(capsys, ["sweep", "--param", "step_time=1e308:1e308:1", "-o", out])
+    assert code == 2 and err.strip() == ("robonova sweep: error: no point of the grid has valid parameters (1 point); "
+                                         "point 0: parameter step_time = 1e+308 must be in [0.1, 10] s")
+    assert not out.exists()
