@@ -126,6 +126,44 @@ NAMES = tuple(f.name for f in fields(GaitParams))
 REQUIRED = tuple(f.name for f in fields(GaitParams) if f.default is MISSING)
 
 
+def _finite(v) -> bool:
+    """Whether the number ``v`` is finite (an int too large for a float is not: no OverflowError)."""
+    try:
+        return math.isfinite(v)
+    except OverflowError:
+        return False
+
+
+def _checked_init(init):
+    """``GaitParams(...)`` refuses a missing or unknown keyword with a ``ParameterError`` naming
+    it (the dataclass's own ``__init__`` raises a TypeError)."""
+    import functools
+
+    @functools.wraps(init)
+    def __init__(self, *args, **kwargs):
+        if len(args) > len(NAMES):
+            raise ParameterError("(positional)", args, f"at most {len(NAMES)} values, in the order {', '.join(NAMES)}")
+        given = set(NAMES[:len(args)])
+        unknown = sorted(set(kwargs) - set(NAMES))
+        if unknown:
+            raise ParameterError(unknown[0], kwargs[unknown[0]], f"one of the gait parameters ({', '.join(NAMES)})",
+                                 "" if len(unknown) == 1 else f" (also unknown: {', '.join(unknown[1:])})")
+        twice = sorted(given & set(kwargs))
+        if twice:
+            raise ParameterError(twice[0], kwargs[twice[0]], "given once (it is also given by position)")
+        missing = [n for n in REQUIRED if n not in given and n not in kwargs]
+        if missing:
+            raise ParameterError(missing[0], None, "given: GaitParams needs every parameter but weight_shift_time "
+                                 f"(missing: {', '.join(missing)}); start from a preset, load_preset('default')"
+                                 ".replace(...)")
+        init(self, *args, **kwargs)
+
+    return __init__
+
+
+GaitParams.__init__ = _checked_init(GaitParams.__init__)  # type: ignore[method-assign]
+
+
 def _in_range(name: str, v) -> None:
     info = INFO[name]
     unit = f" {info.unit}" if info.unit in ("m", "s") else ""
@@ -137,7 +175,7 @@ def validate(p: GaitParams) -> None:
     """Refuse parameters no walk can be planned from, naming the parameter and its bound."""
     for name in FLOAT_FIELDS:
         v = getattr(p, name)
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not _finite(v):
             raise ParameterError(name, v, "a finite number (SI units)")
         _in_range(name, v)
     if isinstance(p.steps, bool) or not isinstance(p.steps, int):
@@ -147,7 +185,7 @@ def validate(p: GaitParams) -> None:
         raise ParameterError("first_foot", p.first_foot, "'left' or 'right'")
     if p.weight_shift_time is not None:
         w = p.weight_shift_time
-        if isinstance(w, bool) or not isinstance(w, (int, float)) or not math.isfinite(w):
+        if isinstance(w, bool) or not isinstance(w, (int, float)) or not _finite(w):
             raise ParameterError("weight_shift_time", w, "a finite number of seconds (or unset)")
     # relations between parameters
     if p.double_support_time >= p.step_time:

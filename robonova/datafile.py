@@ -25,11 +25,36 @@ def load(path) -> dict:
     path = Path(path)
     text = read_text(path, limit=2**20, error=lambda p, reason: ConfigError(f"{p}: {reason}"))
     try:
-        return tomllib.loads(text)
+        raw = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
         raise ConfigError(f"{path}: not valid TOML ({e})") from e
     except RecursionError:
         raise ConfigError(f"{path}: not valid TOML (nested too deeply)") from None
+    except ValueError as e:  # an integer of more than Python's 4300 digits
+        raise ConfigError(f"{path}: not a data file robonova reads ({str(e).split(';')[0]})") from None
+    try:
+        _check_integers(path, raw, "")
+    except RecursionError:
+        raise ConfigError(f"{path}: not valid TOML (nested too deeply)") from None
+    return raw
+
+
+#: the largest integer a data file may hold (a seed, an id, a count: none comes near)
+MAX_INT = 2**63
+
+
+def _check_integers(path, value, where: str) -> None:
+    """A ``ConfigError`` naming the key of an integer beyond ``MAX_INT`` (a float cannot hold it,
+    a check of it would raise OverflowError)."""
+    if isinstance(value, dict):
+        for k, v in value.items():
+            _check_integers(path, v, f"{where}.{k}" if where else str(k))
+    elif isinstance(value, list):
+        for i, v in enumerate(value):
+            _check_integers(path, v, f"{where}[{i}]")
+    elif isinstance(value, int) and not isinstance(value, bool) and abs(value) > MAX_INT:
+        digits = len(str(abs(value))) if abs(value) < 10**4000 else "thousands of"
+        raise ConfigError(f"{path}: {where} is an integer of {digits} digits: not a number robonova reads")
 
 
 def table(path, raw: dict, key: str, where: str = "") -> dict:

@@ -113,24 +113,24 @@ _BRACKETS = re.compile(r"[\[\]{}]")
 def loads_json(text: str | bytes, what: str = "JSON", max_depth: int = MAX_JSON_DEPTH):
     """``text`` parsed as JSON, bounded: nesting deeper than ``max_depth``, a number longer than
     ``MAX_JSON_NUMBER`` characters (or not finite), NaN and infinities are refused, like any
-    malformed text, by an ``InvalidInput`` that starts with ``what`` (never a RecursionError or
-    an OverflowError)."""
+    malformed text, by an ``InvalidInput`` ``what: reason`` (``e.reason``), never a
+    RecursionError or an OverflowError."""
     import json
 
     if isinstance(text, (bytes, bytearray)):
         try:
             text = bytes(text).decode("utf-8")
         except UnicodeDecodeError as e:
-            raise InvalidInput(f"{what}: not UTF-8 text (byte {e.start})") from None
+            raise _json_error(what, f"not UTF-8 text (byte {e.start})") from None
     if not isinstance(text, str):
-        raise InvalidInput(f"{what}: expected JSON text, not {type(text).__name__}")
+        raise _json_error(what, f"expected JSON text, not {type(text).__name__}")
     depth = deepest = 0
     for m in _BRACKETS.finditer(_STRINGS.sub("", text)):
         depth += 1 if m.group() in "[{" else -1
         if depth > deepest:
             deepest = depth
             if deepest > max_depth:
-                raise InvalidInput(f"{what}: nested more than {max_depth} deep: not JSON robonova reads")
+                raise _json_error(what, f"nested more than {max_depth} deep")
 
     def number(kind):
         def parse(s: str):
@@ -148,11 +148,18 @@ def loads_json(text: str | bytes, what: str = "JSON", max_depth: int = MAX_JSON_
     try:
         return json.loads(text, parse_int=number(int), parse_float=number(float), parse_constant=constant)
     except _JsonNumber as e:
-        raise InvalidInput(f"{what}: {e}: not JSON robonova reads") from None
+        raise _json_error(what, str(e)) from None
     except RecursionError:  # pragma: no cover - bounded above
-        raise InvalidInput(f"{what}: nested too deeply") from None
+        raise _json_error(what, "nested too deeply") from None
     except ValueError as e:
-        raise InvalidInput(f"{what}: not valid JSON ({e})") from None
+        raise _json_error(what, f"not valid JSON ({e})") from None
+
+
+def _json_error(what: str, reason: str) -> InvalidInput:
+    """``what: reason``, with ``reason`` kept (``e.reason``) for a caller's own sentence."""
+    e = InvalidInput(f"{what}: {reason}")
+    e.reason = reason  # type: ignore[attr-defined]
+    return e
 
 
 class _JsonNumber(ValueError):

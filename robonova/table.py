@@ -29,8 +29,8 @@ from typing import Any
 
 import numpy as np
 
-from .errors import TableError
-from .files import read_text, write_pair
+from .errors import InvalidInput, TableError
+from .files import loads_json, read_text, write_pair
 from .joints import NAMES as JOINT_NAMES
 from .verdict.summary import Summary
 
@@ -217,10 +217,10 @@ def read(path, model_hash: str | None = None, require_meta: bool = True) -> Gait
     side = sidecar(path)
     if side.exists():
         side_text = read_text(side, limit=2**20, error=lambda p, reason: TableError(p, reason))
-        try:
-            meta = json.loads(side_text)
-        except ValueError as e:
-            raise TableError(side, f"not valid JSON ({e})") from None
+        try:  # bounded depth and number sizes (files.loads_json)
+            meta = loads_json(side_text, str(side))
+        except InvalidInput as e:
+            raise TableError(side, getattr(e, "reason", str(e))) from None
         if not isinstance(meta, dict):
             raise TableError(side, f"must be a JSON object, not {type(meta).__name__}")
         if meta.get("format") != FORMAT:

@@ -12,15 +12,15 @@ planned or optimised 422; the last good walk stays current (``state``). docs/tun
 from __future__ import annotations
 
 import asyncio
+import errno
 import hmac
 import ipaddress
-import json
 from typing import TYPE_CHECKING, Any
 
 import tornado.web
 
 from ..errors import InvalidInput, RobonovaError
-from ..files import to_json
+from ..files import loads_json, to_json
 
 if TYPE_CHECKING:  # the server builds the handlers' application around a Tune
     from .server import Tune
@@ -60,7 +60,8 @@ class Guard:
         h: Any = self
         req = h.request
         given = h.get_query_argument("token", None) or req.headers.get("X-Robonova-Token", "")
-        good = bool(given) and hmac.compare_digest(str(given), self.tune.token)
+        # as bytes: compare_digest refuses a str that is not ASCII (a TypeError, a 500)
+        good = bool(given) and hmac.compare_digest(str(given).encode("utf-8", "surrogatepass"), self.tune.token.encode())
         if self.tune.token_required and not good:
             raise Refused(403, "this server needs its token: open the URL it printed (…?token=…)")
         if req.method not in ("GET", "HEAD") and not good:
@@ -122,10 +123,10 @@ class Api(Guard, tornado.web.RequestHandler):
     def body(self) -> dict:
         if not self.request.body:
             return {}
-        try:
-            data = json.loads(self.request.body)
-        except (ValueError, UnicodeDecodeError):
-            raise InvalidInput("the request's body is not JSON") from None
+        try:  # bounded: depth and number sizes (a 100 000-deep body, a 400-digit number)
+            data = loads_json(self.request.body, "the request's body")
+        except InvalidInput as e:
+            raise InvalidInput(f"the request's body is not JSON robonova reads: {getattr(e, 'reason', e)}") from None
         if not isinstance(data, dict):
             raise InvalidInput("the request's body must be a JSON object")
         return data
@@ -230,6 +231,11 @@ class Save(Api):
             name = self.body().get("name", "tuned")
             paths = await self.quick(self.tune.session.save, name)
             self.reply({"wrote": [str(p) for p in paths], "names": [p.name for p in paths]})
+        except OSError as e:  # a full or read-only --out-dir: the save left nothing (Session.save)
+            where = f"{e.filename}: " if e.filename else ""
+            full = e.errno in (errno.ENOSPC, errno.EDQUOT)
+            self.fail(507 if full else 403 if e.errno in (errno.EACCES, errno.EPERM, errno.EROFS) else 500,
+                      f"not saved: {where}{e.strerror or e}", state=self.tune.session.state())
         except Exception as e:
             if not self.refused(e):
                 raise

@@ -81,7 +81,11 @@ def coerce(values) -> dict:
         elif v is None and name == "weight_shift_time":
             out[name] = None
         elif isinstance(v, (int, float)) and not isinstance(v, bool):
-            out[name] = float(v)
+            try:
+                out[name] = float(v)
+            except OverflowError:  # an int too large for a float (10**400)
+                raise InvalidInput(f"parameter {name} = {str(v)[:12]}… ({len(str(v))} digits) is not a number "
+                                   "robonova takes") from None
         else:
             out[name] = v  # GaitParams names it and says what it must be
     return out
@@ -205,8 +209,10 @@ class Session:
         if objective not in OBJECTIVES:
             raise InvalidInput(f"unknown objective {objective!r}; objectives: {', '.join(OBJECTIVES)}")
         zmp_margin = ZMP_MARGIN if zmp_margin is None else zmp_margin
-        if not (isinstance(zmp_margin, (int, float)) and math.isfinite(zmp_margin) and 0 <= zmp_margin <= 0.05):
-            raise InvalidInput(f"--zmp-margin {zmp_margin!r}: must be in [0, 0.05] m")
+        if not (isinstance(zmp_margin, (int, float)) and not isinstance(zmp_margin, bool)
+                and -1 <= zmp_margin <= 1 and math.isfinite(zmp_margin) and 0 <= zmp_margin <= 0.05):
+            shown = repr(zmp_margin) if len(repr(zmp_margin)) <= 40 else f"{repr(zmp_margin)[:12]}…"
+            raise InvalidInput(f"--zmp-margin {shown}: must be in [0, 0.05] m")
         result = self.optimizer().solve(self.current.params, objective=objective, zmp_margin=float(zmp_margin))
         if not result.success:  # pragma: no cover - solve raises unless keep_best
             raise OptimizationError(f"no {objective} walk found ({result.status})")
@@ -260,6 +266,14 @@ class Session:
             files.check_writable(p, "--out-dir")
         description = (f"saved by robonova tune from preset {self.preset}"
                        f"{'' if planned.report.ok else ' (it fails: ' + ', '.join(planned.report.failed_checks()) + ')'}")
-        gait_table.write(planned.table, paths[0])
-        files.write_text(paths[2], preset_toml(planned.params, description))
+        try:
+            gait_table.write(planned.table, paths[0])
+            files.write_text(paths[2], preset_toml(planned.params, description))
+        except BaseException:  # a full disk between the files: none of them is left (they were new)
+            for p in paths:
+                try:
+                    p.unlink()
+                except FileNotFoundError:
+                    pass
+            raise
         return paths
