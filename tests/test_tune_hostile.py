@@ -78,6 +78,7 @@ def test_a_save_into_a_full_folder_is_a_507_and_leaves_no_file(server, out_dir, 
     monkeypatch.setattr(files.os, "fsync", no_space)
     status, reply = call(server, "/api/save", b'{"name": "full"}')
     monkeypatch.undo()
-    assert status == 507 and reply["error"].startswith(f"not saved: {out_dir / ('full.csv' if where == 'table' else 'full.toml')}")
+    named = out_dir / ("full.csv" if where == "table" else "full.toml")
+    assert status == 507 and reply["error"].startswith(f"not saved: {named}")
     assert reply["error"].endswith(": No space left on device") and "state" in reply
     assert sorted(p.name for p in out_dir.iterdir()) == before  # no partial save, no temporary file
