@@ -13,6 +13,7 @@ import os
 import subprocess
 import sys
 import threading
+import time
 from pathlib import Path
 
 import pytest
@@ -105,6 +106,32 @@ class KillAt:
         return sweep.evaluate_point(spec, i)
 
 
+class KillWhenOthersAreIn:
+    """A point function whose worker process dies at grid point ``index``, every time, but only
+    once the client holds every other point's result (``ready`` exists). A point that is
+    processing, or queued, on a worker when it dies counts one of its deaths: killing the worker
+    while a neighbour is still on it could report that neighbour as KilledWorker too (the flake
+    this replaces: a worker still restarting from the previous test, all three points on the
+    other). The waiting point secedes from its worker's thread, so a neighbour queued behind it
+    runs meanwhile."""
+
+    def __init__(self, index: int, ready: Path, patience: float = 300.0):
+        self.index, self.ready, self.patience = index, str(ready), patience
+
+    def __call__(self, spec, i):
+        if i != self.index:
+            return sweep.evaluate_point(spec, i)
+        from distributed import secede
+
+        secede()
+        deadline = time.monotonic() + self.patience
+        while not os.path.exists(self.ready):
+            if time.monotonic() > deadline:  # never dies: the test fails on the result, not a hang
+                raise RuntimeError("the other points never came in")
+            time.sleep(0.05)
+        os._exit(3)
+
+
 class RaiseAt:
     """A point function that raises at grid point ``index``."""
 
@@ -187,8 +214,17 @@ def test_point_that_raises_is_an_error_row_and_the_sweep_goes_on(cluster, where)
 
 
 def test_point_that_keeps_killing_dask_workers_is_an_error_row(cluster, tmp_path):
+    both_workers_up(cluster)  # the previous tests' killed worker is back
     spec = spec_of(3)
-    got = in_order(spec, dask_executor(cluster), point=KillAt(2, tmp_path / "killed", always=True))
+    ready = tmp_path / "others-in"
+    seen = set()
+
+    def on_result(r):
+        seen.add(r.point)
+        if seen >= {0, 1}:
+            ready.touch()
+
+    got = in_order(spec, dask_executor(cluster), point=KillWhenOthersAreIn(2, ready), on_result=on_result)
     serial = in_order(spec)
     assert got[:2] == serial[:2]
     assert got[2].status == "failed" and got[2].point == 2 and got[2].params == spec.point(2)

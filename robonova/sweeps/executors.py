@@ -53,17 +53,36 @@ def worker_versions() -> dict:
     return {"robonova": v, "urdf_sha256": urdf_hash(URDF_PATH.read_text())}
 
 
-def dask(address: str, timeout: float = 10.0):
+#: how long (s) a scheduler has to answer before ``dask`` gives up on it
+TIMEOUT = 10.0
+
+
+def dask(address: str, timeout: float | None = None):
     """A ``dask.distributed`` client executor on the scheduler at ``address`` (tcp://host:port),
-    after checking every worker runs this robonova and this URDF."""
+    after checking every worker runs this robonova and this URDF. A scheduler that cannot be
+    reached, or that accepts the connection and does not answer, is an ``ExecutorError`` within
+    about ``timeout`` seconds (``TIMEOUT``)."""
     try:
         from distributed import Client
     except ImportError as e:
         raise ExecutorError(MISSING) from e
     if not ADDRESS.match(address):
         raise ExecutorError(f"--scheduler {address}: expected a Dask scheduler's address, such as tcp://host:8786")
+    timeout = TIMEOUT if timeout is None else timeout
+    _probe(address, timeout)  # bounded: Client() itself waits forever on a silent scheduler
+
+    class BoundedClient(Client):
+        """A client whose clean-up after a failed start is bounded (Client's own waits 20 s in
+        ``__del__`` and prints an "Exception ignored" traceback)."""
+
+        def __del__(self):
+            try:
+                self.close(timeout=1)
+            except Exception:  # noqa: BLE001, S110 - nothing to close, or already closed
+                pass
+
     try:
-        client = Client(address, timeout=timeout, set_as_default=False)
+        client = BoundedClient(address, timeout=timeout, set_as_default=False)
     except (OSError, TimeoutError, ValueError, TypeError) as e:
         raise ExecutorError(f"--scheduler {address}: cannot reach a Dask scheduler there "
                             f"({' '.join(str(e).split()) or type(e).__name__})") from e
@@ -92,6 +111,34 @@ def dask(address: str, timeout: float = 10.0):
                         "10-30 % longer: start them with DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED=False "
                         "(docs/cluster.md)")
     return ex
+
+
+def _probe(address: str, timeout: float) -> None:
+    """Ask the scheduler at ``address`` who it is, within ``timeout`` s in all, with the
+    connection arguments (TLS) the client would use; an ``ExecutorError`` if it cannot be
+    reached, refuses, or does not answer."""
+    import asyncio
+
+    from distributed.comm import connect
+    from distributed.security import Security
+
+    async def ask():
+        comm = await connect(address, timeout=timeout, **Security().get_connection_args("client"))
+        try:
+            await comm.write({"op": "identity", "reply": True})
+            return await comm.read()
+        finally:
+            comm.abort()
+
+    try:
+        answer = asyncio.run(asyncio.wait_for(ask(), timeout))
+    except (asyncio.TimeoutError, TimeoutError):
+        raise ExecutorError(f"--scheduler {address}: no Dask scheduler answered there within {timeout:g} s") from None
+    except Exception as e:  # noqa: BLE001 - TLS without its settings, a UCX without ucx-py, a refused port
+        why = " ".join(str(e).split()) or type(e).__name__
+        raise ExecutorError(f"--scheduler {address}: cannot reach a Dask scheduler there ({why})") from None
+    if not isinstance(answer, dict) or answer.get("type") != "Scheduler":
+        raise ExecutorError(f"--scheduler {address}: what answered there is not a Dask scheduler")
 
 
 def _profiler_on() -> bool:
