@@ -221,13 +221,13 @@ _KINDS = ((stat.S_ISDIR, "a folder"), (stat.S_ISCHR, "a character device"), (sta
 
 
 def refuse_special(path, what: str = "") -> None:
-    """An ``InvalidInput`` if ``path`` exists and is not a regular file (nor a link): a write
-    renames a new file over its target, which would replace a device node such as /dev/null."""
+    """An ``InvalidInput`` if ``path`` exists and is not a regular file (or a link to one): a
+    write renames a new file over its target, which would replace a device node such as /dev/null."""
     try:
-        mode = os.lstat(path).st_mode
-    except OSError:
+        mode = os.stat(path).st_mode  # through a link: a link to /dev/null is refused too
+    except OSError:  # missing (or a dangling link): a new file
         return
-    if stat.S_ISREG(mode) or stat.S_ISLNK(mode):
+    if stat.S_ISREG(mode):
         return
     kind = next((name for test, name in _KINDS if test(mode)), "not a regular file")
     raise InvalidInput(f"{what + ' ' if what else ''}{path}: is {kind}, not a regular file: robonova writes only files")

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import hashlib
 import xml.etree.ElementTree as ET
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from functools import cached_property
 from importlib import resources
@@ -281,16 +282,42 @@ def load(urdf_path=None, free_flyer: bool = False) -> Robot:
     return from_text(text, free_flyer, path)
 
 
+@contextmanager
+def _quiet_stderr():
+    """File descriptor 2 sent to /dev/null meanwhile (what C++ code writes there, not Python's
+    sys.stderr); left as it is where it cannot be redirected."""
+    import os
+    import sys
+
+    try:
+        sys.stderr.flush()
+        saved = os.dup(2)
+    except (OSError, ValueError):
+        yield
+        return
+    try:
+        null = os.open(os.devnull, os.O_WRONLY)
+        try:
+            os.dup2(null, 2)
+        finally:
+            os.close(null)
+        yield
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
+
+
 def from_text(text: str, free_flyer: bool = False, path=None) -> Robot:
     """The model of a URDF given as text (``path``: where it came from, for messages and the
     preview's geometry; default: the shipped file if the text is its)."""
     pin = _pin()
     where = Path(path) if path is not None else URDF_PATH
     try:
-        if free_flyer:
-            model = pin.buildModelFromXML(text, pin.JointModelFreeFlyer())
-        else:
-            model = pin.buildModelFromXML(text)
+        with _quiet_stderr():  # urdfdom prints its own parse errors on fd 2: the message below says it once
+            if free_flyer:
+                model = pin.buildModelFromXML(text, pin.JointModelFreeFlyer())
+            else:
+                model = pin.buildModelFromXML(text)
     except (RuntimeError, ValueError) as e:
         raise ModelError(f"{where}: Pinocchio cannot read it ({e})") from e
     return Robot(model, model.createData(), where, text, free_flyer)
