@@ -76,13 +76,15 @@ def test_a_gait_config_with_a_huge_integer_is_one_line(tmp_path, capsys, digits)
     cfg.write_text(f"step_length = {'9' * digits}\n", encoding="utf-8")
     assert main(["plan", "--config", str(cfg), "-o", str(tmp_path / "w.csv")]) == 2
     err = capsys.readouterr().err.strip()
-    assert len(err.splitlines()) == 1 and err.startswith(f"robonova plan: error: {cfg}: ")
+    assert len(err.splitlines()) == 1
+    if digits < 19:  # within a float's reach: GaitParams's own range check
+        assert err == "robonova plan: error: parameter step_length = 999999999999999999 must be in [0, 0.12] m"
+        return
+    assert err.startswith(f"robonova plan: error: {cfg}: ")
     if digits == 5000:
         assert "4300 digits" in err and "5000 digits" in err
-    elif digits == 1000:
+    else:
         assert err.endswith("step_length is an integer of 1000 digits: not a number robonova reads")
-    else:  # within a float's reach: GaitParams's own range check
-        assert "parameter step_length = 999999999999999999 must be in [0, 0.12] m" in err
 
 
 @pytest.mark.parametrize("loader, name", [(calibration.load, "calibration/default.toml"), (masses.load, "masses.toml"),
