@@ -120,6 +120,7 @@ def write(table: GaitTable, path) -> tuple[Path, Path]:
     if not isinstance(table, GaitTable):
         raise InvalidInput(f"table must be a GaitTable, not {type(table).__name__}")
     path = as_path(path, "a gait table's path")
+    _check_table(table)
     text = table.to_csv()
     meta = {"format": FORMAT, "version": VERSION, "columns": list(COLUMNS),
             "sample_period": table.sample_period, **table.meta, "csv_sha256": _sha256(text)}
@@ -128,6 +129,56 @@ def write(table: GaitTable, path) -> tuple[Path, Path]:
     side = json.dumps(meta, indent=2, sort_keys=False, default=_json_default, allow_nan=False) + "\n"
     write_pair((path, text), (sidecar(path), side))
     return path, sidecar(path)
+
+
+def _check_table(table: GaitTable) -> None:
+    """An ``InvalidInput`` naming the field of ``table`` that would make a file ``read`` refuses
+    (``write`` writes only tables ``read`` reads): its shapes, finite numbers, phases, and a
+    time that increases at a uniform step, as written (9 decimals)."""
+    from .errors import InvalidInput
+
+    def array(name, value, width):
+        try:
+            a = np.asarray(value, dtype=float)
+        except (TypeError, ValueError):
+            raise InvalidInput(f"table.{name} must be numbers, not {type(value).__name__}") from None
+        want = (n,) if width is None else (n, width)
+        if a.shape != want:
+            raise InvalidInput(f"table.{name} must have shape {want} (the table's {n} samples"
+                               f"{'' if width is None else f' × {width}'}), not {a.shape}")
+        bad = ~np.isfinite(a)
+        if bad.any():
+            i = np.argwhere(bad)[0]
+            raise InvalidInput(f"table.{name} must be finite numbers: {a[tuple(i)]} at sample {i[0]}")
+        return a
+
+    try:
+        n = len(table.t)
+    except TypeError:
+        raise InvalidInput(f"table.t must be the samples' times, not {type(table.t).__name__}") from None
+    if not 2 <= n <= MAX_SAMPLES:
+        raise InvalidInput(f"a gait table holds 2 to {MAX_SAMPLES} samples, not {n}")
+    t = np.round(array("t", table.t, None), 9)
+    for name, width in (("base", 3), ("l_sole", 3), ("r_sole", 3), ("com", 3), ("zmp", 2), ("joints", len(JOINT_NAMES))):
+        array(name, getattr(table, name), width)
+    if table.targets is not None:
+        array("targets", table.targets, len(JOINT_NAMES))
+    phase = list(np.asarray(table.phase, dtype=object).ravel()) if table.phase is not None else []
+    if len(phase) != n:
+        raise InvalidInput(f"table.phase must have {n} entries (one per sample), not {len(phase)}")
+    bad = next((i for i, ph in enumerate(phase) if ph not in PHASES), None)
+    if bad is not None:
+        raise InvalidInput(f"table.phase[{bad}] = {phase[bad]!r} is not one of {', '.join(PHASES)}")
+    dt = np.diff(t)
+    if np.any(dt <= 0):
+        i = int(np.argmax(dt <= 0))
+        raise InvalidInput(f"table.t must increase: {t[i]} then {t[i + 1]} at sample {i + 1}")
+    off = np.abs(dt - dt[0]) > 1e-6 * max(dt[0], 1e-3)
+    if np.any(off):
+        i = int(np.argmax(off))
+        raise InvalidInput(f"table.t must have a uniform step: {dt[i]:.6g} s at sample {i + 1}, {dt[0]:.6g} s before")
+    if t[-1] - t[0] > MAX_DURATION:
+        raise InvalidInput(f"table.t lasts {t[-1] - t[0]:.6g} s, more than a table holds ({MAX_DURATION:g} s)")
 
 
 def _sha256(text: str) -> str:

@@ -130,3 +130,121 @@ def test_the_optimiser_refuses_non_finite_settings_before_building():
     refused(lambda: Optimizer.solve(opt, params.load_preset("default"), zmp_margin=float("nan")),
             "zmp_margin = nan must be a finite number", robonova.InvalidInput)
     refused(lambda: Optimizer.solve(opt, "walk"), "p0 must be GaitParams", robonova.InvalidInput)
+
+
+# --- issue 20: every public function refuses a bad argument with a RobonovaError naming it ------
+
+@pytest.fixture(scope="module")
+def walk():
+    return plan.plan(params.load_preset("default").replace(steps=0))
+
+
+def _replaced(table, **changes):
+    import dataclasses
+
+    return dataclasses.replace(table, **changes)
+
+
+def _phase_x(table):
+    ph = table.phase.copy()
+    ph[3] = "x"
+    return _replaced(table, phase=ph)
+
+
+def _nan_time(table):
+    t = table.t.copy()
+    t[2] = np.nan
+    return _replaced(table, t=t)
+
+
+@pytest.mark.parametrize("edit,needle", [
+    (lambda w: _replaced(w, joints=w.joints[:, :5]), "table.joints must have shape (41, 18)"),
+    (_phase_x, "table.phase[3] = 'x' is not one of double, left, right"),
+    (_nan_time, "table.t must be finite numbers: nan at sample 2"),
+    (lambda w: _replaced(w, t=w.t[::-1].copy()), "table.t must increase"),
+    (lambda w: _replaced(w, t=w.t ** 1.01), "table.t must have a uniform step"),
+    (lambda w: _replaced(w, zmp=w.zmp[:3]), "table.zmp must have shape (41, 2)"),
+    (lambda w: _replaced(w, targets=np.full_like(w.joints, np.inf)), "table.targets must be finite numbers: inf"),
+    (lambda w: _replaced(w, phase=w.phase[:-1]), "table.phase must have 41 entries"),
+])
+def test_table_write_writes_only_tables_read_reads(walk, tmp_path, edit, needle):
+    refused(lambda: gait_table.write(edit(walk), tmp_path / "walk.csv"), needle, robonova.InvalidInput)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_table_write_refuses_a_folder_path_and_what_it_writes_reads_back(walk, tmp_path):
+    (tmp_path / "dir.csv").mkdir()
+    refused(lambda: gait_table.write(walk, tmp_path / "dir.csv"), "dir.csv: is a folder", robonova.InvalidInput)
+    gait_table.write(walk, tmp_path / "walk.csv")
+    back = gait_table.read(tmp_path / "walk.csv")
+    assert np.allclose(back.joints, walk.joints, atol=1e-11) and list(back.phase) == list(walk.phase)
+
+
+def test_gait_params_refuse_missing_and_unknown_keywords():
+    e = refused(lambda: params.GaitParams(step_length=0.03), "parameter step_time = None must be given",
+                robonova.ParameterError)
+    assert "missing: step_time, double_support_time" in str(e) and "step_length" not in str(e).split("missing:")[1]
+    refused(lambda: params.GaitParams(**{**params.load_preset("default").as_dict(), "stride": 1}),
+            "parameter stride = 1 must be one of the gait parameters", robonova.ParameterError)
+    refused(lambda: params.GaitParams(0.03, step_length=0.03), "parameter step_length = 0.03 must be given once",
+            robonova.ParameterError)
+    assert params.GaitParams(**params.load_preset("default").as_dict()) == params.load_preset("default")
+
+
+def test_frames_evaluation_and_simulation_refuse_what_is_not_theirs(walk, calib, robot):
+    from robonova.servo.sender import plan_frames
+    from robonova.sim import SimParams, simulate
+    from robonova.verdict.summary import evaluate
+
+    refused(lambda: plan_frames(walk, calib, rate="x"), "rate must be a finite number of frames/s", robonova.InvalidInput)
+    refused(lambda: plan_frames(walk, calib, rate=float("nan")), "rate must be a finite number", robonova.InvalidInput)
+    refused(lambda: plan_frames(walk, calib, rate=10**400), "rate must be a finite number", robonova.InvalidInput)
+    refused(lambda: plan_frames(None, calib), "table must be a GaitTable", robonova.InvalidInput)
+    refused(lambda: plan_frames(walk, None), "calib must be a Calibration", robonova.InvalidInput)
+    refused(lambda: plan_frames(walk, calib, read=True, reads_per_frame="2"), "reads_per_frame must be a whole number",
+            robonova.InvalidInput)
+    refused(lambda: evaluate(robonova.load(free_flyer=True), None), "table must be a GaitTable, not NoneType",
+            robonova.InvalidInput)
+    refused(lambda: evaluate(None, walk), "robot must be a Robot, not NoneType", robonova.InvalidInput)
+    refused(lambda: simulate(None), "table must be a GaitTable", robonova.InvalidInput)
+    refused(lambda: simulate(walk, params={"timestep": 0.001}), "params must be SimParams", robonova.InvalidInput)
+    refused(lambda: SimParams(timestep="x"), "SimParams timestep must be a finite number, not 'x'", robonova.InvalidInput)
+    refused(lambda: SimParams(solref=(0.01,)), "SimParams solref must be 2 finite numbers", robonova.InvalidInput)
+    refused(lambda: SimParams(voltage="6"), "SimParams voltage must be a finite number", robonova.InvalidInput)
+
+
+@pytest.mark.parametrize("data", ["\x80\x01\x02\x03\x04\x05\x06", None, 5, [0x80] * 7])
+def test_protocol_decode_refuses_what_is_not_bytes(data):
+    from robonova.errors import ProtocolError
+    from robonova.servo import protocol
+
+    refused(lambda: protocol.decode(data), "a frame is 7 bytes, not a", ProtocolError)
+
+
+@pytest.mark.parametrize("rows,needle", [
+    (5, "rows must be a list of (t, servo_id, joint, desired_us, measured_us)"),
+    ([(0.0, 1, "l_knee", 1500)], "rows[0] must be (t, servo_id, joint, desired_us, measured_us)"),
+    ([(float("nan"), 1, "l_knee", 1500, None)], "rows[0]: t = nan must be a finite number"),
+    ([(0.0, 1, "tail", 1500, None)], "rows[0]: joint 'tail' is not one of the calibration's joints"),
+    ([(0.0, 1, "l_knee", 1500, None), (0.1, 1, "l_knee", "1500", None)], "rows[1]: desired_us = '1500'"),
+    ([(0.0, 1, "l_knee", 1500, 1500.5)], "rows[0]: measured_us = 1500.5 must be a whole number of µs (or None"),
+    ([(0.0, "1", "l_knee", 1500, None)], "rows[0]: servo_id = '1' must be a whole number"),
+])
+def test_write_record_refuses_bad_rows(calib, tmp_path, rows, needle):
+    from robonova.servo.record import write_record
+
+    refused(lambda: write_record(tmp_path / "rec.csv", rows, calib), needle, robonova.InvalidInput)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_parse_axis_coerce_and_leg_ik_name_their_bad_argument():
+    from robonova.sweeps.sweep import parse_axis
+    from robonova.tune.session import coerce
+
+    refused(lambda: parse_axis(5), "--param 5: expected the text name=start:stop:count", robonova.InvalidInput)
+    refused(lambda: parse_axis(None), "--param None: expected the text", robonova.InvalidInput)
+    refused(lambda: coerce({"step_length": 10**400}), "parameter step_length = 100000000000… (401 digits)",
+            robonova.InvalidInput)
+    refused(lambda: ik.leg_ik(["left"], [0, 0, -0.15]), "side must be 'left' or 'right', not ['left']",
+            robonova.InvalidInput)
+    refused(lambda: ik.leg_ik({"left": 1}, [0, 0, -0.15]), "side must be 'left' or 'right'", robonova.InvalidInput)

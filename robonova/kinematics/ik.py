@@ -27,7 +27,7 @@ _L = LENGTHS
 
 
 def _sign(side: str) -> int:
-    if side not in SIDE_SIGN:
+    if not isinstance(side, str) or side not in SIDE_SIGN:
         raise InvalidInput(f"side must be 'left' or 'right', not {side!r}")
     return SIDE_SIGN[side]
 

@@ -150,6 +150,8 @@ class Decoded:
 
 def decode(data: bytes) -> Decoded:
     """Parse seven bytes (a command with its answer slots), checking header and checksum."""
+    if not isinstance(data, (bytes, bytearray, memoryview)):
+        raise ProtocolError(f"a frame is 7 bytes, not a {type(data).__name__}")
     if len(data) != FRAME_LEN:
         raise ProtocolError(f"a frame is 7 bytes, not {len(data)}")
     h, cmd, p1, p2, cs, a1, a2 = data

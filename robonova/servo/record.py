@@ -10,7 +10,9 @@ from __future__ import annotations
 import csv
 import io
 
-from ..errors import TableError
+import numpy as np
+
+from ..errors import InvalidInput, TableError
 from ..files import write_text
 from ..robot.calibration import Calibration
 
@@ -18,6 +20,16 @@ COLUMNS = ("t", "servo_id", "joint", "desired_pulse_us", "measured_pulse_us", "d
 
 
 def write_record(path, rows, calib: Calibration) -> None:
+    """Write the readings ``rows`` (each ``(t, servo_id, joint, desired_us, measured_us or None)``)
+    as a record ``read_record`` reads; a bad row is an ``InvalidInput`` naming it."""
+    if not isinstance(calib, Calibration):
+        raise InvalidInput(f"calib must be a Calibration, not {type(calib).__name__}")
+    try:
+        rows = list(rows)
+    except TypeError:
+        raise InvalidInput(f"rows must be a list of (t, servo_id, joint, desired_us, measured_us), not {rows!r}") from None
+    for i, row in enumerate(rows):
+        _check_row(i, row, calib)
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(COLUMNS)
@@ -26,6 +38,28 @@ def write_record(path, rows, calib: Calibration) -> None:
         qm = "" if measured is None else f"{float(calib.from_pulses([joint], [measured])[0]):.6f}"
         w.writerow([f"{t:.4f}", sid, joint, desired, "" if measured is None else measured, f"{qd:.6f}", qm])
     write_text(path, buf.getvalue())
+
+
+def _check_row(i: int, row, calib: Calibration) -> None:
+    def number(v) -> bool:
+        return isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, bool) and bool(np.isfinite(v))
+
+    def whole(v) -> bool:
+        return isinstance(v, (int, np.integer)) and not isinstance(v, bool)
+
+    if not isinstance(row, (tuple, list)) or len(row) != 5:
+        raise InvalidInput(f"rows[{i}] must be (t, servo_id, joint, desired_us, measured_us), not {row!r}")
+    t, sid, joint, desired, measured = row
+    if not number(t) or t < 0:
+        raise InvalidInput(f"rows[{i}]: t = {t!r} must be a finite number of seconds >= 0")
+    if not whole(sid):
+        raise InvalidInput(f"rows[{i}]: servo_id = {sid!r} must be a whole number")
+    if not isinstance(joint, str) or joint not in calib.ids:
+        raise InvalidInput(f"rows[{i}]: joint {joint!r} is not one of the calibration's joints")
+    for name, v in (("desired_us", desired), ("measured_us", measured)):
+        if (v is not None or name == "desired_us") and not whole(v):
+            raise InvalidInput(f"rows[{i}]: {name} = {v!r} must be a whole number of µs"
+                               f"{' (or None: not read)' if name == 'measured_us' else ''}")
 
 
 #: the most readings a record may hold (an hour of 18 servos at 25 frames/s)

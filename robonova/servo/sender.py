@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..errors import BudgetError, RobonovaError, UnsafeTable
+from ..errors import BudgetError, InvalidInput, RobonovaError, UnsafeTable
 from ..interp import ClampedCubic
 from ..joints import NAMES as JOINT_NAMES
 from ..robot import robot_data
@@ -67,8 +67,23 @@ def max_frame_rate(commands_per_frame: int) -> float:
     return COMMANDS_PER_S / max(1, commands_per_frame)
 
 
+def _check_arguments(table, calib, rate, reads_per_frame) -> None:
+    """``plan_frames``'s arguments, each refused by an ``InvalidInput`` naming it."""
+    if not isinstance(table, GaitTable):
+        raise InvalidInput(f"table must be a GaitTable (robonova.table.read), not {type(table).__name__}")
+    if not isinstance(calib, Calibration):
+        raise InvalidInput(f"calib must be a Calibration (robonova.robot.calibration.load), not {type(calib).__name__}")
+    if rate is not None and (isinstance(rate, bool) or not isinstance(rate, (int, float, np.integer, np.floating))
+                             or not np.isfinite(float(rate) if abs(rate) < 1e300 else np.inf)):
+        raise InvalidInput(f"rate must be a finite number of frames/s (or None: the table's), not {rate!r}")
+    if reads_per_frame is not None and (isinstance(reads_per_frame, bool)
+                                        or not isinstance(reads_per_frame, (int, np.integer))):
+        raise InvalidInput(f"reads_per_frame must be a whole number (or None), not {reads_per_frame!r}")
+
+
 def plan_frames(table: GaitTable, calib: Calibration, rate: float | None = None, read: bool = False,
                 reads_per_frame: int | None = None) -> FramePlan:
+    _check_arguments(table, calib, rate, reads_per_frame)
     joints = tuple(JOINT_NAMES)
     q_table = table.commanded  # the servo targets: the planned angles plus the servos' sag
     calib.to_pulses(list(joints), q_table, times=table.t)  # refuse before anything is sent

@@ -18,7 +18,14 @@ def simulate(table, params: SimParams | None = None, calib=None, ideal: bool = F
              urdf_text: str | None = None, servo=None, criteria: Criteria | None = None,
              return_trace: bool = False):
     """Simulate ``table`` once: its ``RunResult`` (and the ``play.Trace`` with ``return_trace``)."""
+    from ..errors import InvalidInput
+    from ..table import GaitTable
     from . import metrics, play
+
+    if not isinstance(table, GaitTable):
+        raise InvalidInput(f"table must be a GaitTable (robonova.table.read), not {type(table).__name__}")
+    if params is not None and not isinstance(params, SimParams):
+        raise InvalidInput(f"params must be SimParams (or None: the defaults), not {type(params).__name__}")
     from .model import build
 
     sm = build(urdf_text, params or SimParams(), servo)

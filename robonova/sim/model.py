@@ -80,6 +80,7 @@ class SimParams:
     hold_time: float = 1.0
 
     def __post_init__(self):
+        self._check_types()
         if not 0 < self.timestep <= 0.001:
             raise InvalidInput(f"timestep = {self.timestep} s: must be in (0, 0.001] s")
         if self.integrator not in INTEGRATORS:
@@ -98,6 +99,26 @@ class SimParams:
             raise InvalidInput(f"latency = {self.latency} s must be >= 0")
         if not (self.settle_time >= 0 and self.hold_time >= 0):
             raise InvalidInput(f"settle_time {self.settle_time} s and hold_time {self.hold_time} s must be >= 0")
+
+    def _check_types(self) -> None:
+        """Every figure a finite number (the optional ones None too), the tuples of their length:
+        an ``InvalidInput`` naming the field, not a TypeError from a comparison."""
+        def number(v) -> bool:
+            try:
+                return (isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, bool)
+                        and bool(np.isfinite(v)))
+            except OverflowError:
+                return False
+
+        for name, value in self.__dict__.items():
+            if name in ("integrator", "cone") or (name in ("position_gain", "voltage") and value is None):
+                continue
+            if name in ("solref", "solimp"):
+                n = 2 if name == "solref" else 5
+                if not isinstance(value, (tuple, list)) or len(value) != n or not all(number(v) for v in value):
+                    raise InvalidInput(f"SimParams {name} must be {n} finite numbers, not {value!r}")
+            elif not number(value):
+                raise InvalidInput(f"SimParams {name} must be a finite number, not {value!r}")
 
     def replace(self, **changes) -> SimParams:
         return replace(self, **changes)

@@ -48,6 +48,8 @@ class Axis:
 
 def parse_axis(spec: str) -> Axis:
     """``name=start:stop:count`` -> an Axis (count evenly spaced values, ends included)."""
+    if not isinstance(spec, str):
+        raise InvalidInput(f"--param {spec!r}: expected the text name=start:stop:count, e.g. step_length=0.01:0.07:7")
     name, sep, rng = spec.partition("=")
     name = name.strip().replace("-", "_")
     if not sep:

@@ -18,7 +18,7 @@ import numpy as np
 from .. import joints
 from ..dynamics.support import zmp_margin
 from ..dynamics.torque import TorqueProfile, torque_profile_from_table
-from ..errors import TableError
+from ..errors import InvalidInput, TableError
 from ..kinematics import margins as _margins
 from ..robot import Robot, kk, robot_data
 
@@ -226,6 +226,9 @@ def evaluate(robot: Robot, table: GaitTable, bus_commands_per_s: float | None = 
     bus capacity defaults to the robot data's. Torques come from the table's samples (their
     clamped cubic spline, the curve ``robonova send`` resamples), so ``check`` of a written
     table and the planner's own summary agree."""
+    for name, value, needs in (("robot", robot, "sole_rectangle"), ("table", table, "zmp")):
+        if not hasattr(value, needs):
+            raise InvalidInput(f"{name} must be a {'Robot' if name == 'robot' else 'GaitTable'}, not {type(value).__name__}")
     rects = robot.sole_rectangle("left"), robot.sole_rectangle("right")
     zm = zmp_margin(table.zmp, table.phase, table.l_sole[:, :2], table.r_sole[:, :2], *rects)
     m = _margins.margins(table.joints, robot.lower, robot.upper)
