@@ -159,7 +159,7 @@ def test_simulated_sweep_same_on_the_cluster_as_local_and_serial(cluster, tmp_pa
     spec = spec_of(2, simulate_runs=1, seed=5)
     serial = in_order(spec)
     local = in_order(spec, executors.local(2))
-    assert serial == local and all("simulation" in r for r in serial)
+    assert serial == local and all(r.simulation is not None for r in serial)
     assert all(r.simulation["runs"] == 1 for r in serial)
 
     out = tmp_path / "sweep.csv"
