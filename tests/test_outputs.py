@@ -120,3 +120,21 @@ def test_a_urdf_the_parser_refuses_is_one_line(tmp_path, capfd):
     err = capfd.readouterr().err
     assert err.splitlines() == [f"robonova info: error: {bad}: Pinocchio cannot read it (The XML stream does not "
                                 "contain a valid URDF model.)"]
+
+
+def test_models_loaded_in_threads_at_once_leave_stderr_as_it_was():
+    # the silencing redirects file descriptor 2: two threads at once must not leave it on /dev/null
+    import threading
+
+    from robonova.robot import URDF_PATH
+    from robonova.robot.robot import from_text
+
+    text = URDF_PATH.read_text(encoding="utf-8")
+    before = os.fstat(2)
+    threads = [threading.Thread(target=lambda: [from_text(text, True) for _ in range(3)]) for _ in range(4)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    after = os.fstat(2)
+    assert (after.st_dev, after.st_ino) == (before.st_dev, before.st_ino)

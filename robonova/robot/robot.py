@@ -9,6 +9,7 @@ Pinocchio's own order. With ``free_flyer=True`` the torso floats: the base pose 
 from __future__ import annotations
 
 import hashlib
+import threading
 import xml.etree.ElementTree as ET
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -282,6 +283,9 @@ def load(urdf_path=None, free_flyer: bool = False) -> Robot:
     return from_text(text, free_flyer, path)
 
 
+_STDERR_LOCK = threading.Lock()  # one redirection at a time: two threads' would restore /dev/null
+
+
 @contextmanager
 def _quiet_stderr():
     """File descriptor 2 sent to /dev/null meanwhile (what C++ code writes there, not Python's
@@ -289,22 +293,23 @@ def _quiet_stderr():
     import os
     import sys
 
-    try:
-        sys.stderr.flush()
-        saved = os.dup(2)
-    except (OSError, ValueError):
-        yield
-        return
-    try:
-        null = os.open(os.devnull, os.O_WRONLY)
+    with _STDERR_LOCK:
         try:
-            os.dup2(null, 2)
+            sys.stderr.flush()
+            saved = os.dup(2)
+        except (OSError, ValueError):
+            yield
+            return
+        try:
+            null = os.open(os.devnull, os.O_WRONLY)
+            try:
+                os.dup2(null, 2)
+            finally:
+                os.close(null)
+            yield
         finally:
-            os.close(null)
-        yield
-    finally:
-        os.dup2(saved, 2)
-        os.close(saved)
+            os.dup2(saved, 2)
+            os.close(saved)
 
 
 def from_text(text: str, free_flyer: bool = False, path=None) -> Robot:
