@@ -131,7 +131,7 @@ def test_models_loaded_in_threads_at_once_leave_stderr_as_it_was():
 
     text = URDF_PATH.read_text(encoding="utf-8")
     before = os.fstat(2)
-    threads = [threading.Thread(target=lambda: [from_text(text, True) for _ in range(3)]) for _ in range(4)]
+    threads = [threading.Thread(target=lambda: [from_text(text, True) for _ in range(8)]) for _ in range(6)]
     for t in threads:
         t.start()
     for t in threads:
