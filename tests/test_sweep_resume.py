@@ -162,3 +162,14 @@ def test_a_grid_of_only_invalid_points_is_refused_before_computing(tmp_path, cap
     assert code == 2 and err.strip() == ("robonova sweep: error: no point of the grid has valid parameters (1 point); "
                                          "point 0: parameter step_time = 1e+308 must be in [0.1, 10] s")
     assert not out.exists()
+
+
+def test_a_missing_sidecar_beside_another_sweeps_rows_is_refused_too(tmp_path, capsys):
+    # other axes, hence another header: still rows someone computed, not ours to discard
+    out = tmp_path / "sweep.csv"
+    assert cli(capsys, ["sweep", "--steps", "0", "--param", "step_length=0.01:0.02:2", "-o", out])[0] == 0
+    whole = out.read_text(encoding="utf-8")
+    out.with_suffix(".json").unlink()
+    code, _, err = cli(capsys, [*ARGV, "-o", out])
+    assert code == 2 and "holds 2 finished rows but its sidecar" in err
+    assert out.read_text(encoding="utf-8") == whole

@@ -110,8 +110,13 @@ class ResultsFile:
         return lines[1:]
 
     def _finished_rows(self) -> int:
-        """How many rows of the CSV look finished (without a sidecar: rows of some sweep)."""
-        return sum(1 for line in self._lines() if _cells(line) is not None)
+        """How many rows the CSV holds beyond its first line (without a sidecar they may be any
+        sweep's, with any columns: none is discarded); a file that is not text counts as one."""
+        try:
+            text = read_text(self.path, error=lambda p, r: TableError(p, r))
+        except TableError:
+            return 1
+        return sum(1 for line in text.split("\n")[1:] if line.strip())
 
     def _read_rows(self) -> dict[int, SweepResult]:
         spec = self.spec
