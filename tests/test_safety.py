@@ -305,10 +305,14 @@ def test_no_command_overwrites_its_input(tmp_path, capsys, walk, argv, victim):
     assert {p.name: p.read_bytes() for p in tmp_path.iterdir()} == before
 
 
-def test_a_table_lasting_more_than_an_hour_is_refused_before_send_or_simulate(tmp_path, capsys, walk):
+def test_a_table_lasting_more_than_an_hour_is_refused_before_send_or_simulate(tmp_path, capsys, walk, monkeypatch):
     # uniform, finite and a matching pair, but 41 samples 100 s apart: hours of frames or of simulation
     slow = walk.__class__(**{**walk.__dict__, "t": walk.t * 2000.0})
+    with pytest.raises(InvalidInput, match="table.t lasts 4000 s, more than a table holds"):
+        gait_table.write(slow, tmp_path / "slow.csv")  # write writes only tables read reads
+    monkeypatch.setattr(gait_table, "_check_table", lambda table: None)  # past that check, for the readers
     gait_table.write(slow, tmp_path / "slow.csv")
+    monkeypatch.undo()
     for argv in (["send", "{p}", "--dry-run", "--unbalanced-ok"], ["simulate", "{p}"], ["check", "{p}"]):
         code, out, err = cli(capsys, [a.format(p=tmp_path / "slow.csv") for a in argv])
         assert code == 2 and "the walk lasts 4000 s, more than 3600 s" in err, err
