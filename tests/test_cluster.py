@@ -13,6 +13,7 @@ import os
 import subprocess
 import sys
 import threading
+import time
 from pathlib import Path
 
 import pytest
@@ -85,7 +86,7 @@ def spec_of(n=3, **kw) -> sweep.SweepSpec:
 
 def in_order(spec, executor=None, **kw):
     try:
-        return sorted(sweep.run(spec, executor, **kw), key=lambda r: r["point"])
+        return sorted(sweep.run(spec, executor, **kw), key=lambda r: r.point)
     finally:
         if executor is not None:
             executor.shutdown()
@@ -103,6 +104,32 @@ class KillAt:
             Path(self.marker).touch()
             os._exit(3)
         return sweep.evaluate_point(spec, i)
+
+
+class KillWhenOthersAreIn:
+    """A point function whose worker process dies at grid point ``index``, every time, but only
+    once the client holds every other point's result (``ready`` exists). A point that is
+    processing, or queued, on a worker when it dies counts one of its deaths: killing the worker
+    while a neighbour is still on it could report that neighbour as KilledWorker too (the flake
+    this replaces: a worker still restarting from the previous test, all three points on the
+    other). The waiting point secedes from its worker's thread, so a neighbour queued behind it
+    runs meanwhile."""
+
+    def __init__(self, index: int, ready: Path, patience: float = 300.0):
+        self.index, self.ready, self.patience = index, str(ready), patience
+
+    def __call__(self, spec, i):
+        if i != self.index:
+            return sweep.evaluate_point(spec, i)
+        from distributed import secede
+
+        secede()
+        deadline = time.monotonic() + self.patience
+        while not os.path.exists(self.ready):
+            if time.monotonic() > deadline:  # never dies: the test fails on the result, not a hang
+                raise RuntimeError("the other points never came in")
+            time.sleep(0.05)
+        os._exit(3)
 
 
 class RaiseAt:
@@ -132,8 +159,8 @@ def test_simulated_sweep_same_on_the_cluster_as_local_and_serial(cluster, tmp_pa
     spec = spec_of(2, simulate_runs=1, seed=5)
     serial = in_order(spec)
     local = in_order(spec, executors.local(2))
-    assert serial == local and all("simulation" in r for r in serial)
-    assert all(r["simulation"]["runs"] == 1 for r in serial)
+    assert serial == local and all(r.simulation is not None for r in serial)
+    assert all(r.simulation["runs"] == 1 for r in serial)
 
     out = tmp_path / "sweep.csv"
     argv = ["sweep", *BASE, "--param", "step_length=0.01:0.03:2", "--simulate-runs", "1", "--seed", "5",
@@ -182,17 +209,26 @@ def test_point_that_raises_is_an_error_row_and_the_sweep_goes_on(cluster, where)
     spec = spec_of(3)
     ex = {"serial": lambda: None, "local": lambda: executors.local(2), "dask": lambda: dask_executor(cluster)}[where]()
     got = in_order(spec, ex, point=RaiseAt(0))
-    assert got[0] == sweep.error_row(spec, 0, "failed: RuntimeError: a bug at point 0")
+    assert got[0] == sweep.error_row(spec, 0, "RuntimeError: a bug at point 0")
     assert got[1:] == in_order(spec)[1:]
 
 
 def test_point_that_keeps_killing_dask_workers_is_an_error_row(cluster, tmp_path):
+    both_workers_up(cluster)  # the previous tests' killed worker is back
     spec = spec_of(3)
-    got = in_order(spec, dask_executor(cluster), point=KillAt(2, tmp_path / "killed", always=True))
+    ready = tmp_path / "others-in"
+    seen = set()
+
+    def on_result(r):
+        seen.add(r.point)
+        if seen >= {0, 1}:
+            ready.touch()
+
+    got = in_order(spec, dask_executor(cluster), point=KillWhenOthersAreIn(2, ready), on_result=on_result)
     serial = in_order(spec)
     assert got[:2] == serial[:2]
-    assert got[2]["status"] == "error" and got[2]["point"] == 2 and got[2]["params"] == spec.point(2)
-    assert got[2]["reason"].startswith("failed: KilledWorker")
+    assert got[2].status == "failed" and got[2].point == 2 and got[2].params == spec.point(2)
+    assert got[2].reason.startswith("KilledWorker")
 
 
 def test_killed_local_process_point_is_retried_or_reported(tmp_path):
@@ -204,7 +240,7 @@ def test_killed_local_process_point_is_retried_or_reported(tmp_path):
     ex = executors.local(2)
     got = in_order(spec, ex, point=KillAt(1, tmp_path / "always", always=True))
     assert [got[0], got[2]] == [serial[0], serial[2]]  # its neighbours were re-run alone and came through
-    assert got[1] == sweep.error_row(spec, 1, "failed: the worker process died computing it (3 times)")
+    assert got[1] == sweep.error_row(spec, 1, "the worker process died computing it (3 times)")
 
 
 # --- resume, size bound ------------------------------------------------------------------------
@@ -271,10 +307,10 @@ def test_worker_that_joined_later_with_another_robonova_fails_its_points(cluster
     workers = cluster.workers()
     client = Client(cluster.scheduler_address, set_as_default=False)
     got = in_order(spec, executors.DaskExecutor(client, other))  # closes the client
-    assert [r["status"] for r in got] == ["error", "error"]
+    assert [r.status for r in got] == ["failed", "failed"]
     for r in got:
-        assert r["reason"].startswith("failed: ExecutorError: worker tcp://")
-        assert any(f"worker {w} runs robonova" in r["reason"] for w in workers) and "this client 0.0.1" in r["reason"]
+        assert r.reason.startswith("ExecutorError: worker tcp://")
+        assert any(f"worker {w} runs robonova" in r.reason for w in workers) and "this client 0.0.1" in r.reason
 
 
 def test_scheduler_address_that_is_not_one_is_refused_in_one_line(capsys):

@@ -262,16 +262,16 @@ def test_a_point_that_raises_becomes_an_error_row(monkeypatch):
         return real(spec_, i)
 
     monkeypatch.setattr(sw, "evaluate_point", flaky)
-    rows = sorted(sw.run(s), key=lambda r: r["point"])
-    assert [r["status"] for r in rows] == ["pass", "error", "pass"]
-    assert rows[1]["reason"] == "failed: ZeroDivisionError: a bug in one point"
-    assert sw.csv_row(s, rows[1])[-1] == "failed: ZeroDivisionError: a bug in one point"
+    rows = sorted(sw.run(s), key=lambda r: r.point)
+    assert [r.status.value for r in rows] == ["pass", "failed", "pass"]
+    assert rows[1].reason == "ZeroDivisionError: a bug in one point"
+    assert sw.csv_row(s, rows[1])[-1] == "ZeroDivisionError: a bug in one point"
 
 
 def test_an_invalid_point_is_a_row_not_a_crash(capsys):
     code, out, err = cli(capsys, ["sweep", "--steps", "0", "--param", "hip_half_width=0.028:0.5:2"])
     rows = list(csv.reader(io.StringIO(out)))
-    assert code == 0 and [r[2] for r in rows[1:]] == ["pass", "error"]
+    assert code == 0 and [r[2] for r in rows[1:]] == ["pass", "invalid"]
     assert "hip_half_width" in rows[2][-1]
 
 
@@ -305,10 +305,14 @@ def test_no_command_overwrites_its_input(tmp_path, capsys, walk, argv, victim):
     assert {p.name: p.read_bytes() for p in tmp_path.iterdir()} == before
 
 
-def test_a_table_lasting_more_than_an_hour_is_refused_before_send_or_simulate(tmp_path, capsys, walk):
+def test_a_table_lasting_more_than_an_hour_is_refused_before_send_or_simulate(tmp_path, capsys, walk, monkeypatch):
     # uniform, finite and a matching pair, but 41 samples 100 s apart: hours of frames or of simulation
     slow = walk.__class__(**{**walk.__dict__, "t": walk.t * 2000.0})
+    with pytest.raises(InvalidInput, match="table.t lasts 4000 s, more than a table holds"):
+        gait_table.write(slow, tmp_path / "slow.csv")  # write writes only tables read reads
+    monkeypatch.setattr(gait_table, "_check_table", lambda table: None)  # past that check, for the readers
     gait_table.write(slow, tmp_path / "slow.csv")
+    monkeypatch.undo()
     for argv in (["send", "{p}", "--dry-run", "--unbalanced-ok"], ["simulate", "{p}"], ["check", "{p}"]):
         code, out, err = cli(capsys, [a.format(p=tmp_path / "slow.csv") for a in argv])
         assert code == 2 and "the walk lasts 4000 s, more than 3600 s" in err, err
@@ -357,7 +361,7 @@ def test_a_resumed_sweep_computes_its_failed_points_again(tmp_path, capsys, monk
     out.unlink()
     monkeypatch.setattr(sw, "evaluate_point", flaky)
     assert cli(capsys, argv)[0] == 0
-    assert "failed: ZeroDivisionError" in out.read_text(encoding="utf-8")
+    assert ",failed,,,,,,,,,,,ZeroDivisionError: a bug in one point" in out.read_text(encoding="utf-8")
     monkeypatch.setattr(sw, "evaluate_point", real)
     code, _, err = cli(capsys, argv)
     assert code == 0 and "3 points, 2 already in" in err
