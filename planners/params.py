@@ -20,7 +20,7 @@ class GaitParams:
 
     step_length          L_p: the swing foot starts L_p behind the support foot and lands
                          L_p ahead of it (step distance D_p = 2 L_p); the body advances L_p
-                         a step.
+                         a step. Negative: backward.
     step_time            t_p = T_c / 2: one step.
     double_support_time  t_ds: split evenly at the start and the end of each step.
     body_height          h: lowest torso-origin height above the support sole.
@@ -36,6 +36,9 @@ class GaitParams:
                          smooth step: acceleration and jerk continuous),
                          holds, and returns over the last t_w of the step. None: t_p / 2,
                          the thesis's eq. 4.24. Shape freedom for the optimiser.
+    side_step            how far sideways the torso moves a step (+ = left): the foot on that
+                         side lands 2 side_step out, the other closes up beside it
+                         (planners/footsteps.py).
     """
 
     step_length: float
@@ -51,6 +54,7 @@ class GaitParams:
     steps: int
     first_foot: str
     weight_shift_time: float | None = None
+    side_step: float = 0.0
 
     def __post_init__(self):
         validate(self)
@@ -75,9 +79,16 @@ class GaitParams:
         return self.segments * self.step_time
 
     @property
+    def displacement(self) -> tuple[float, float]:
+        """Where the torso ends relative to where it starts (x, y), m."""
+        from .footsteps import from_params
+
+        return from_params(self).displacement(self)
+
+    @property
     def distance(self) -> float:
-        """How far the torso (and each foot) advances over the walk, m."""
-        return (self.steps + 1) * self.step_length
+        """How far the torso travels over the walk (the length of its displacement), m."""
+        return float(math.hypot(*self.displacement))
 
 
 @dataclass(frozen=True)
@@ -96,8 +107,8 @@ class ParamInfo:
 #: every parameter, in GaitParams order. Ranges on their own come first in ``validate``; the
 #: relations between parameters (phases, reach) after, so a message names the one at fault.
 INFO: dict[str, ParamInfo] = {i.name: i for i in (
-    ParamInfo("step_length", "L_p", "m", "the swing foot travels from L_p behind to L_p ahead of the support foot",
-              0.0, 0.12, (0.0, 0.08)),
+    ParamInfo("step_length", "L_p", "m", "the swing foot travels from L_p behind to L_p ahead of the support foot "
+              "(negative: backward)", -0.12, 0.12, (-0.05, 0.08)),
     ParamInfo("step_time", "t_p", "s", "one step", 0.1, 10.0, (0.3, 2.0)),
     ParamInfo("double_support_time", "t_ds", "s", "both feet on the ground, half at each end of a step",
               0.0, 10.0, (0.0, 1.5)),
@@ -119,6 +130,8 @@ INFO: dict[str, ParamInfo] = {i.name: i for i in (
               "how long the torso's sideways shift over the support foot takes, as a smooth step "
               "(unset: the thesis's cubic over t_p / 2)",
               0.0, 5.0, (0.05, 1.0)),
+    ParamInfo("side_step", "", "m", "how far sideways the torso moves a step (+ = left): the foot on that side "
+              "lands 2 side_step out, the other closes up beside it", -0.05, 0.05, (-0.03, 0.03)),
 )}
 FLOAT_FIELDS = tuple(f.name for f in fields(GaitParams) if f.type in ("float", float))  # always set
 DEFAULT_PRESET = "default"

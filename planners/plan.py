@@ -52,14 +52,16 @@ def _reach_hint(side: str, sole) -> str:
     return "lower body_height"
 
 
-def joint_motion(p: GaitParams, t: np.ndarray, h: float = DIFF_STEP):
-    """Task samples and joint values, rates and accelerations at times ``t``.
+def joint_motion(p: GaitParams, t: np.ndarray, h: float = DIFF_STEP, footsteps=None):
+    """Task samples and joint values, rates and accelerations at times ``t`` (of the walk of
+    ``footsteps``, a ``footsteps.FootstepPlan``; default the parametrized walk of ``p``).
 
     Rates come from central differences of the continuous trajectories at ±h (clamped to
     the walk: the robot is at rest before and after), not from the table's coarse samples.
     """
-    ts = [np.clip(t + d, 0.0, p.duration) for d in (-h, 0.0, h)]
-    tasks = [walk.evaluate(p, x) for x in ts]
+    end = walk.duration(p, footsteps)
+    ts = [np.clip(t + d, 0.0, end) for d in (-h, 0.0, h)]
+    tasks = [walk.evaluate(p, x, footsteps=footsteps) for x in ts]
     qs = [joints_from_task(x) for x in tasks]
     dq = (qs[2] - qs[0]) / (2 * h)
     ddq = (qs[2] - 2 * qs[1] + qs[0]) / h**2
@@ -76,9 +78,12 @@ def build_table(robot_ff: Robot, t, task, q, dq, ddq, db, ddb, meta) -> GaitTabl
 
 
 def plan_evaluated(p: GaitParams, robot_ff: Robot | None = None,
-                   preset: str | None = None) -> tuple[GaitTable, Evaluation]:
-    """Plan the parametrized walk of ``p``: the gait table (with its summary) and the
-    evaluation the summary was made from (evaluated once)."""
+                   preset: str | None = None, footsteps=None) -> tuple[GaitTable, Evaluation]:
+    """Plan the parametrized walk of ``p`` (or, given, the walk of ``footsteps``, a
+    ``footsteps.FootstepPlan`` with ``p``'s shape and timing): the gait table (with its summary)
+    and the evaluation the summary was made from (evaluated once)."""
+    from . import footsteps as fs
+
     from ..errors import InvalidInput
 
     if not isinstance(p, GaitParams):
@@ -86,13 +91,20 @@ def plan_evaluated(p: GaitParams, robot_ff: Robot | None = None,
     if robot_ff is not None and not (isinstance(robot_ff, Robot) and robot_ff.free_flyer):
         raise InvalidInput("robot_ff must be a free-flyer Robot: robonova.load(free_flyer=True)")
     robot_ff = robot_ff or load(free_flyer=True)
-    t = walk.sample_times(p)
-    task, q, dq, ddq, db, ddb = joint_motion(p, t)
+    if footsteps is not None:
+        fs.validate(footsteps, p)
+    steps = fs.from_params(p) if footsteps is None else footsteps.closed()
+    t = walk.sample_times(p, steps)
+    task, q, dq, ddq, db, ddb = joint_motion(p, t, footsteps=steps)
     meta = {"planner": "parametric", "preset": preset, "parameters": p.as_dict(),
             "urdf_sha256": robot_ff.hash}
+    if footsteps is not None:
+        meta["footsteps"] = {"first_foot": steps.first_foot, "steps": steps.as_list()}
     table = build_table(robot_ff, t, task, q, dq, ddq, db, ddb, meta)
     ev = evaluate(robot_ff, table)
-    return with_targets(table, ev).with_summary(summarize(ev, table.duration, p.distance, p.steps)), ev
+    distance = float(np.hypot(*steps.displacement(p)))
+    count = p.steps if footsteps is None else len(steps.steps)
+    return with_targets(table, ev).with_summary(summarize(ev, table.duration, distance, count)), ev
 
 
 def with_targets(table: GaitTable, ev: Evaluation) -> GaitTable:
@@ -104,6 +116,6 @@ def with_targets(table: GaitTable, ev: Evaluation) -> GaitTable:
     return replace(table, targets=commanded_targets(ev.torque, table.joints, dq))
 
 
-def plan(p: GaitParams, robot_ff: Robot | None = None, preset: str | None = None) -> GaitTable:
-    """Plan the parametrized walk of ``p``: a gait table with its ``summary``."""
-    return plan_evaluated(p, robot_ff, preset)[0]
+def plan(p: GaitParams, robot_ff: Robot | None = None, preset: str | None = None, footsteps=None) -> GaitTable:
+    """Plan the parametrized walk of ``p`` (or the walk of ``footsteps``): a gait table with its ``summary``."""
+    return plan_evaluated(p, robot_ff, preset, footsteps)[0]

@@ -75,10 +75,10 @@ def check_reach(p) -> None:
             "foot_height", p.foot_height,
             f"< {highest:.4f} m at body_height {p.body_height} m and hip_rise {p.hip_rise} m: the swing leg "
             "cannot fold enough to lift its sole that high under the torso")
-    ry_end = abs(p.hip_half_width - L["l6"])
+    ry_end = abs(p.hip_half_width + abs(getattr(p, "side_step", 0.0)) - L["l6"])
     half = max_half_step(ry_end, p.body_height)
-    if p.step_length / 2 >= half:
+    if abs(p.step_length) / 2 >= half:
         raise ParameterError(
             "step_length", p.step_length,
-            f"< {2 * half:.4f} m at body_height {p.body_height} m: the feet, step_length/2 ahead of and behind "
+            f"in (-{2 * half:.4f}, {2 * half:.4f}) m at body_height {p.body_height} m: the feet, step_length/2 ahead of and behind "
             "the torso at the step boundary, would be out of the legs' reach")

@@ -29,6 +29,10 @@ class Segment:
     support: str  # "left" or "right"
     t0: float  # s
     support_xy: tuple[float, float]  # the support sole's world position, m
+    step_time: float = 0.0  # s, this segment's t_p (0: the parameters')
+    double_support_time: float = 0.0  # s, its t_ds
+    start: tuple[float, float] = (0.0, 0.0)  # the swing sole at lift-off, relative to the support sole, m
+    land: tuple[float, float] = (0.0, 0.0)  # the swing sole at touch-down, relative to the support sole, m
 
 
 @dataclass(frozen=True)
@@ -43,19 +47,16 @@ class TaskSamples:
     support: np.ndarray  # the segment's support foot: "left" or "right"
 
 
-def segments(p) -> list[Segment]:
-    """The walk's segments with their support feet in the world."""
+def segments(p, footsteps=None) -> list[Segment]:
+    """The walk's segments with their support feet in the world: one per step of ``footsteps``
+    (a ``footsteps.FootstepPlan``; default the parametrized walk's, ``footsteps.from_params``)."""
+    from . import footsteps as fs
+
+    placed = (footsteps or fs.from_params(p)).place(p)
     out = []
-    swing = p.first_foot
-    support = "right" if swing == "left" else "left"
-    x = 0.0
-    for k in range(p.segments):
-        kind = START if k == 0 else END if k == p.segments - 1 else FULL
-        y = SIGN[support] * p.hip_half_width
-        out.append(Segment(kind, support, k * p.step_time, (x, y)))
-        # the swing foot lands L_p ahead of this support foot (START: L_p ahead of 0)
-        x = x + p.step_length if kind != END else x
-        support, swing = swing, support
+    for k, s in enumerate(placed):
+        kind = START if k == 0 else END if k == len(placed) - 1 else FULL
+        out.append(Segment(kind, s.support, s.t0, s.support_xy, s.step_time, s.double_support_time, s.start, s.land))
     return out
 
 
@@ -79,23 +80,23 @@ def _x_swing(tau, kind, p, d=0, ops=NUMPY):
     return isc(tau - tds / 2, tp - tds, x0, xf, derivative=d, ops=ops)
 
 
-def _up_down(tau, p, low, high, d=0, ops=NUMPY):
-    """low -> high over the first half of single support, back over the second."""
+def _up_down(tau, p, low, high, d=0, ops=NUMPY, end=None):
+    """low -> high over the first half of single support, back (to ``end``, default low) over the second."""
     tp, tds = p.step_time, p.double_support_time
     half = (tp - tds) / 2
     up = isc(tau - tds / 2, half, low, high, derivative=d, ops=ops)
-    down = isc(tau - tp / 2, half, high, low, derivative=d, ops=ops)
+    down = isc(tau - tp / 2, half, high, low if end is None else end, derivative=d, ops=ops)
     return ops.where(tau <= tp / 2, up, down)
 
 
-def _rise_hold_fall(tau, p, low, high, rise, d=0, ops=NUMPY, smooth=False):
-    """low -> high over [0, rise], held, high -> low over [t_p - rise, t_p] (eq. 4.23, 4.24
-    with rise = t_p / 2); ``smooth``: ``spline.smooth_step`` segments (continuous acceleration
-    and jerk) instead of the thesis's cubics."""
+def _rise_hold_fall(tau, p, low, high, rise, d=0, ops=NUMPY, smooth=False, end=None):
+    """low -> high over [0, rise], held, high -> low (``end``, default low) over [t_p - rise, t_p]
+    (eq. 4.23, 4.24 with rise = t_p / 2); ``smooth``: ``spline.smooth_step`` segments (continuous
+    acceleration and jerk) instead of the thesis's cubics."""
     tp = p.step_time
     seg = smooth_step if smooth else isc
     up = seg(tau, rise, low, high, derivative=d, ops=ops)
-    down = seg(tau - (tp - rise), rise, high, low, derivative=d, ops=ops)
+    down = seg(tau - (tp - rise), rise, high, low if end is None else end, derivative=d, ops=ops)
     return ops.where(tau <= tp / 2, up, down)
 
 
@@ -123,29 +124,76 @@ def relative(tau, kind, sig, p, d: int = 0, ops=NUMPY):
     return body, swing
 
 
-def sample_times(p) -> np.ndarray:
-    n = int(round(p.duration / p.sample_period))
+class _Timed:
+    """The gait parameters with one step's own step and double-support times."""
+
+    def __init__(self, p, step_time: float, double_support_time: float):
+        self._p, self.step_time, self.double_support_time = p, step_time, double_support_time
+
+    def __getattr__(self, name):
+        return getattr(self._p, name)
+
+
+def relative_step(tau, sig, p, start, land, d: int = 0):
+    """``relative`` for one step of any direction: the swing sole from ``start`` to ``land``
+    (relative to the support sole, (x, y) m), the torso from midway between the support sole
+    and ``start`` to midway between it and ``land`` (docs/gait.md, "Footsteps"); ``p`` gives
+    the step's timing. With start = (-L_p, -2 l_c sig) and land = (L_p, -2 l_c sig) it is the
+    thesis's full step (and the half steps with 0 for the start's or the landing's x)."""
+    tau = np.asarray(tau, dtype=float)
+    body = np.stack([
+        isc(tau, p.step_time, start[0] / 2, land[0] / 2, derivative=d),
+        _rise_hold_fall(tau, p, start[1] / 2, p.body_overshoot * sig, shift_time(p), d,
+                        smooth=getattr(p, "weight_shift_time", None) is not None, end=land[1] / 2),
+        _rise_hold_fall(tau, p, p.body_height, p.body_height + p.hip_rise, p.step_time / 2, d),
+    ])
+    swing = np.stack([
+        isc(tau - p.double_support_time / 2, p.step_time - p.double_support_time, start[0], land[0], derivative=d),
+        # the thesis's inward swing to d_p at mid-swing, on top of the sideways travel over single support
+        isc(tau - p.double_support_time / 2, p.step_time - p.double_support_time, start[1], land[1], derivative=d)
+        + _up_down(tau, p, 0.0, (2 * p.hip_half_width - p.foot_separation) * sig, d),
+        _up_down(tau, p, 0.0, p.foot_height, d),
+    ])
+    return body, swing
+
+
+def duration(p, footsteps=None) -> float:
+    """The walk's duration (s): the sum of its steps' times."""
+    segs = segments(p, footsteps)
+    return segs[-1].t0 + segs[-1].step_time
+
+
+def sample_times(p, footsteps=None) -> np.ndarray:
+    n = int(round(duration(p, footsteps) / p.sample_period))
     return np.arange(n + 1) * p.sample_period
 
 
-def evaluate(p, t=None, d: int = 0) -> TaskSamples:
-    """Task positions (d = 0) or their d-th time derivatives at times ``t`` (default: samples)."""
-    segs = segments(p)
-    t = sample_times(p) if t is None else np.asarray(t, dtype=float)
-    k = np.clip(np.floor(t / p.step_time + 1e-9).astype(int), 0, len(segs) - 1)
+def evaluate(p, t=None, d: int = 0, footsteps=None) -> TaskSamples:
+    """Task positions (d = 0) or their d-th time derivatives at times ``t`` (default: samples)
+    of the walk of ``footsteps`` (default: the parametrized walk of ``p``)."""
+    segs = segments(p, footsteps)
+    t = sample_times(p, footsteps) if t is None else np.asarray(t, dtype=float)
+    t0 = np.array([s.t0 for s in segs])
+    k = np.clip(np.searchsorted(t0, t + 1e-9, side="right") - 1, 0, len(segs) - 1)
     # rounded so that a sample on a phase boundary is exactly on it (a resting foot at z = 0)
-    tau = np.round(t - np.array([s.t0 for s in segs])[k], 12)
-    kind = np.array([s.kind for s in segs])[k]
+    tau = np.round(t - t0[k], 12)
     support = np.array([s.support for s in segs])[k]
     sig = np.where(support == "left", 1.0, -1.0)
     S = np.array([(*s.support_xy, 0.0) for s in segs])[k] * (1 if d == 0 else 0)
-    body, swing = relative(tau, kind, sig, p, d)
+    body = np.zeros((len(t), 3))
+    swing = np.zeros((len(t), 3))
+    single = np.zeros(len(t), dtype=bool)
+    for j in np.unique(k):
+        s, m = segs[j], k == j
+        timed = _Timed(p, s.step_time, s.double_support_time)
+        b, w = relative_step(tau[m], float(SIGN[s.support]), timed, s.start, s.land, d)
+        body[m], swing[m] = b.T, w.T
+        tds2 = s.double_support_time / 2
+        single[m] = (tau[m] > tds2 + 1e-12) & (tau[m] < s.step_time - tds2 - 1e-12)
     base = S + body
     swing_w = S + swing
     left_support = (support == "left")[:, None]
     l_sole = np.where(left_support, S, swing_w)
     r_sole = np.where(left_support, swing_w, S)
-    tds2 = p.double_support_time / 2
-    single = (tau > tds2 + 1e-12) & (tau < p.step_time - tds2 - 1e-12)
     phase = np.where(single, support, "double")
     return TaskSamples(t, base, l_sole, r_sole, phase, support)

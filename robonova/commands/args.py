@@ -115,12 +115,16 @@ def add_threshold_arguments(p) -> None:
     p.add_argument("--max-torque-ratio", type=number(0.0, 100.0, above=True), default=d.max_torque_ratio,
                    metavar="SHARE", help="largest share of the torque a servo has at its joint's speed that a joint "
                                          f"may need (default {d.max_torque_ratio})")
+    p.add_argument("--min-feet-clearance", type=number(-0.1, 0.1, unit="m"), default=d.min_feet_clearance,
+                   metavar="M", help=f"smallest gap between the two soles (default {d.min_feet_clearance} m): "
+                                     "the feet never cross or collide")
 
 
 def thresholds(args):
     from ..verdict.check import Thresholds
 
-    return Thresholds(args.min_limit_margin, args.min_singular, args.min_zmp_margin, args.max_torque_ratio)
+    return Thresholds(args.min_limit_margin, args.min_singular, args.min_zmp_margin, args.max_torque_ratio,
+                      getattr(args, "min_feet_clearance", Thresholds().min_feet_clearance))
 
 
 def add_optimize_arguments(p) -> None:

@@ -81,6 +81,9 @@ def print_result(r, file, indent="  ") -> None:
     flat = "yes" if r.feet_flat else "no"
     print(f"{indent}fell                 {'no' if not r.fell else f'at t = {r.fall_time:.2f} s: {r.fall_cause}'}", file=file)
     print(f"{indent}distance             {r.distance * 100:.1f} of {r.planned_distance * 100:.1f} cm", file=file)
+    if r.planned_side_distance or abs(r.side_distance) > 0.01:
+        print(f"{indent}sideways             {r.side_distance * 100:.1f} of {r.planned_side_distance * 100:.1f} cm",
+              file=file)
     print(f"{indent}peak tilt            {_deg(r.peak_tilt):.1f}° ({r.peak_tilt_direction}) at t = {r.peak_tilt_time:.2f} s",
           file=file)
     print(f"{indent}at the end           yaw {_deg(r.yaw):+.1f}°, lateral drift {r.lateral_drift * 100:+.1f} cm", file=file)

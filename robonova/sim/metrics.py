@@ -5,10 +5,12 @@
 - **fell**: the torso tilts past ``max_tilt`` (30°) from upright, or its origin drops below
   ``min_height_ratio`` (70 %) of its height as placed; ``fall_time`` is the first such
   sample (table time, s; negative while settling), ``fall_cause`` says which and where to.
-- **walked**: did not fall; the torso's x advance from the table's first row to the end of
-  the run is at least ``min_distance_ratio`` (80 %) of the table's base x advance (waived
-  when the table moves the base less than 1 cm); at the end the torso's yaw is within
-  ``max_yaw`` (10°) and its lateral position within ``max_drift`` (3 cm) of the plan.
+- **walked**: did not fall; the torso's x and y travel from the table's first row to the end
+  of the run are each within 1 - ``min_distance_ratio`` (20 %) of the length of the table's
+  planned base displacement from the planned x and y travel (waived when the table moves the
+  base less than 1 cm: a walk forward, backward or sideways is judged against its own plan);
+  at the end the torso's yaw is within ``max_yaw`` (10°) and its lateral position within
+  ``max_drift`` (3 cm, or the 20 % if larger) of the plan.
 - **loaded**: a sole whose contact normal forces sum to more than ``load_fraction`` (5 %)
   of the robot's weight (≈ 0.8 N).
 - **feet flat**: from the table's first row on, the CoP of all contact forces
@@ -92,6 +94,8 @@ class RunResult:
     ideal: bool
     simulated_time: float  # s, settling included
     params: dict
+    side_distance: float = 0.0  # m, torso y travel (+ = left)
+    planned_side_distance: float = 0.0  # m, the table's base y travel
 
     def to_json(self) -> dict:
         d = asdict(self)
@@ -175,15 +179,20 @@ def evaluate(trace: Trace, table, rectangles: dict, mass: float, criteria: Crite
     i0 = min(int(np.searchsorted(t, 0.0)), len(t) - 1)  # the table's first row (or the last sample)
     base0 = table.base[0]
     planned = float(table.base[-1, 0] - base0[0])
+    planned_side = float(table.base[-1, 1] - base0[1])
     distance = float(q[-1, 0] - q[i0, 0])
+    side_travel = float(q[-1, 1] - q[i0, 1])
     yaw = float(np.arctan2(R[-1, 1, 0], R[-1, 0, 0]))
-    drift = float((q[-1, 1] - q[i0, 1]) - (table.base[-1, 1] - base0[1]))
-    if planned >= c.min_planned_distance and distance < c.min_distance_ratio * planned:
-        reasons.append(f"covered {distance * 100:.1f} of {planned * 100:.1f} cm")
+    drift = side_travel - planned_side
+    length = float(np.hypot(planned, planned_side))
+    tolerance = (1 - c.min_distance_ratio) * length
+    if length >= c.min_planned_distance and abs(distance - planned) > tolerance:
+        reasons.append(f"covered {distance * 100:.1f} of {planned * 100:.1f} cm in x (tolerance ±{tolerance * 100:.1f} cm)")
     if abs(yaw) > c.max_yaw:
         reasons.append(f"yaw {np.degrees(yaw):+.1f}° at the end")
-    if abs(drift) > c.max_drift:
-        reasons.append(f"lateral drift {drift * 100:+.1f} cm at the end")
+    if abs(drift) > max(c.max_drift, tolerance if length >= c.min_planned_distance else 0.0):
+        reasons.append(f"lateral drift {drift * 100:+.1f} cm at the end (covered {side_travel * 100:.1f} of "
+                       f"{planned_side * 100:.1f} cm in y)")
     walked = not reasons
 
     threshold = c.load_fraction * mass * GRAVITY_Z
@@ -236,7 +245,7 @@ def evaluate(trace: Trace, table, rectangles: dict, mass: float, criteria: Crite
         edge_share=share["all"], edge_share_double=share["double"], edge_share_single=share["single"],
         swing_load_share=swing[0] / swing[1] if swing[1] else 0.0, load_threshold=float(threshold),
         reasons=tuple(reasons), ideal=trace.ideal, simulated_time=float(t[-1] - t[0]),
-        params=trace.params.as_dict())
+        params=trace.params.as_dict(), side_distance=side_travel, planned_side_distance=planned_side)
 
 
 def _smoothed_cop(trace, window: float) -> np.ndarray:

@@ -17,9 +17,11 @@ docs/schemas.md)::
                 "stall": N·m, "threshold": float},
      "bus": {"commands_per_s_needed": float, "commands_per_s_available": float,
              "moving_joints": int, "sample_period": s, "fits": bool},
-     "fk": {"max_error": m, "tolerance": m}}
+     "fk": {"max_error": m, "tolerance": m},
+     "feet": {"min_clearance": m, "t": s, "threshold": m}}
 
-``check`` values: "joint_limit", "singular", "zmp", "speed", "torque", "bus", "fk". A held
+``check`` values: "joint_limit", "singular", "zmp", "speed", "torque", "bus", "fk", "feet"
+(the soles' gap, robonova.dynamics.feet: the feet never cross or collide). A held
 limb (no joint moving) is reported but not judged for singularity. A joint's torque ratio is
 its torque over what its servo has at that instant's speed, in that direction (the
 torque-speed line, docs/torque.md).
@@ -47,6 +49,7 @@ class Thresholds:
     min_singular: float = 0.005  # m/rad
     min_zmp_margin: float = 0.005  # m
     max_torque_ratio: float = 0.8  # of the torque the servo has at the joint's speed
+    min_feet_clearance: float = 0.001  # m, the gap between the soles (the default walk's mid-swing: 2 mm)
 
     def __post_init__(self):
         for name, v in asdict(self).items():
@@ -121,6 +124,13 @@ class FkReport:
 
 
 @dataclass(frozen=True)
+class FeetReport:
+    min_clearance: float  # m
+    t: float
+    threshold: float
+
+
+@dataclass(frozen=True)
 class Report:
     """One table judged: every figure, and what failed."""
 
@@ -133,6 +143,7 @@ class Report:
     torque: TorqueReport
     bus: BusFit
     fk: FkReport
+    feet: FeetReport | None = None
 
     @property
     def ok(self) -> bool:
@@ -211,4 +222,14 @@ def judge(ev: Evaluation, th: Thresholds, file: str = "") -> Report:
     if ev.fk_error > FK_TOLERANCE:
         fail("fk", "fk", ev.t[0], ev.fk_error, FK_TOLERANCE,
              f"the joint columns put the soles {ev.fk_error * 1000:.3f} mm from the sole columns")
-    return Report(file, tuple(failures), joints, limbs, zmp, speed, torque, bus, fk)
+    feet = None
+    if ev.feet_clearance is not None:
+        i = int(np.argmin(ev.feet_clearance))
+        feet = FeetReport(float(ev.feet_clearance[i]), float(ev.t[i]), th.min_feet_clearance)
+        if feet.min_clearance < th.min_feet_clearance:
+            what = "collide (overlap" if feet.min_clearance < 0 else "nearly touch (gap"
+            fail("feet", "feet", ev.t[i], feet.min_clearance, th.min_feet_clearance,
+                 f"the soles {what} {abs(feet.min_clearance) * 1000:.1f} mm) at t = {ev.t[i]:.3f} s "
+                 f"(threshold {th.min_feet_clearance * 1000:.1f} mm apart): widen hip_half_width or "
+                 "foot_separation, or step less sideways")
+    return Report(file, tuple(failures), joints, limbs, zmp, speed, torque, bus, fk, feet)

@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from .. import joints
+from ..dynamics.feet import clearance as feet_clearance
 from ..dynamics.support import zmp_margin
 from ..dynamics.torque import TorqueProfile, torque_profile_from_table
 from ..errors import TableError
@@ -50,6 +51,7 @@ class Evaluation:
     fk_error: float  # m, joints vs sole columns
     bus_capacity: float  # commands/s the bus carries
     torque: TorqueProfile  # the joint torques, the servos' available torque, their ratio
+    feet_clearance: np.ndarray | None = None  # (N,) m, the gap between the soles (robonova.dynamics.feet)
 
     @property
     def moving_joints(self) -> int:
@@ -237,5 +239,6 @@ def evaluate(robot: Robot, table: GaitTable, bus_commands_per_s: float | None = 
     moving = np.ptp(table.joints, axis=0) > MOVING
     capacity = bus_capacity() if bus_commands_per_s is None else float(bus_commands_per_s)
     torque = torque_profile_from_table(robot, table, strict=False)  # the FK test judges the sole columns
+    feet = feet_clearance(table.l_sole, table.r_sole, *rects)
     return Evaluation(table.t, zm, m.joint_limit, m.singular, expl, speed, float(robot.velocity_limit.min()),
-                      table.sample_period, moving, sole_fk_error(table), capacity, torque)
+                      table.sample_period, moving, sole_fk_error(table), capacity, torque, feet)
