@@ -13,6 +13,10 @@ def register(sub) -> None:
     p = sub.add_parser("plan", help="plan a walk -> gait table (CSV) + metadata (JSON)")
     p.add_argument("-o", "--output", default="walk.csv", help="the gait table to write (default: walk.csv)")
     p.add_argument("--urdf", help="plan for a URDF other than the shipped one")
+    p.add_argument("--footsteps", metavar="FILE",
+                   help="plan a footstep plan (TOML: one [[step]] per step, each with its own dx, dy and optionally "
+                        "step_time, double_support_time; docs/gait.md) with the gait parameters' shape and timing, "
+                        "instead of steps equal steps")
     add_gait_arguments(p)
     add_optimize_arguments(p)
     p.set_defaults(func=plan)
@@ -42,6 +46,10 @@ def run_optimize(args, p, robot, preset):
 
     if args.zmp_margin < 0:
         raise ParameterError("--zmp-margin", args.zmp_margin, ">= 0 m")
+    if p.side_step != 0 or getattr(args, "footsteps", None):
+        raise ParameterError("--optimize", "with side steps or --footsteps",
+                             "used on a straight walk (side_step = 0, no --footsteps): the optimiser's model "
+                             "walks straight ahead")
     opt = Optimizer(robot, limit_margin=args.limit_margin, max_torque_ratio=args.torque_ratio)
     result = opt.solve(p, objective=args.objective, zmp_margin=args.zmp_margin, verbose=args.verbose,
                        keep_best=args.keep_best)
@@ -72,13 +80,18 @@ def plan(args) -> int:
         raise ParameterError("--output", str(out), "a .csv file (its .json metadata is written beside it)")
     for f in (out, gait_table.sidecar(out)):
         files.check_writable(f, "-o")
-        files.refuse_overwrite(f, [args.config, args.urdf], "-o")
+        files.refuse_overwrite(f, [args.config, args.urdf, getattr(args, "footsteps", None)], "-o")
     p, preset = gait_params(args)
+    steps = None
+    if getattr(args, "footsteps", None):
+        from ..planners import footsteps
+
+        steps = footsteps.load(args.footsteps, p)
     robot = load(args.urdf, free_flyer=True)
     if getattr(args, "optimize", False):
         table = run_optimize(args, p, robot, preset)
     else:
-        table = planner.plan(p, robot, preset=preset)
+        table = planner.plan(p, robot, preset=preset, footsteps=steps)
     gait_table.write(table, out)
     print_summary(table, out)
     return 0
