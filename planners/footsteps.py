@@ -9,7 +9,7 @@ if the last step is not one). The parametrized walk of ``GaitParams`` is one suc
 (``from_params``): ``steps + 1`` equal steps of ``step_length`` and a closing step, the
 foot on the side of ``side_step`` stepping out by 2 ``side_step`` and the other closing up
 beside it, so the torso moves ``side_step`` a step. ``walk.segments`` places the steps in the
-world (docs/gait.md, "Footsteps"). A plan file is TOML::
+world (docs/gait.md, "Footsteps: walking in every direction"). A plan file is TOML::
 
     first_foot = "left"            # optional: the parameters' first_foot
     [[step]]

@@ -82,9 +82,8 @@ def plan_evaluated(p: GaitParams, robot_ff: Robot | None = None,
     """Plan the parametrized walk of ``p`` (or, given, the walk of ``footsteps``, a
     ``footsteps.FootstepPlan`` with ``p``'s shape and timing): the gait table (with its summary)
     and the evaluation the summary was made from (evaluated once)."""
-    from . import footsteps as fs
-
     from ..errors import InvalidInput
+    from . import footsteps as fs
 
     if not isinstance(p, GaitParams):
         raise InvalidInput(f"p must be GaitParams (robonova.planners.params), not {type(p).__name__}")

@@ -80,5 +80,5 @@ def check_reach(p) -> None:
     if abs(p.step_length) / 2 >= half:
         raise ParameterError(
             "step_length", p.step_length,
-            f"in (-{2 * half:.4f}, {2 * half:.4f}) m at body_height {p.body_height} m: the feet, step_length/2 ahead of and behind "
-            "the torso at the step boundary, would be out of the legs' reach")
+            f"in (-{2 * half:.4f}, {2 * half:.4f}) m at body_height {p.body_height} m: the feet, step_length/2 "
+            "ahead of and behind the torso at the step boundary, would be out of the legs' reach")

@@ -137,7 +137,7 @@ class _Timed:
 def relative_step(tau, sig, p, start, land, d: int = 0):
     """``relative`` for one step of any direction: the swing sole from ``start`` to ``land``
     (relative to the support sole, (x, y) m), the torso from midway between the support sole
-    and ``start`` to midway between it and ``land`` (docs/gait.md, "Footsteps"); ``p`` gives
+    and ``start`` to midway between it and ``land`` (docs/gait.md, "Footsteps: walking in every direction"); ``p`` gives
     the step's timing. With start = (-L_p, -2 l_c sig) and land = (L_p, -2 l_c sig) it is the
     thesis's full step (and the half steps with 0 for the start's or the landing's x)."""
     tau = np.asarray(tau, dtype=float)
@@ -178,7 +178,6 @@ def evaluate(p, t=None, d: int = 0, footsteps=None) -> TaskSamples:
     # rounded so that a sample on a phase boundary is exactly on it (a resting foot at z = 0)
     tau = np.round(t - t0[k], 12)
     support = np.array([s.support for s in segs])[k]
-    sig = np.where(support == "left", 1.0, -1.0)
     S = np.array([(*s.support_xy, 0.0) for s in segs])[k] * (1 if d == 0 else 0)
     body = np.zeros((len(t), 3))
     swing = np.zeros((len(t), 3))

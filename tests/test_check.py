@@ -65,10 +65,12 @@ def test_json_schema(tmp_path, default_table, capsys):
     assert main(["check", str(path), str(path), "--json"]) == 0
     doc = json.loads(capsys.readouterr().out)
     assert doc["schema"] == "robonova-check" and doc["version"] == 2 and doc["ok"] is True
-    assert set(doc["thresholds"]) == {"min_limit_margin", "min_singular", "min_zmp_margin", "max_torque_ratio"}
+    assert set(doc["thresholds"]) == {"min_limit_margin", "min_singular", "min_zmp_margin", "max_torque_ratio",
+                                      "min_feet_clearance"}
     assert len(doc["tables"]) == 2
     t = doc["tables"][0]
-    assert set(t) == {"file", "ok", "failures", "joints", "limbs", "zmp", "speed", "torque", "bus", "fk"}
+    assert set(t) == {"file", "ok", "failures", "joints", "limbs", "zmp", "speed", "torque", "bus", "fk", "feet"}
+    assert t["feet"] == {"min_clearance": pytest.approx(0.002, abs=1e-9), "t": pytest.approx(0.5), "threshold": 0.001}
     assert list(t["joints"]) == list(JOINT_NAMES)
     assert set(t["joints"]["l_knee"]) == {"min_limit_margin", "t", "peak_speed", "t_peak_speed", "peak_torque",
                                           "peak_torque_ratio", "t_peak_torque_ratio"}

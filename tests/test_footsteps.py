@@ -1,5 +1,5 @@
 """Walks in every direction: footstep plans, backward and sideways steps, the feet's clearance
-(docs/gait.md, "Footsteps")."""
+(docs/gait.md, "Footsteps: walking in every direction")."""
 
 import json
 import subprocess
@@ -239,3 +239,20 @@ def test_a_side_step_walks_in_the_simulator():
     r = simulate(table, SimParams(settle_time=0.3, hold_time=0.5))
     assert r.walked and not r.fell, r.reasons
     assert abs(r.side_distance - 0.04) <= 0.2 * 0.04
+
+
+def test_the_new_parameter_has_its_flag_slider_and_sweep_axis(capsys):
+    from robonova.cli import main
+    from robonova.sweeps.sweep import parse_axis
+    from robonova.tune.session import FLOAT_NAMES, parameter_info
+
+    info = {i["name"]: i for i in parameter_info()}
+    assert info["side_step"]["slider"] == [-0.03, 0.03] and info["side_step"]["kind"] == "float"
+    assert info["step_length"]["lo"] == -0.12 and info["step_length"]["slider"][0] < 0  # backward on the slider
+    assert "side_step" in FLOAT_NAMES
+    assert parse_axis("side-step=-0.02:0.02:3").values == pytest.approx((-0.02, 0.0, 0.02))
+    with pytest.raises(SystemExit):
+        main(["plan", "--help"])
+    out = capsys.readouterr().out
+    assert "--side-step M" in out and "--footsteps FILE" in out
+    assert params.INFO["side_step"].lo == -0.05

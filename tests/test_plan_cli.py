@@ -51,7 +51,7 @@ def test_plan_preset_steps_and_config_overrides(in_tmp):
     (["--step-time", "-1"], "step_time = -1.0 must be in [0.1, 10] s"),
     (["--double-support-time", "1.0"], "double_support_time = 1.0 must be < step_time = 1.0 s"),
     (["--body-height", "0.2"], "body_height = 0.2 must be < 0.1"),
-    (["--step-length", "0.3"], "step_length = 0.3 must be in [0, 0.12] m"),
+    (["--step-length", "0.3"], "step_length = 0.3 must be in [-0.12, 0.12] m"),
     (["--step-length", "0.11"], "left leg out of reach at t = 0.650 s by 2.6 mm"),
     (["--preset", "nope"], "unknown preset 'nope'"),
     (["--sample-period", "0.03"], "sample_period = 0.03 must be a whole fraction of step_time"),

@@ -239,7 +239,7 @@ def test_the_command_prints_its_url_and_refuses_bad_settings(capsys, tmp_path):
                         "--out-dir", str(tmp_path)], capsys)
     assert code == 0 and "/?token=" in err and "the robot on loop://: every request needs the token" in err
     code, _, err = cli(["tune", "--step-length", "0.2", "--no-browser", "--serve-for", "0"], capsys)
-    assert code == 2 and err.strip() == "robonova tune: error: parameter step_length = 0.2 must be in [0, 0.12] m"
+    assert code == 2 and err.strip() == "robonova tune: error: parameter step_length = 0.2 must be in [-0.12, 0.12] m"
     code, _, err = cli(["tune", "--listen", "127.0.0.1:99999", "--no-browser"], capsys)
     assert code == 2 and "0..65535" in err and "Traceback" not in err
 
@@ -411,7 +411,7 @@ def test_the_page_moves_the_step_length_and_shows_the_new_walk(browser, server, 
     # an invalid value: the CLI's message on the page, the last good walk kept
     page.locator('input[name="step_length-number"]').fill("0.2")
     page.wait_for_function("tune.errors > 0", timeout=30000)
-    assert "parameter step_length = 0.2 must be in [0, 0.12] m" in page.locator("#message").inner_text()
+    assert "parameter step_length = 0.2 must be in [-0.12, 0.12] m" in page.locator("#message").inner_text()
     assert page.evaluate("tune.revision") == after["r"] and page.evaluate("tune.readouts.zmp.value") == after["zmp"]
     assert page.locator("#param-step_length").get_attribute("class") == "param bad"
     # the scene is drawn: the 3-D pane's screenshot is neither blank nor one colour

@@ -1,4 +1,4 @@
-"""How far apart the two soles are: the feet must never cross or collide (docs/gait.md, "Footsteps").
+"""How far apart the two soles are: the feet must never cross or collide (docs/gait.md, "Footsteps: walking in every direction").
 
 The soles are the URDF's sole plates (``Robot.sole_rectangle``), flat and axis-aligned (a table
 holds no yaw), placed at the table's sole columns. ``clearance`` is the signed horizontal gap
