@@ -256,3 +256,23 @@ def test_the_new_parameter_has_its_flag_slider_and_sweep_axis(capsys):
     out = capsys.readouterr().out
     assert "--side-step M" in out and "--footsteps FILE" in out
     assert params.INFO["side_step"].lo == -0.05
+
+
+def test_readme_direction_examples_plan_and_check(tmp_path):
+    """The README's "Walking in every direction" block: its plan and check commands run as written."""
+    import re
+    import shutil
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    text = (root / "README.md").read_text(encoding="utf-8")
+    block = re.search(r"^## Walking in every direction\s*```sh\n(.*?)^```", text, re.M | re.S).group(1)
+    shutil.copytree(root / "examples", tmp_path / "examples")
+    lines = [ln.split("#")[0].strip() for ln in block.splitlines()]
+    run = [ln for ln in lines if ln.startswith(("robonova plan", "robonova check"))]
+    assert len(run) == 6
+    for line in run:
+        done = subprocess.run([sys.executable, "-m", "robonova", *line.split()[1:]], cwd=tmp_path, capture_output=True,
+                              text=True)
+        assert done.returncode == 0, (line, done.stdout[-2000:], done.stderr)
+    assert (tmp_path / "footsteps.json").exists() and (tmp_path / "diagonal.csv").exists()
