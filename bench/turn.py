@@ -1,0 +1,74 @@
+"""Can the Robonova-I turn without hip yaw? The yaw its arms' swing achieves in MuJoCo.
+
+The legs have no hip yaw (docs/gait.md, "Turning"): the torso and both soles keep one yaw, and
+the robot can turn only if its soles rotate on the floor. The strongest yaw moment the robot
+can make with its soles planted is the arms': both shoulders pitching in opposite directions
+(one arm forward, the other back) change the angular momentum about the vertical axis. This
+script steps in place (the default walk with step_length 0) and swings the arms fast one way
+during each single support (when one sole alone resists the yaw) and slowly back during the
+double support (when both do, with the feet's lever arm), a ratchet, at full shoulder range;
+it plays each table with its rows themselves (``ideal``: no bus limits, the best case) at
+friction 0.5, 0.75 and 1.0 and prints the torso's yaw at the end and per step, with the yaw
+moment the arms make beside the torsional friction a loaded sole resists with.
+
+    python bench/turn.py            # about a minute: 2 patterns x 3 frictions
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import replace
+
+import numpy as np
+
+from robonova import joints
+from robonova.planners import params, plan
+from robonova.planners.spline import smooth_step
+from robonova.sim import SimParams, simulate
+
+AMPLITUDE = 1.5  # rad of shoulder pitch either side (the limit is 1.66)
+
+
+def arm_ratchet(table, sign_right: float, amplitude: float = AMPLITUDE):
+    """The table with both shoulders pitching: fast over each single support, slowly back over
+    the double support after it (left = a, right = sign_right * a)."""
+    t, phase = table.t, table.phase
+    a = np.zeros(len(t))
+    single = phase != "double"
+    edges = np.flatnonzero(np.diff(single.astype(int)))
+    starts, ends = edges[::2] + 1, edges[1::2] + 1
+    direction = 1.0
+    for k, (s, e) in enumerate(zip(starts, ends)):
+        nxt = starts[k + 1] if k + 1 < len(starts) else len(t)
+        lo, hi = -amplitude * direction, amplitude * direction
+        ts, te = t[s], t[e]
+        a[s:e] = smooth_step(t[s:e] - ts, te - ts, lo, hi)
+        a[e:nxt] = smooth_step(t[e:nxt] - te, max(t[nxt - 1] - te, 1e-3), hi, lo)
+    q = table.joints.copy()
+    q[:, joints.INDEX["l_shoulder_pitch"]] = a
+    q[:, joints.INDEX["r_shoulder_pitch"]] = sign_right * a
+    targets = table.commanded.copy()
+    targets[:, joints.INDEX["l_shoulder_pitch"]] = a
+    targets[:, joints.INDEX["r_shoulder_pitch"]] = sign_right * a
+    return replace(table, joints=q, targets=targets), int(len(starts))
+
+
+def main() -> None:
+    p = params.load_preset("default").replace(step_length=0.0, steps=6)
+    base = plan.plan(p)
+    print(f"stepping in place, {p.steps + 2} steps of {p.step_time} s; shoulders ±{AMPLITUDE} rad, fast in single "
+          "support, back in double support; rows played as they are (ideal)")
+    for sign, label in ((-1.0, "arms opposite"), (1.0, "arms together")):
+        table, swings = arm_ratchet(base, sign)
+        for mu in (0.5, 0.75, 1.0):
+            t0 = time.perf_counter()
+            r = simulate(table, SimParams(friction=mu), ideal=True)
+            yaw = math.degrees(r.yaw)
+            print(f"  {label:14s} friction {mu:.2f}: yaw {yaw:+6.2f}° at the end, {yaw / swings:+5.2f}° a step "
+                  f"({swings} single supports); {'fell' if r.fell else 'stood'}; slip {r.foot_slip * 1000:.1f} mm "
+                  f"[{time.perf_counter() - t0:.1f} s]")
+
+
+if __name__ == "__main__":
+    main()
