@@ -79,7 +79,8 @@ def test_plan_help_shows_them(capsys):
     assert e.value.code == 0
     out = _flat(capsys.readouterr().out)
     defaults = load_preset(DEFAULT_PRESET)
-    assert f"--step-length M the swing foot travels from L_p behind to L_p ahead of the support foot (negative: backward) [L_p, m]. " \
+    assert f"--step-length M the swing foot travels from L_p behind to L_p ahead of the support foot " \
+           f"(negative: backward) [L_p, m]. " \
            f"Default preset: {defaults.step_length:g} m; range -0.12 to 0.12 m" in out
     assert f"--body-height M the torso origin's lowest height above the support sole [h, m]. Default preset: " \
            f"{defaults.body_height:g} m" in out
