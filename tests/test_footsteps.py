@@ -194,6 +194,9 @@ def test_cli_plans_side_steps_and_footstep_files(tmp_path):
     bad = subprocess.run([sys.executable, "-m", "robonova", "plan", "--footsteps", str(steps), "--optimize",
                           "-o", str(tmp_path / "x.csv")], capture_output=True, text=True, cwd=tmp_path)
     assert bad.returncode != 0 and "Traceback" not in bad.stderr and "--optimize" in bad.stderr
+    back = subprocess.run([sys.executable, "-m", "robonova", "plan", "--preset", "backward", "--optimize",
+                           "-o", str(tmp_path / "x.csv")], capture_output=True, text=True, cwd=tmp_path)
+    assert back.returncode == 2 and "walks straight ahead" in back.stderr and len(back.stderr.splitlines()) == 1
 
 
 def _still_with_planned_travel(table, dx, dy):

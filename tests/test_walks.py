@@ -42,9 +42,14 @@ def test_shipped_preset(robot_ff, name):
     assert robust.share_walked == 1.0, [r.reasons for r in robust.runs]
 
 
+#: the optimiser's model walks straight ahead: presets that step backward or sideways are not optimised
+STRAIGHT = sorted(n for n in params.presets() if params.load_preset(n).side_step == 0
+                  and params.load_preset(n).step_length >= 0)
+
+
 @pytest.mark.parametrize("steps", (2, 4, 6))
 @pytest.mark.parametrize("objective", optimize.OBJECTIVES)
-@pytest.mark.parametrize("name", sorted(params.presets()))
+@pytest.mark.parametrize("name", STRAIGHT)
 def test_optimized_walk(robot_ff, optimizer, name, objective, steps):
     r = optimizer.solve(params.load_preset(name).replace(steps=steps), objective, warm=False)
     report, nominal, robust = verdicts(robot_ff, r.table)

@@ -46,10 +46,10 @@ def run_optimize(args, p, robot, preset):
 
     if args.zmp_margin < 0:
         raise ParameterError("--zmp-margin", args.zmp_margin, ">= 0 m")
-    if p.side_step != 0 or getattr(args, "footsteps", None):
-        raise ParameterError("--optimize", "with side steps or --footsteps",
-                             "used on a straight walk (side_step = 0, no --footsteps): the optimiser's model "
-                             "walks straight ahead")
+    if p.side_step != 0 or p.step_length < 0 or getattr(args, "footsteps", None):
+        raise ParameterError("--optimize", "with backward or side steps or --footsteps",
+                             "used on a walk straight ahead (step_length >= 0, side_step = 0, no --footsteps): "
+                             "the optimiser's model walks straight ahead")
     opt = Optimizer(robot, limit_margin=args.limit_margin, max_torque_ratio=args.torque_ratio)
     result = opt.solve(p, objective=args.objective, zmp_margin=args.zmp_margin, verbose=args.verbose,
                        keep_best=args.keep_best)
