@@ -279,3 +279,20 @@ def test_readme_direction_examples_plan_and_check(tmp_path):
                               text=True)
         assert done.returncode == 0, (line, done.stdout[-2000:], done.stderr)
     assert (tmp_path / "footsteps.json").exists() and (tmp_path / "diagonal.csv").exists()
+
+
+def test_preview_footprints_follow_the_plan(robot_ff):
+    """The preview's footprints are where a side-stepping plan puts the feet, and its top view
+    frames them all."""
+    from robonova import preview
+
+    p = params.load_preset("side-left").replace(steps=2)
+    table = plan.plan(p, robot_ff)
+    pv = preview.Preview(robot_ff, window=preview.SceneRecorder())
+    prints = pv.footprints(table)
+    lc = p.hip_half_width
+    # the left foot at rest: start, 4 cm out, 8 cm out (after 2 lead steps); the right closes up behind it
+    np.testing.assert_allclose(sorted(prints["left"][:, 1]), [lc, lc + 0.04, lc + 0.08], atol=1e-6)
+    np.testing.assert_allclose(sorted(prints["right"][:, 1]), [-lc, -lc + 0.04, -lc + 0.08], atol=1e-6)
+    box = pv.ground_box(table)
+    assert box.lo[1] <= -lc - 0.024 + 1e-9 and box.hi[1] >= lc + 0.08 + 0.024 - 1e-9
