@@ -59,7 +59,7 @@ def main() -> None:
     base = plan.plan(p)
     print(f"stepping in place, {p.steps + 2} steps of {p.step_time} s; shoulders ±{AMPLITUDE} rad, fast in single "
           "support, back in double support; rows played as they are (ideal)")
-    for sign, label in ((-1.0, "arms opposite"), (1.0, "arms together")):
+    for sign, label in ((-1.0, "q_r = -q_l"), (1.0, "q_r = q_l")):
         table, swings = arm_ratchet(base, sign)
         for mu in (0.5, 0.75, 1.0):
             t0 = time.perf_counter()
