@@ -50,13 +50,16 @@ def _reach_hint(side: str, sole) -> str:
     return "lower body_height"
 
 
-def joint_motion(p: GaitParams, t: np.ndarray) -> Motion:
-    """The walk's ``Motion`` at times ``t``: task positions, the legs from the analytic IK, and
-    their exact rates and accelerations from the walk's splines (``walk.evaluate`` with
-    ``d = 1``, ``walk.acceleration``) carried through the IK's formulas
+def joint_motion(p: GaitParams, t: np.ndarray, footsteps=None) -> Motion:
+    """The walk's ``Motion`` at times ``t`` (of the walk of ``footsteps``, a
+    ``footsteps.FootstepPlan``; default the parametrized walk of ``p``): task positions, the legs
+    from the analytic IK, and their exact rates and accelerations from the walk's splines
+    (``walk.evaluate`` with ``d = 1``, ``walk.acceleration``) carried through the IK's formulas
     (``ik.leg_ik_motion``): no finite differences, no spline fitted to the samples."""
     t = np.asarray(t, dtype=float)
-    task, rate, acc = walk.evaluate(p, t), walk.evaluate(p, t, 1), walk.acceleration(p, t)
+    task = walk.evaluate(p, t, footsteps=footsteps)
+    rate = walk.evaluate(p, t, 1, footsteps=footsteps)
+    acc = walk.acceleration(p, t, footsteps=footsteps)
     q, dq, ddq = (np.zeros((len(t), joints.COUNT)) for _ in range(3))
     for side in joints.SIDES:
         rel = [(x.l_sole if side == "left" else x.r_sole) - x.base for x in (task, rate, acc)]
@@ -79,25 +82,34 @@ def build_table(robot_ff: Robot, motion: Motion, meta) -> GaitTable:
 
 
 def plan_evaluated(p: GaitParams, robot_ff: Robot | None = None,
-                   preset: str | None = None) -> tuple[GaitTable, Evaluation]:
-    """Plan the parametrized walk of ``p``: the gait table (with its summary) and the
-    evaluation the summary was made from (evaluated once, the torques computed once)."""
+                   preset: str | None = None, footsteps=None) -> tuple[GaitTable, Evaluation]:
+    """Plan the parametrized walk of ``p`` (or, given, the walk of ``footsteps``, a
+    ``footsteps.FootstepPlan`` with ``p``'s shape and timing): the gait table (with its summary)
+    and the evaluation the summary was made from (evaluated once, the torques computed once)."""
     from ..errors import InvalidInput
+    from . import footsteps as fs
 
     if not isinstance(p, GaitParams):
         raise InvalidInput(f"p must be GaitParams (robonova.planners.params), not {type(p).__name__}")
     if robot_ff is not None and not (isinstance(robot_ff, Robot) and robot_ff.free_flyer):
         raise InvalidInput("robot_ff must be a free-flyer Robot: robonova.load(free_flyer=True)")
     robot_ff = robot_ff or load(free_flyer=True)
-    motion = joint_motion(p, walk.sample_times(p))
+    if footsteps is not None:
+        fs.validate(footsteps, p)
+    steps = fs.from_params(p) if footsteps is None else footsteps.closed()
+    motion = joint_motion(p, walk.sample_times(p, steps), footsteps=steps)
     meta = {"planner": "parametric", "preset": preset, "parameters": p.as_dict(),
             "urdf_sha256": robot_ff.hash}
+    if footsteps is not None:
+        meta["footsteps"] = {"first_foot": steps.first_foot, "steps": steps.as_list()}
     table = build_table(robot_ff, motion, meta)
     # the torques of the table's samples through their clamped spline, the curve send plays and
     # check computes them on (docs/torque.md, "The motion"): computed once, the summary's and the targets'
     played = table.motion()
     ev = evaluate(robot_ff, table, torque=torque_profile(robot_ff, played, strict=False))
-    return with_targets(table, ev, played).with_summary(summarize(ev, table.duration, p.distance, p.steps)), ev
+    distance = float(np.hypot(*steps.displacement(p)))
+    count = p.steps if footsteps is None else len(steps.steps)
+    return with_targets(table, ev, played).with_summary(summarize(ev, table.duration, distance, count)), ev
 
 
 def with_targets(table: GaitTable, ev: Evaluation, motion: Motion | None = None) -> GaitTable:
@@ -110,6 +122,6 @@ def with_targets(table: GaitTable, ev: Evaluation, motion: Motion | None = None)
     return replace(table, targets=commanded_targets(ev.torque, table.joints, dq))
 
 
-def plan(p: GaitParams, robot_ff: Robot | None = None, preset: str | None = None) -> GaitTable:
-    """Plan the parametrized walk of ``p``: a gait table with its ``summary``."""
-    return plan_evaluated(p, robot_ff, preset)[0]
+def plan(p: GaitParams, robot_ff: Robot | None = None, preset: str | None = None, footsteps=None) -> GaitTable:
+    """Plan the parametrized walk of ``p`` (or the walk of ``footsteps``): a gait table with its ``summary``."""
+    return plan_evaluated(p, robot_ff, preset, footsteps)[0]

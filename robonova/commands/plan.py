@@ -18,6 +18,10 @@ def register(sub) -> None:
                                    "--optimize found no verified walk).")
     p.add_argument("-o", "--output", default="walk.csv", help="the gait table to write (default: walk.csv)")
     p.add_argument("--urdf", help="plan for a URDF other than the shipped one")
+    p.add_argument("--footsteps", metavar="FILE",
+                   help="plan a footstep plan (TOML: one [[step]] per step, each with its own dx, dy and optionally "
+                        "step_time, double_support_time; docs/gait.md) with the gait parameters' shape and timing, "
+                        "instead of steps equal steps")
     add_gait_arguments(p)
     add_optimize_arguments(p)
     p.set_defaults(func=plan)
@@ -93,6 +97,10 @@ def run_optimize(args, p, robot, preset):
     zmp_margin = ZMP_MARGIN if args.zmp_margin is None else args.zmp_margin
     if zmp_margin < 0:
         raise ParameterError("--zmp-margin", zmp_margin, ">= 0 m")
+    if p.side_step != 0 or p.step_length < 0 or getattr(args, "footsteps", None):
+        raise ParameterError("--optimize", "with backward or side steps or --footsteps",
+                             "used on a walk straight ahead (step_length >= 0, side_step = 0, no --footsteps): "
+                             "the optimiser's model walks straight ahead")
     opt = Optimizer(robot, limit_margin=args.limit_margin, max_torque_ratio=args.torque_ratio)
     result = opt.solve(p, objective=args.objective, zmp_margin=zmp_margin, verbose=args.verbose,
                        keep_best=args.keep_best)
@@ -124,13 +132,18 @@ def plan(args) -> int:
         raise ParameterError("--output", str(out), "a .csv file (its .json metadata is written beside it)")
     for f in (out, gait_table.sidecar(out)):
         files.check_writable(f, "-o")
-        files.refuse_overwrite(f, [args.config, args.urdf], "-o")
+        files.refuse_overwrite(f, [args.config, args.urdf, getattr(args, "footsteps", None)], "-o")
     p, preset = gait_params(args)
+    steps = None
+    if getattr(args, "footsteps", None):
+        from ..planners import footsteps
+
+        steps = footsteps.load(args.footsteps, p)
     robot = load(args.urdf, free_flyer=True)
     if getattr(args, "optimize", False):
         table = run_optimize(args, p, robot, preset)
     else:
-        table = planner.plan(p, robot, preset=preset)
+        table = planner.plan(p, robot, preset=preset, footsteps=steps)
     gait_table.write(table, out)
     print_summary(table, out)
     judge_written(out, robot)
