@@ -95,7 +95,8 @@ def main():
                   f"{first.iterations} iterations   [target <= 0.5 s]")
             c_int, _ = timed(lambda p=p: optimize.Optimizer(robot, compile=False).solve(p), 1)
             slow = optimize.Optimizer(robot, compile=False).solve(p)
-            same = max(abs(slow.verified[k] - first.verified[k]) for k in ("zmp_margin", "peak_torque_ratio"))
+            same = max(abs(getattr(slow.verified, k).value - getattr(first.verified, k).value)
+                       for k in ("min_zmp_margin", "peak_torque_ratio"))
             print(f"    interpreted cold {c_int:.2f} s cpu: the compiled graph is {c_int / c_cold:.1f}x faster; "
                   f"verified margins differ by {same:.1e}")
 

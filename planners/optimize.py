@@ -36,8 +36,8 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import InvalidInput, OptimizationError
-from ..verdict.summary import Evaluation
+from ..errors import InvalidInput, OptimizationError, OutOfReach, ParameterError
+from ..verdict.summary import Evaluation, Summary
 from . import plan as planner
 from . import problem
 from .casadi_model import SampleModel, sample_model
@@ -85,6 +85,51 @@ class Bounds:
     min_single_support: float = 0.15  # s, for the swing
 
 
+@dataclass(frozen=True)
+class Point:
+    """Where a solve ended: the decision variables by name, the smallest ZMP margin of the
+    solver's model (m), the constraints' duals (a warm start's) and the objective's value."""
+
+    values: dict
+    margin: float
+    lam_g: np.ndarray = field(repr=False)
+    objective: float
+
+
+@dataclass(frozen=True)
+class Active:
+    """A constraint at its bound: its group (``zmp``, ``limits``, ``speed``, ``reach``,
+    ``torque``, ``ankle`` or ``bound``), the joint (or variable) it is about, and the table
+    time of its worst instant (s; None for a bound on a parameter)."""
+
+    name: str
+    joint: str
+    t: float | None = None
+
+    def __str__(self) -> str:
+        if self.name == "bound":
+            return f"bound {self.joint}"
+        where = f" {self.joint}" if self.joint else ""
+        return f"{self.name}{where} at t = {self.t:.2f} s" if self.t is not None else f"{self.name}{where}"
+
+    def as_dict(self) -> dict:
+        return {"name": self.name, "joint": self.joint, "t": self.t}
+
+
+@dataclass(frozen=True)
+class Attempt:
+    """One IPOPT solve: whether it converged, its status, iterations and time, the point it
+    ended at, and each constraint group's rows there (``GROUPS``, the instants' slacks, the
+    margin)."""
+
+    ok: bool
+    status: str
+    iterations: int
+    solve_time: float
+    point: Point
+    value: dict = field(repr=False)
+
+
 @dataclass
 class Result:
     table: Any  # robonova.table.GaitTable
@@ -97,20 +142,32 @@ class Result:
     solve_time: float
     model_zmp_margin: float
     evaluation: Evaluation  # the final table's, from which ``verified`` comes
-    active: list = field(default_factory=list)
-    verified: dict = field(default_factory=dict)
-    found: dict = field(default_factory=dict, repr=False)  # the solver's point (warm starts)
+    verified: Summary  # the final table's summary, as robonova check judges it
+    active: list = field(default_factory=list)  # Active
+    found: Point | None = field(default=None, repr=False)  # the solver's point (warm starts)
     blocking: str = ""  # why it failed, when it did
     tightened: int = 0  # re-solves with the bounds tightened by the verification's shortfall
 
     def meta(self) -> dict:
+        v = self.verified
+        verified = {"zmp_margin": v.min_zmp_margin.value, "joint_limit_margin": v.min_joint_limit_margin.value,
+                    "singular_margin": v.min_singular_margin.value, "peak_joint_speed": v.peak_joint_speed.value,
+                    "peak_torque_ratio": v.peak_torque_ratio.value, "peak_torque_joint": v.peak_torque_ratio.joint,
+                    "bus_fits": v.bus.fits}
         return {"objective": self.objective, "status": self.status, "iterations": self.iterations,
                 "solve_time_s": self.solve_time, "model_min_zmp_margin": self.model_zmp_margin,
                 "optimized": {k: getattr(self.params, k) for k in SHAPE + TIMING},
                 "initial": {k: getattr(self.initial, k) for k in SHAPE + TIMING},
-                "active_constraints": self.active, "verified": self.verified, "tightened": self.tightened,
-                "rotational_inertia_in_solver": False}
+                "active_constraints": [a.as_dict() for a in self.active], "verified": verified,
+                "tightened": self.tightened, "rotational_inertia_in_solver": False}
 
+
+class Infeasible(Exception):
+    """The solver's point is outside the planner's own bounds (``reason``: which, in one line)."""
+
+    def __init__(self, reason: str):
+        super().__init__(reason)
+        self.reason = reason
 
 
 def _finite(name: str, value, lo: float, hi: float) -> None:
@@ -141,27 +198,27 @@ class Optimizer:
         self.compile = compile
         self.notify = notify
         self.model: SampleModel = sample_model(robot_ff, servo=self.servo)
-        self._problems: dict[tuple, dict] = {}
-        self._last: dict[int, dict] = {}
+        self._problems: dict[tuple, problem.Problem] = {}
+        self._last: dict[int, Point | None] = {}
         rl, rr = robot_ff.sole_rectangle("left"), robot_ff.sole_rectangle("right")
         self.rect = {"left": rl, "right": rr}
 
     # --- the problem --------------------------------------------------------------------
 
-    def _graph(self, p0: GaitParams, names):
-        """G(theta, fixed) -> (zmp, limits, speed, reach, torque, effort) and the fixed
-        inputs' names (``planners.problem.build``)."""
+    def _graph(self, p0: GaitParams, names) -> problem.Graph:
+        """The constraint graph of walks like ``p0`` (``planners.problem.build``)."""
         return problem.build(self.robot, self.model.F, self.servo, self.rect, self.limit_margin, p0, names,
                              compile=self.compile, notify=self.notify)
 
-    def _build(self, p0: GaitParams, objective: str):
+    def _build(self, p0: GaitParams, objective: str) -> problem.Problem:
         import casadi as ca
 
         key = (objective, p0.first_foot, p0.steps > 0, p0.steps % 2, p0.hip_half_width)  # what shapes the graph
         if key in self._problems:
             return self._problems[key]
         names = SHAPE + (TIMING if objective == "speed" else ())
-        G, fixed_names = self._graph(p0, names)
+        graph = self._graph(p0, names)
+        fixed_names = graph.fixed_names
         # x: the decision variables, then the smallest ZMP margin (maximised by "margin")
         X = ca.MX.sym("x", len(names) + 1)
         var = {n: X[i] for i, n in enumerate(names)}
@@ -170,7 +227,7 @@ class Optimizer:
         P = ca.MX.sym("p", len(par_names))
         par = {n: P[i] for i, n in enumerate(par_names)}
         fixed = ca.vertcat(*[margin if f == "margin" else par[f] for f in fixed_names])
-        g_zmp, g_lim, g_spd, g_rch, g_trq, effort = G(ca.vertcat(*[var[n] for n in names]), fixed)
+        g_zmp, g_lim, g_spd, g_rch, g_trq, effort, slacks = graph.G(ca.vertcat(*[var[n] for n in names]), fixed)
         rows = [g_zmp, g_lim, g_spd, g_rch, g_trq]  # every row >= 0
         # the parameters' own reach bounds (planners.reach)
         rows += [g - REACH_BUFFER for g in reach_margins(_Sym(var, par, p0), sqrt=ca.sqrt,
@@ -191,9 +248,9 @@ class Optimizer:
         else:
             J = effort / 0.01 + reg
         g = ca.vertcat(*rows)
-        prob = dict(nlp=ca.Function("robonova_nlp", [X, P], [J, g], ["x", "p"], ["f", "g"]),
-                    groups=ca.Function("groups", [X, P], [g_zmp, g_lim, g_spd, g_rch, g_trq]),
-                    G=G, fixed_names=fixed_names, names=names, par_names=par_names, ng=g.shape[0], solvers={})
+        prob = problem.Problem(nlp=ca.Function("robonova_nlp", [X, P], [J, g], ["x", "p"], ["f", "g"]),
+                               groups=ca.Function("groups", [X, P], [g_zmp, g_lim, g_spd, g_rch, g_trq, slacks]),
+                               graph=graph, names=names, par_names=par_names, ng=g.shape[0])
         self._problems[key] = prob
         return prob
 
@@ -202,12 +259,12 @@ class Optimizer:
         first ``solve``."""
         self._build(p0, objective)
 
-    def _solver(self, prob, verbose: bool, warm: bool, max_iter: int):
+    def _solver(self, prob: problem.Problem, verbose: bool, warm: bool, max_iter: int):
         """The IPOPT solver of a mode, created once (creating one costs a good part of a solve)."""
         import casadi as ca
 
         mode = (verbose, warm, max_iter)
-        if mode not in prob["solvers"]:
+        if mode not in prob.solvers:
             opts = {"ipopt.print_level": 5 if verbose else 0, "print_time": verbose, "ipopt.sb": "yes",
                     "ipopt.max_iter": max_iter, "ipopt.tol": 1e-7, "ipopt.acceptable_tol": 1e-5,
                     "ipopt.hessian_approximation": "limited-memory", "show_eval_warnings": False}
@@ -215,8 +272,8 @@ class Optimizer:
                 opts.update({"ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-5,
                              "ipopt.warm_start_bound_push": 1e-7, "ipopt.warm_start_mult_bound_push": 1e-7,
                              "ipopt.warm_start_slack_bound_push": 1e-7})
-            prob["solvers"][mode] = ca.nlpsol(f"robonova_{'warm' if warm else 'cold'}", "ipopt", prob["nlp"], opts)
-        return prob["solvers"][mode]
+            prob.solvers[mode] = ca.nlpsol(f"robonova_{'warm' if warm else 'cold'}", "ipopt", prob.nlp, opts)
+        return prob.solvers[mode]
 
     # --- solving ------------------------------------------------------------------------
 
@@ -233,6 +290,10 @@ class Optimizer:
         table (every sample, the table's own torques); where the verified ZMP margin or torque
         ratio falls short of the request, the solver's own bounds are tightened by the shortfall
         and it re-solves warm, up to ``TIGHTEN`` times. Warm, it starts from the last solution.
+
+        A point outside the planner's own bounds (the legs' reach, a parameter's range) is never
+        returned: when no start gives one inside them, ``OptimizationError`` says in one line that
+        the walk asked for has no feasible optimum and which bound stops it.
         """
         if objective not in OBJECTIVES:
             raise OptimizationError(f"unknown objective {objective!r}; objectives: {', '.join(OBJECTIVES)}")
@@ -241,7 +302,7 @@ class Optimizer:
             raise InvalidInput(f"p0 must be GaitParams, not {type(p0).__name__}")
         prob = self._build(p0, objective)
         guess = self._last.get(id(prob)) if warm else None
-        start = {n: getattr(p0, n) for n in prob["names"]}
+        start = {n: getattr(p0, n) for n in prob.names}
         if start["weight_shift_time"] is None:
             start["weight_shift_time"] = p0.step_time / 2
         starts = [self._inside_bounds(start, p0)]
@@ -249,16 +310,23 @@ class Optimizer:
             ref = self._inside_bounds({**start, **{n: f(p0) for n, f in REFERENCE_SHAPE.items()}}, p0)
             if max(abs(ref[n] - starts[0][n]) for n in ref) > 1e-6:
                 starts.insert(0, ref)  # first: it converges in a few iterations
-        best = None
+        best: Result | None = None
+        infeasible: list[str] = []
         budget = max_iter
         for s in starts:
-            result = self._solve_verified(prob, p0, s, guess, objective, zmp_margin, verbose, budget)
+            try:
+                result = self._solve_verified(prob, p0, s, guess, objective, zmp_margin, verbose, budget)
+            except Infeasible as e:
+                infeasible.append(e.reason)
+                guess = None
+                continue
             if best is None or _better(result, best, objective, zmp_margin, self.max_torque_ratio):
                 best = result
             guess = None
             if result.success:  # the other start gets a few times the iterations this one took
                 budget = min(max_iter, max(SECOND_START_MIN, SECOND_START_SHARE * result.iterations))
-        assert best is not None
+        if best is None:
+            raise OptimizationError(f"no feasible {objective} walk for {_asked(p0, objective)}: {infeasible[0]}")
         if not best.success and not keep_best:
             raise OptimizationError(f"no {objective} walk found ({best.status}, {best.iterations} iterations): "
                                     f"{best.blocking}")
@@ -268,72 +336,83 @@ class Optimizer:
             self._check_verified(best, zmp_margin)
         return best
 
-    def _solve_verified(self, prob, p0, start, guess, objective, zmp_margin, verbose, max_iter) -> Result:
+    def _solve_verified(self, prob: problem.Problem, p0, start, guess: Point | None, objective, zmp_margin, verbose,
+                        max_iter) -> Result:
         """Solve from ``start`` (or warm from ``guess``), plan, verify; tighten and re-solve
-        while the verified table falls short of the request."""
+        while the verified table falls short of the request (``Infeasible`` when the point is
+        outside the planner's own bounds)."""
         # "margin" maximises the margin with no floor, then compares; the others hold a floor
         zmp_floor = -1.0 if objective == "margin" else zmp_margin + VERIFY_BUFFER
         ratio = self.max_torque_ratio - TORQUE_BUFFER
         total_time, total_iter = 0.0, 0
         for attempt in range(TIGHTEN + 1):
-            ok, status, iterations, solve_time, found, value = self._solve_once(
-                prob, p0, start, guess, zmp_floor, ratio, verbose, max_iter)
-            total_time += solve_time
-            total_iter += iterations
+            a = self._solve_once(prob, p0, start, guess, zmp_floor, ratio, verbose, max_iter)
+            total_time += a.solve_time
+            total_iter += a.iterations
+            ok, status, found = a.ok, a.status, a.point
             blocking = ""
-            if ok and objective == "margin" and found["_margin"] < zmp_margin:
+            if ok and objective == "margin" and found.margin < zmp_margin:
                 ok, status = False, "Infeasible_Margin"
                 blocking = (f"the ZMP margin is the blocking constraint: the largest this walk allows is "
-                            f"{found['_margin'] * 1000:.1f} mm (solver's model), {zmp_margin * 1000:.1f} mm were "
+                            f"{found.margin * 1000:.1f} mm (solver's model), {zmp_margin * 1000:.1f} mm were "
                             "requested; free the step length and time with --objective speed, or ask for less")
             elif not ok:
-                blocking = self._blocking(prob, value, zmp_margin)
-            params = p0.replace(**{n: found[n] for n in prob["names"]}, sample_period=self._period(p0, found))
-            active = self._active(prob, value, found, p0) if ok else []
-            table, evaluation = planner.plan_evaluated(params, self.robot, preset=None)
-            s = table.summary
-            assert s is not None  # plan_evaluated always summarises (an invariant, not an input check)
-            verified: dict[str, Any] = {
-                "zmp_margin": s.min_zmp_margin.value, "joint_limit_margin": s.min_joint_limit_margin.value,
-                "singular_margin": s.min_singular_margin.value, "peak_joint_speed": s.peak_joint_speed.value,
-                "peak_torque_ratio": s.peak_torque_ratio.value, "peak_torque_joint": s.peak_torque_ratio.joint,
-                "bus_fits": s.bus.fits}
-            result = Result(table, params, p0, objective, status, ok, total_iter, total_time, found["_margin"],
-                            evaluation, active, verified, found=found, blocking=blocking, tightened=attempt)
-            short_zmp = zmp_margin - verified["zmp_margin"] if objective != "margin" else 0.0
-            over = float(verified["peak_torque_ratio"]) - self.max_torque_ratio
+                blocking = self._blocking(a.value, zmp_margin)
+            params, table, evaluation = self._plan(p0, found.values, a)
+            active = self._active(prob, a.value, found.values, params) if ok else []
+            summary = table.summary
+            assert summary is not None  # plan_evaluated always summarises (an invariant, not an input check)
+            result = Result(table, params, p0, objective, status, ok, total_iter, total_time, found.margin,
+                            evaluation, summary, active, found=found, blocking=blocking, tightened=attempt)
+            short_zmp = zmp_margin - summary.min_zmp_margin.value if objective != "margin" else 0.0
+            over = float(summary.peak_torque_ratio.value) - self.max_torque_ratio
             if not ok or (short_zmp <= 0 and over <= 0) or attempt == TIGHTEN:
                 return result
-            zmp_floor += max(0.0, short_zmp) + VERIFY_BUFFER  # the table's ZMP is below the model's by about this
-            ratio -= max(0.0, over) + 0.01
+            zmp_floor, ratio = tightened(zmp_floor, ratio, short_zmp, over)
             guess, start = found, None
         return result
 
-    def _solve_once(self, prob, p0, start, guess, zmp_floor, ratio, verbose, max_iter):
-        initial = guess if guess is not None else start
-        names = prob["names"]
+    def _plan(self, p0: GaitParams, values: dict, a: Attempt):
+        """The point's parameters, planned and evaluated; ``Infeasible`` (one line, which bound)
+        when it lies outside the planner's own bounds."""
+        try:
+            params = p0.replace(**values, sample_period=self._period(p0, values))
+            return (params, *planner.plan_evaluated(params, self.robot, preset=None))
+        except ParameterError as e:
+            value = e.value if isinstance(e.value, (int, float)) else float("nan")
+            why = f"{e.name} {value:.4g} must be {e.bound}"
+        except OutOfReach as e:
+            excess = f" by {e.excess * 1000:.2f} mm" if isinstance(e.excess, (int, float)) else ""
+            why = f"the {e.side} leg would be out of reach{excess} (lower step_length or body_height)"
+        state = "the solver's best point" if not a.ok else "the solver's optimum"
+        bounds = [str(x) for x in self._active(None, None, values, p0)]
+        at = f" (at {', '.join(bounds)})" if bounds else ""
+        raise Infeasible(f"{state}{at} is outside the planner's bounds: {why}")
+
+    def _solve_once(self, prob: problem.Problem, p0, start, guess: Point | None, zmp_floor, ratio, verbose,
+                    max_iter) -> Attempt:
+        initial = guess.values if guess is not None else start
+        names = prob.names
         fixed = {"steps": p0.steps, "zmp_margin": zmp_floor, "torque_ratio": ratio,
                  **{n: getattr(p0, n) for n in TIMING}, **{f"ref_{n}": initial[n] for n in names}}
-        p = [fixed[n] for n in prob["par_names"]]
-        x0 = [initial[n] for n in names] + [guess["_margin"] if guess else 0.0]
+        p = [fixed[n] for n in prob.par_names]
+        x0 = [initial[n] for n in names] + [guess.margin if guess is not None else 0.0]
         solver = self._solver(prob, verbose, guess is not None, max_iter)
         # the duals too: a cold solve must not inherit an earlier one's (results independent of history)
-        lam_g0 = guess["_lam_g"] if guess is not None else np.zeros(prob["ng"])
+        lam_g0 = guess.lam_g if guess is not None else np.zeros(prob.ng)
         t0 = time.perf_counter()
         res = solver(x0=x0, p=p, lbg=0, ubg=np.inf, lam_g0=lam_g0, lam_x0=0)
         solve_time = time.perf_counter() - t0
         stats = solver.stats()
-        ok = bool(stats.get("success", False))
-        status = str(stats.get("return_status", "unknown"))
-        iterations = int(stats.get("iter_count", -1))
         x = np.asarray(res["x"]).ravel()
-        found = self._inside_bounds({n: float(x[i]) for i, n in enumerate(names)}, p0)  # IPOPT's tolerance
-        found["_margin"] = float(x[len(names)])
-        found["_lam_g"] = np.asarray(res["lam_g"]).ravel()
-        found["_J"] = float(res["f"])
-        value = {k: np.asarray(v).ravel() for k, v in zip(GROUPS, prob["groups"](x, p))}
-        value["margin"] = found["_margin"]
-        return ok, status, iterations, solve_time, found, value
+        values = self._inside_bounds({n: float(x[i]) for i, n in enumerate(names)}, p0)  # IPOPT's tolerance
+        point = Point(values, float(x[len(names)]), np.asarray(res["lam_g"]).ravel(), float(res["f"]))
+        out = prob.groups(x, p)
+        value = {k: np.asarray(v).ravel() for k, v in zip(GROUPS, out)}
+        value["slacks"] = np.asarray(out[len(GROUPS)])
+        value["margin"] = point.margin
+        return Attempt(bool(stats.get("success", False)), str(stats.get("return_status", "unknown")),
+                       int(stats.get("iter_count", -1)), solve_time, point, value)
 
     def _boxes(self, p0, tp) -> dict:
         """Each decision variable's (lower, upper) bound, for a step time tp."""
@@ -369,7 +448,7 @@ class Optimizer:
         n = max(4, math.floor(tp / shortest))
         return tp / n
 
-    def _blocking(self, prob, value, zmp_margin) -> str:
+    def _blocking(self, value, zmp_margin) -> str:
         g = {k: value[k] for k in GROUPS}
         worst = min(g, key=lambda k: g[k].min())
         margin = value["margin"]
@@ -378,62 +457,100 @@ class Optimizer:
             return (f"the ZMP margin is the blocking constraint: the best point found keeps the ZMP "
                     f"{best * 1000:.1f} mm inside the support polygon, {zmp_margin * 1000:.1f} mm were requested")
         names = {"limits": "a joint limit", "speed": "the servos' speed", "reach": "the legs' reach"}
-        return f"{names.get(worst, worst)} is the blocking constraint (violated by {-g[worst].min():.4g})"
+        row = int(np.argmin(g[worst]))
+        return (f"{names.get(worst, worst)} is the blocking constraint ({problem.row_joint(worst, row)}, "
+                f"violated by {-g[worst].min():.4g})")
 
-    def _active(self, prob, value, found, p0) -> list:
+    def _active(self, prob: problem.Problem | None, value, found, params: GaitParams) -> list[Active]:
+        """The constraints at their bound at the solver's point: each folded row (its joint and
+        its worst instant's table time), the ZMP rows (the instant's time), the variables' bounds."""
         tol = 1e-5
-        out = []
-        for k in GROUPS:
-            n = int(np.sum(value[k] < tol))
-            if n:
-                out.append(f"{k} ({n} at their bound)")
-        box = self._boxes(p0, found.get("step_time", p0.step_time))
-        for n in prob["names"]:
+        out: list[Active] = []
+        if prob is not None:
+            graph = prob.graph
+            seen = set()
+            for r in np.flatnonzero(value["zmp"] < tol):
+                k = int(graph.zmp_instant[r])
+                if k not in seen:
+                    seen.add(k)
+                    out.append(Active("zmp", "", problem.instant_time(params, graph.instants, k)))
+            for group in GROUPS[1:]:
+                for r in np.flatnonzero(value[group] < tol):
+                    k = int(np.argmin(value["slacks"][problem.slack_row(group, int(r))]))
+                    name = "ankle" if group == "torque" and r >= 20 else group
+                    out.append(Active(name, problem.row_joint(group, int(r)),
+                                      problem.instant_time(params, graph.instants, k)))
+        unique: list[Active] = []
+        for x in out:  # the rows of both signs of one joint at one instant: once
+            if not any(u.name == x.name and u.joint == x.joint and u.t is not None and x.t is not None
+                       and abs(u.t - x.t) < 1e-6 for u in unique):
+                unique.append(x)
+        out = unique
+        box = self._boxes(params, found.get("step_time", params.step_time))
+        for n in found:
             lo, hi = box[n]
             if min(abs(found[n] - lo), abs(found[n] - hi)) < 1e-6:
-                out.append(f"bound {n} = {found[n]:.4g}")
+                out.append(Active("bound", f"{n} = {found[n]:.4g}"))
         return out
 
     def _check_verified(self, r: Result, zmp_margin: float) -> None:
         v = r.verified
-        if v["zmp_margin"] < zmp_margin - 1e-9:
+        if v.min_zmp_margin.value < zmp_margin - 1e-9:
             raise OptimizationError(
-                f"verification failed: Pinocchio's ZMP margin on the final table is {v['zmp_margin'] * 1000:.2f} mm, "
+                f"verification failed: Pinocchio's ZMP margin on the final table is {v.min_zmp_margin.value * 1000:.2f} mm, "
                 f"below the requested {zmp_margin * 1000:.2f} mm (the solver's point-mass model said "
                 f"{r.model_zmp_margin * 1000:.2f} mm); use --keep-best to write it anyway")
-        if v["joint_limit_margin"] < 0:
-            raise OptimizationError(f"verification failed: a joint leaves its limits by {-v['joint_limit_margin']:.4f} rad")
-        if not v["bus_fits"]:
+        if v.min_joint_limit_margin.value < 0:
+            raise OptimizationError(f"verification failed: {v.min_joint_limit_margin.joint} leaves its limits by "
+                                    f"{-v.min_joint_limit_margin.value:.4f} rad")
+        if not v.bus.fits:
             raise OptimizationError("verification failed: the table's sample rate does not fit the bus")
         speed = float(self.robot.velocity_limit.min())
-        if v["peak_joint_speed"] > speed:  # the largest step between samples, as check and send measure it
-            raise OptimizationError(f"verification failed: a joint steps at {v['peak_joint_speed']:.2f} rad/s between "
-                                    f"samples, faster than the servos' {speed:.2f} rad/s")
-        if v["peak_torque_ratio"] > self.max_torque_ratio:
+        if v.peak_joint_speed.value > speed:  # the largest step between samples, as check and send measure it
+            raise OptimizationError(f"verification failed: {v.peak_joint_speed.joint} steps at "
+                                    f"{v.peak_joint_speed.value:.2f} rad/s between samples, faster than the servos' "
+                                    f"{speed:.2f} rad/s")
+        if v.peak_torque_ratio.value > self.max_torque_ratio:
             raise OptimizationError(
-                f"verification failed: {v['peak_torque_joint']} needs {v['peak_torque_ratio']:.3f} of the torque its "
-                f"servo has (at most {self.max_torque_ratio} requested); use --keep-best to write it anyway")
+                f"verification failed: {v.peak_torque_ratio.joint} needs {v.peak_torque_ratio.value:.3f} of the torque "
+                f"its servo has (at most {self.max_torque_ratio} requested); use --keep-best to write it anyway")
+
+
+def tightened(zmp_floor: float, ratio: float, short_zmp: float, over: float) -> tuple[float, float]:
+    """The solver's ZMP floor and torque ratio after a verification that found the table short:
+    the floor up by the ZMP shortfall + ``VERIFY_BUFFER``, the ratio down by the excess + 0.01
+    (never looser than before)."""
+    return zmp_floor + max(0.0, short_zmp) + VERIFY_BUFFER, ratio - (max(0.0, over) + 0.01)
+
+
+def _asked(p0: GaitParams, objective: str) -> str:
+    """The walk asked for, in a few words (the variables the objective does not free)."""
+    if objective == "speed":
+        return f"{p0.steps} steps"
+    return f"step_length {p0.step_length * 1000:.1f} mm and step_time {p0.step_time:.2f} s"
 
 
 def _better(a: Result, b: Result, objective: str, zmp_margin: float, ratio: float) -> bool:
     """Whether result ``a`` beats ``b``: a verified pass beats a failure; among passes the
     objective decides (the verified margin, the walk's speed, the solver's effort)."""
-    def passes(r):
+    def passes(r: Result) -> bool:
         v = r.verified
-        return r.success and v["peak_torque_ratio"] <= ratio and v["zmp_margin"] >= zmp_margin and v["bus_fits"]
+        return r.success and v.peak_torque_ratio.value <= ratio and v.min_zmp_margin.value >= zmp_margin and v.bus.fits
 
     if passes(a) != passes(b):
         return passes(a)
     if not passes(a):  # both fail: the smaller shortfall
-        def short(r):
-            return max(0.0, zmp_margin - r.verified["zmp_margin"]) * 100 + max(0.0, r.verified["peak_torque_ratio"] - ratio)
+        def short(r: Result) -> float:
+            v = r.verified
+            return max(0.0, zmp_margin - v.min_zmp_margin.value) * 100 + max(0.0, v.peak_torque_ratio.value - ratio)
 
         return short(a) < short(b)
     if objective == "margin":
-        return a.verified["zmp_margin"] > b.verified["zmp_margin"]
+        return a.verified.min_zmp_margin.value > b.verified.min_zmp_margin.value
     if objective == "speed":
         return a.params.distance / a.params.duration > b.params.distance / b.params.duration
-    return a.found["_J"] < b.found["_J"]
+    assert a.found is not None and b.found is not None
+    return a.found.objective < b.found.objective
 
 
 class _Sym:

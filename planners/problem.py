@@ -17,7 +17,8 @@ support side and the last half step, whatever the number of steps (docs/optimize
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -169,9 +170,70 @@ def worst_function(n: int):
     return ca.Function("worst_instant", [s], [m - ca.log(ca.sum1(ca.exp(-KS_RHO * (s - m)))) / KS_RHO])
 
 
-def build(robot, model_F, servo, rect, limit_margin: float, p0, names, compile: bool = True, notify=None):
-    """G(theta, fixed) -> (zmp, limits, speed, reach, torque, effort) and the fixed inputs'
-    names (TIMING not in ``names``, then margin and torque_ratio)."""
+#: the joint of each stance-ankle row (both signs of torque and rate, per foot and joint)
+ANKLE_JOINTS = tuple(f"{side[0]}_{name}" for side in ("left", "right") for name in ("ankle_pitch", "ankle_roll")
+                     for _ in range(4))
+
+
+@dataclass(frozen=True)
+class Graph:
+    """The constraint graph: ``G``(theta, fixed) -> (zmp, limits, speed, reach, torque, effort,
+    slacks), the fixed inputs' names (TIMING not in the variables, then margin and
+    torque_ratio), the instants, and the instant of each ZMP row."""
+
+    G: Any
+    fixed_names: list
+    instants: Instants
+    zmp_instant: np.ndarray
+
+
+def row_joint(group: str, row: int) -> str:
+    """The joint a row of a folded group is about (``GROUPS`` order; torque: 20 torque rows,
+    then 16 stance-ankle rows)."""
+    if group == "reach":
+        return ("l_knee", "r_knee")[row]
+    if group == "torque" and row >= 20:
+        return ANKLE_JOINTS[row - 20]
+    return _LEGS[row % 10]
+
+
+def slack_row(group: str, row: int) -> int:
+    """The row of ``joint_slacks`` that a row of a folded group folds."""
+    first = {"limits": 0, "speed": 20, "reach": 40, "torque": 42}[group]
+    return first + row
+
+
+def instant_time(p, at: Instants, k: int) -> float:
+    """The table time (s) of instant ``k`` of ``at`` for the walk ``p``: its segment's start
+    plus its place in the segment (the modelled segments stand for the walk's first half step,
+    its first two full steps and its last half step)."""
+    per = sum(POINTS)
+    seg = k // per
+    kinds = [kind for kind, _ in segments(p)]
+    index = 0 if seg == 0 else (p.steps + 1 if kinds[seg] == walk.END else seg)
+    kind, sig, a0, a1, b0, b1, frac = at.coefficients[:, k]
+    tp, tds = float(p.step_time), float(p.double_support_time)
+    return index * tp + a0 * tp + a1 * tds + frac * (b0 * tp + b1 * tds)
+
+
+@dataclass
+class Problem:
+    """One optimisation problem, built once per kind of walk and kept: the NLP
+    (``nlp``(x, p) -> f, g), its constraint groups (``groups``(x, p)), the graph, the decision
+    variables' and the fixed parameters' names, its row count and its IPOPT solvers (one per
+    mode, created once)."""
+
+    nlp: Any
+    groups: Any
+    graph: Graph
+    names: tuple
+    par_names: list
+    ng: int
+    solvers: dict = field(default_factory=dict)
+
+
+def build(robot, model_F, servo, rect, limit_margin: float, p0, names, compile: bool = True, notify=None) -> Graph:
+    """The constraint graph of walks like ``p0`` (``Graph``)."""
     import casadi as ca
 
     at = instants(p0)
@@ -210,10 +272,11 @@ def build(robot, model_F, servo, rect, limit_margin: float, p0, names, compile: 
         order += [(k, r) for k in idx for r in range(width)]
     position = {kr: i for i, kr in enumerate(order)}
     g_zmp = ca.vertcat(*parts)[[position[kr] for kr in sorted(order)]]
+    zmp_instant = np.array([k for k, _ in sorted(order)])
     S = slacks.map(n)(q, qd, c6, tau, ca.DM(at.contact), ca.repmat(ratio, 1, n))
     ks = worst.map(rows)(S[:rows, :].T).T
     effort = ca.sum2(S[rows, :]) / (n * 10)
     g_trq = ca.vertcat(ks[42:62], ks[62:78] * 0.25)
-    G = ca.Function("walk", [th, fx], [g_zmp, ks[0:20], ks[20:40], ks[40:42], g_trq, effort], ["theta", "fixed"],
-                    ["zmp", "limits", "speed", "reach", "torque", "effort"])
-    return G, fixed_names
+    G = ca.Function("walk", [th, fx], [g_zmp, ks[0:20], ks[20:40], ks[40:42], g_trq, effort, S[:rows, :]],
+                    ["theta", "fixed"], ["zmp", "limits", "speed", "reach", "torque", "effort", "slacks"])
+    return Graph(G, fixed_names, at, zmp_instant)

@@ -66,19 +66,19 @@ def check_reach(p) -> None:
     if p.body_height + p.hip_rise >= top:
         raise ParameterError(
             "body_height", p.body_height,
-            f"< {top - p.hip_rise:.4f} m: with hip_rise {p.hip_rise} m the torso would rise to "
+            f"< {top - p.hip_rise:.4f} m: with hip_rise {p.hip_rise:.4f} m the torso would rise to "
             f"{p.body_height + p.hip_rise:.4f} m, above the {top:.4f} m the straight support leg reaches")
     ry_swing = abs(L["l6"] - p.body_overshoot - p.foot_separation)
     highest = max_foot_height(ry_swing, p.body_height + p.hip_rise)
     if p.foot_height >= highest:
         raise ParameterError(
             "foot_height", p.foot_height,
-            f"< {highest:.4f} m at body_height {p.body_height} m and hip_rise {p.hip_rise} m: the swing leg "
+            f"< {highest:.4f} m at body_height {p.body_height:.4f} m and hip_rise {p.hip_rise:.4f} m: the swing leg "
             "cannot fold enough to lift its sole that high under the torso")
     ry_end = abs(p.hip_half_width - L["l6"])
     half = max_half_step(ry_end, p.body_height)
     if p.step_length / 2 >= half:
         raise ParameterError(
             "step_length", p.step_length,
-            f"< {2 * half:.4f} m at body_height {p.body_height} m: the feet, step_length/2 ahead of and behind "
+            f"< {2 * half:.4f} m at body_height {p.body_height:.4f} m: the feet, step_length/2 ahead of and behind "
             "the torso at the step boundary, would be out of the legs' reach")

@@ -88,7 +88,8 @@ def test_casadi_walk_equals_numpy_walk():
 
 def test_gradients_against_finite_differences(optimizer):
     names = optimize.SHAPE
-    G, fixed = optimizer._graph(THESIS, names)
+    graph = optimizer._graph(THESIS, names)
+    G, fixed = graph.G, graph.fixed_names
     th = ca.MX.sym("th", len(names))
     fx = ca.MX.sym("fx", len(fixed))
     g = ca.vertcat(*G(th, fx)[:5])  # zmp, limits, speed, reach, torque
@@ -107,10 +108,11 @@ def test_gradients_against_finite_differences(optimizer):
 
 def test_optimized_thesis_walk_is_verified(thesis_result):
     r = thesis_result
-    assert r.success and r.verified["zmp_margin"] >= 0.005
-    assert r.verified["zmp_margin"] > 0.015  # far better than the thesis's -6 mm
-    assert r.verified["joint_limit_margin"] > 0 and r.verified["bus_fits"]
-    assert r.verified["peak_joint_speed"] <= np.radians(364.5)
+    v = r.verified
+    assert r.success and v.min_zmp_margin.value >= 0.005
+    assert v.min_zmp_margin.value > 0.015  # far better than the thesis's -6 mm
+    assert v.min_joint_limit_margin.value > 0 and v.bus.fits
+    assert v.peak_joint_speed.value <= np.radians(364.5)
     tab = r.table
     assert tab.duration == pytest.approx(THESIS.duration)
     assert tab.base[-1, 0] - tab.base[0, 0] == pytest.approx(THESIS.distance, abs=1e-12)
@@ -119,7 +121,7 @@ def test_optimized_thesis_walk_is_verified(thesis_result):
     assert meta["objective"] == "margin" and meta["status"] == "Solve_Succeeded"
     assert meta["iterations"] > 0 and meta["solve_time_s"] > 0 and meta["active_constraints"]
     # the solver's point-mass model and Pinocchio's verification agree to a millimetre
-    assert abs(r.model_zmp_margin - r.verified["zmp_margin"]) < 1e-3
+    assert abs(r.model_zmp_margin - r.verified.min_zmp_margin.value) < 1e-3
 
 
 def test_identical_results_on_repeated_runs(robot_ff, thesis_result):
@@ -148,7 +150,7 @@ def test_cli_optimize_and_its_refusals(tmp_path, capsys, monkeypatch):
     assert meta["planner"] == "optimized" and meta["preset"] == "thesis-2016"
     assert meta["optimizer"]["verified"]["zmp_margin"] >= 0.005
     assert set(meta["optimizer"]["optimized"]) >= set(optimize.SHAPE)
-    assert "active:" in capsys.readouterr().err
+    assert "limited by:" in capsys.readouterr().err
     assert main(["check", "walk.csv"]) == 0
     assert main(["plan", "--optimize", "--zmp-margin", "0.05", "-o", "x.csv"]) == 1
     err = capsys.readouterr().err
@@ -207,5 +209,6 @@ def test_compiled_and_interpreted_models_give_the_same_walk(robot_ff):
     assert fast.iterations == slow.iterations and fast.status == slow.status
     for name in optimize.SHAPE:
         assert getattr(fast.params, name) == pytest.approx(getattr(slow.params, name), abs=1e-6), name
-    for name in ("zmp_margin", "joint_limit_margin", "singular_margin", "peak_joint_speed", "peak_torque_ratio"):
-        assert fast.verified[name] == pytest.approx(slow.verified[name], abs=1e-6), name
+    for name in ("min_zmp_margin", "min_joint_limit_margin", "min_singular_margin", "peak_joint_speed",
+                 "peak_torque_ratio"):
+        assert getattr(fast.verified, name).value == pytest.approx(getattr(slow.verified, name).value, abs=1e-6), name

@@ -45,18 +45,19 @@ def run_optimize(args, p, robot, preset):
     opt = Optimizer(robot, limit_margin=args.limit_margin, max_torque_ratio=args.torque_ratio)
     result = opt.solve(p, objective=args.objective, zmp_margin=args.zmp_margin, verbose=args.verbose,
                        keep_best=args.keep_best)
-    if args.keep_best and (not result.success or result.verified["zmp_margin"] < args.zmp_margin):
-        print(f"warning: keeping the best point found ({result.status}; verified ZMP margin "
-              f"{result.verified['zmp_margin'] * 1000:.2f} mm)", file=sys.stderr)
     v = result.verified
-    opt_params = {k: round(getattr(result.params, k), 5) for k in ("body_height", "hip_rise", "foot_height",
-                  "foot_separation", "body_overshoot", "double_support_time", "weight_shift_time", "step_length",
-                  "step_time")}
+    if args.keep_best and (not result.success or v.min_zmp_margin.value < args.zmp_margin):
+        print(f"warning: keeping the best point found ({result.status}; verified ZMP margin "
+              f"{v.min_zmp_margin.value * 1000:.2f} mm)", file=sys.stderr)
+    opt_params = ", ".join(f"{k} {getattr(result.params, k):.4g} {'s' if k.endswith('time') else 'm'}"
+                           for k in ("step_length", "step_time", "body_height", "hip_rise", "foot_height", "foot_separation",
+                                     "body_overshoot", "double_support_time", "weight_shift_time"))
     print(f"optimized ({args.objective}): {result.status} in {result.iterations} iterations, {result.solve_time:.2f} s; "
-          f"verified ZMP margin {v['zmp_margin'] * 1000:.1f} mm (solver's model {result.model_zmp_margin * 1000:.1f} mm)",
+          f"verified ZMP margin {v.min_zmp_margin.value * 1000:.1f} mm (solver's model {result.model_zmp_margin * 1000:.1f} mm), "
+          f"peak torque {v.peak_torque_ratio.value:.2f} of what the servo has ({v.peak_torque_ratio.joint})",
           file=sys.stderr)
-    print(f"  parameters {opt_params}", file=sys.stderr)
-    print(f"  active: {', '.join(result.active) or 'none'}", file=sys.stderr)
+    print(f"  parameters: {opt_params}", file=sys.stderr)
+    print(f"  limited by: {', '.join(str(a) for a in result.active) or 'nothing at its bound'}", file=sys.stderr)
     table = result.table.with_meta(preset=preset)
     return table
 

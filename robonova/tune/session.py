@@ -213,8 +213,10 @@ class Session:
         planned = self.plan_params(result.params)
         v = result.verified
         info = {"objective": objective, "status": result.status, "iterations": result.iterations,
-                "solve_time": result.solve_time, "active": list(result.active),
-                "verified_zmp_margin": v["zmp_margin"], "model_zmp_margin": result.model_zmp_margin}
+                "solve_time": result.solve_time, "active": [str(a) for a in result.active],
+                "active_constraints": [a.as_dict() for a in result.active],
+                "verified_zmp_margin": v.min_zmp_margin.value, "verified_torque_ratio": v.peak_torque_ratio.value,
+                "model_zmp_margin": result.model_zmp_margin}
         return planned, info
 
     # --- simulating -----------------------------------------------------------------------
