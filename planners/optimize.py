@@ -45,13 +45,16 @@ from .params import GaitParams
 from .problem import SEND_PERIOD, TIMING
 from .reach import reach_margins
 
-GROUPS = ("zmp", "limits", "speed", "reach", "torque")  # the constraint groups of the graph, in its order
+GROUPS = ("zmp", "limits", "speed", "reach", "torque", "lag")  # the constraint groups of the graph, in its order
 
 OBJECTIVES = ("margin", "speed", "effort")
 #: the ZMP's default margin inside the support polygon (m): what the servos' lag behind their
 #: 20 Hz targets takes out of a plan's margin in the simulator (the CoP 15-20 mm RMS from the
 #: planned ZMP); with 5 mm, the fastest walks drift and fall in some robustness runs
 ZMP_MARGIN = 0.015
+#: the servos' lag (s) of the servo-lag-aware ZMP: the CoP in the simulator follows the planned
+#: ZMP best about this much behind (docs/simulation.md, "CoP error"; docs/optimizer.md)
+ZMP_LAG = 0.05
 TORQUE_BUFFER = 0.03  # of the torque ratio kept in hand for the verification (the graph's point masses, the table's spline)
 REACH_BUFFER = 1e-4  # m inside the parameters' reach bounds
 SHAPE = ("body_height", "hip_rise", "foot_height", "foot_separation", "body_overshoot", "double_support_time",
@@ -185,7 +188,9 @@ class Optimizer:
     ``notify``: where the one-time compilation's lines go (default stderr)."""
 
     def __init__(self, robot_ff, limit_margin: float = 0.035, bounds: Bounds | None = None,
-                 max_torque_ratio: float = 0.8, servo=None, compile: bool = True, notify=None):
+                 max_torque_ratio: float = 0.8, servo=None, compile: bool = True, notify=None,
+                 zmp_lag: float = ZMP_LAG, lag_margin: float | None = None,
+                 ankle_share: float = problem.ANKLE_SHARE):
         from ..robot.robot_data import load
 
         _finite("limit_margin", limit_margin, 0.0, 0.5)
@@ -194,6 +199,13 @@ class Optimizer:
         self.limit_margin = limit_margin
         self.bounds = bounds or Bounds()
         self.max_torque_ratio = max_torque_ratio
+        _finite("zmp_lag", zmp_lag, 0.0, 0.2)
+        if lag_margin is not None:
+            _finite("lag_margin", lag_margin, -0.05, 0.05)
+        #: the servo-lag-aware ZMP: the lag (s) and the margin (m; None: no lagged rows)
+        self.zmp_lag, self.lag_margin = zmp_lag, lag_margin
+        _finite("ankle_share", ankle_share, 0.0, 10.0)
+        self.ankle_share = ankle_share  # the stance ankles' share of the stall torque (problem.ANKLE_SHARE)
         self.servo = servo or load().servo
         self.compile = compile
         self.notify = notify
@@ -205,10 +217,11 @@ class Optimizer:
 
     # --- the problem --------------------------------------------------------------------
 
-    def _graph(self, p0: GaitParams, names) -> problem.Graph:
+    def _graph(self, p0: GaitParams, names, objective: str = "margin") -> problem.Graph:
         """The constraint graph of walks like ``p0`` (``planners.problem.build``)."""
         return problem.build(self.robot, self.model.F, self.servo, self.rect, self.limit_margin, p0, names,
-                             compile=self.compile, notify=self.notify)
+                             compile=self.compile, notify=self.notify,
+                             lagged=self.lag_margin is not None and objective != "margin")
 
     def _build(self, p0: GaitParams, objective: str) -> problem.Problem:
         import casadi as ca
@@ -217,7 +230,7 @@ class Optimizer:
         if key in self._problems:
             return self._problems[key]
         names = SHAPE + (TIMING if objective == "speed" else ())
-        graph = self._graph(p0, names)
+        graph = self._graph(p0, names, objective)
         fixed_names = graph.fixed_names
         # x: the decision variables, then the smallest ZMP margin (maximised by "margin")
         X = ca.MX.sym("x", len(names) + 1)
@@ -227,8 +240,8 @@ class Optimizer:
         P = ca.MX.sym("p", len(par_names))
         par = {n: P[i] for i, n in enumerate(par_names)}
         fixed = ca.vertcat(*[margin if f == "margin" else par[f] for f in fixed_names])
-        g_zmp, g_lim, g_spd, g_rch, g_trq, effort, slacks = graph.G(ca.vertcat(*[var[n] for n in names]), fixed)
-        rows = [g_zmp, g_lim, g_spd, g_rch, g_trq]  # every row >= 0
+        g_zmp, g_lim, g_spd, g_rch, g_trq, effort, slacks, g_lag = graph.G(ca.vertcat(*[var[n] for n in names]), fixed)
+        rows = [g_zmp, g_lim, g_spd, g_rch, g_trq, g_lag]  # every row >= 0
         # the parameters' own reach bounds (planners.reach)
         rows += [g - REACH_BUFFER for g in reach_margins(_Sym(var, par, p0), sqrt=ca.sqrt,
                                                          hypot=lambda a, b: ca.sqrt(a * a + b * b))]
@@ -249,8 +262,8 @@ class Optimizer:
             J = effort / 0.01 + reg
         g = ca.vertcat(*rows)
         prob = problem.Problem(nlp=ca.Function("robonova_nlp", [X, P], [J, g], ["x", "p"], ["f", "g"]),
-                               groups=ca.Function("groups", [X, P], [g_zmp, g_lim, g_spd, g_rch, g_trq, slacks]),
-                               graph=graph, names=names, par_names=par_names, ng=g.shape[0])
+                               groups=ca.Function("groups", [X, P], [g_zmp, g_lim, g_spd, g_rch, g_trq, g_lag, slacks]),
+                               graph=graph, names=names, par_names=par_names, ng=g.shape[0], objective=objective)
         self._problems[key] = prob
         return prob
 
@@ -393,7 +406,10 @@ class Optimizer:
                     max_iter) -> Attempt:
         initial = guess.values if guess is not None else start
         names = prob.names
+        lag_floor = -1.0 if self.lag_margin is None or prob.objective == "margin" else self.lag_margin
         fixed = {"steps": p0.steps, "zmp_margin": zmp_floor, "torque_ratio": ratio,
+                 "zmp_lag": self.zmp_lag, "ankle_share": self.ankle_share,
+                 "lag_margin": lag_floor,
                  **{n: getattr(p0, n) for n in TIMING}, **{f"ref_{n}": initial[n] for n in names}}
         p = [fixed[n] for n in prob.par_names]
         x0 = [initial[n] for n in names] + [guess.margin if guess is not None else 0.0]
@@ -449,14 +465,17 @@ class Optimizer:
         return tp / n
 
     def _blocking(self, value, zmp_margin) -> str:
-        g = {k: value[k] for k in GROUPS}
+        g = {k: value[k] for k in GROUPS if value[k].size}  # "lag" is empty without its rows
         worst = min(g, key=lambda k: g[k].min())
         margin = value["margin"]
         if g["zmp"].min() < -1e-6 or margin < zmp_margin:
             best = margin + g["zmp"].min()
             return (f"the ZMP margin is the blocking constraint: the best point found keeps the ZMP "
                     f"{best * 1000:.1f} mm inside the support polygon, {zmp_margin * 1000:.1f} mm were requested")
-        names = {"limits": "a joint limit", "speed": "the servos' speed", "reach": "the legs' reach"}
+        names = {"limits": "a joint limit", "speed": "the servos' speed", "reach": "the legs' reach",
+                 "lag": "the servo-lag-aware ZMP"}
+        if worst == "lag":
+            return f"the servo-lag-aware ZMP is the blocking constraint (violated by {-g['lag'].min() * 1000:.1f} mm)"
         row = int(np.argmin(g[worst]))
         return (f"{names.get(worst, worst)} is the blocking constraint ({problem.row_joint(worst, row)}, "
                 f"violated by {-g[worst].min():.4g})")
@@ -474,7 +493,12 @@ class Optimizer:
                 if k not in seen:
                     seen.add(k)
                     out.append(Active("zmp", "", problem.instant_time(params, graph.instants, k)))
-            for group in GROUPS[1:]:
+            for r in np.flatnonzero(value["lag"] < tol):
+                k = int(graph.lag_instant[r])
+                if k not in seen:
+                    seen.add(k)
+                    out.append(Active("lagged zmp", "", problem.instant_time(params, graph.instants, k)))
+            for group in ("limits", "speed", "reach", "torque"):
                 for r in np.flatnonzero(value[group] < tol):
                     k = int(np.argmin(value["slacks"][problem.slack_row(group, int(r))]))
                     name = "ankle" if group == "torque" and r >= 20 else group

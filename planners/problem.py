@@ -75,7 +75,7 @@ def segments(p0) -> list[tuple[int, str]]:
 
 @dataclass(frozen=True)
 class Instants:
-    """The collocation instants of a problem: coefficients (7, n) of ``walk_instant``, each
+    """The collocation instants of a problem: coefficients (8, n) of ``walk_instant``, each
     instant's support ("left", "right" or "double") and contact flags (2, n)."""
 
     coefficients: np.ndarray
@@ -92,7 +92,7 @@ def instants(p0) -> Instants:
     for kind, side in segments(p0):
         sig = 1.0 if side == "left" else -1.0
         for ph, frac in phase_instants():
-            C.append([kind, sig, *_PHASE[ph], frac])
+            C.append([kind, sig, *_PHASE[ph], frac, 0.0])
             support.append(side if ph == 1 else "double")
             contact.append([1.0, 1.0] if ph != 1 else [float(side == "left"), float(side == "right")])
     return Instants(np.array(C).T, tuple(support), np.array(contact).T)
@@ -101,16 +101,19 @@ def instants(p0) -> Instants:
 def task_function(p0, names):
     """``walk_instant``(theta, fixed, c) -> (x, xd, xdd, base, base_dd, l_sole_xy, r_sole_xy):
     one instant of a segment, c = (kind, side sign, phase start and length coefficients,
-    fraction in the phase). Returns the function and the fixed inputs' names."""
+    fraction in the phase, 1 for the motion ``zmp_lag`` earlier). Returns the function and the
+    fixed inputs' names."""
     import casadi as ca
 
     theta = {n: ca.SX.sym(n) for n in names}
-    fixed = {n: ca.SX.sym(n) for n in TIMING + ("margin", "torque_ratio") if n not in theta}
+    fixed = {n: ca.SX.sym(n) for n in TIMING + ("margin", "torque_ratio", "zmp_lag", "lag_margin", "ankle_share")
+             if n not in theta}
     p = SymbolicParams(p0, **theta, **{k: v for k, v in fixed.items() if k in TIMING})
-    c = ca.SX.sym("c", 7)
-    kind, sig, a0, a1, b0, b1, frac = (c[i] for i in range(7))
+    c = ca.SX.sym("c", 8)
+    kind, sig, a0, a1, b0, b1, frac, lagged = (c[i] for i in range(8))
     tp, tds = p.step_time, p.double_support_time
-    tau = a0 * tp + a1 * tds + frac * (b0 * tp + b1 * tds)
+    # a lagged instant (c[7] = 1) is the motion zmp_lag earlier (never before its segment's start)
+    tau = ca.fmax(a0 * tp + a1 * tds + frac * (b0 * tp + b1 * tds) - lagged * fixed["zmp_lag"], 0.0)
     (b, ls, rs), (bd, lsd, rsd), (bdd, lsdd, rsdd) = task_at(p, kind, sig, 0.0, tau)
     th_in, fx_in = ca.vertcat(*theta.values()), ca.vertcat(*fixed.values())
     f = ca.Function("walk_instant", [th_in, fx_in, c],
@@ -139,15 +142,16 @@ def slack_function(lower, upper, limit_margin: float, speed: float, servo):
     """``joint_slacks``(q, qd, c6, tau, contact, ratio) -> the rows of one instant, each >= 0
     where it holds: joint limits (20), speed (20), the knee bent (2), torque under the ratio of
     what the servo has at that speed (20, x 0.25), the stance ankles (16: torque plus a frame's
-    step of the target under ``ANKLE_SHARE`` of the stall torque, for each sign; +_MASKED where
+    step of the target under ``ankle_share`` (``ANKLE_SHARE`` by default) of the stall torque, for each sign; +_MASKED where
     that foot is in the air) and the instant's sum of squared torque ratios (1)."""
     import casadi as ca
 
     q, qd, tau = ca.SX.sym("q", 10), ca.SX.sym("qd", 10), ca.SX.sym("tau", 10)
     c6, contact, ratio = ca.SX.sym("c6", 2), ca.SX.sym("contact", 2), ca.SX.sym("ratio")
+    share = ca.SX.sym("ankle_share")
     rows = [q - (np.asarray(lower) + limit_margin), (np.asarray(upper) - limit_margin) - q, speed - qd, speed + qd,
             np.cos(KNEE_MIN) - c6, torque_margins(tau, qd, servo, ratio) * 0.25]
-    cap, step = ANKLE_SHARE * servo.stall_torque(), servo.position_gain * SEND_PERIOD
+    cap, step = share * servo.stall_torque(), servo.position_gain * SEND_PERIOD
     for k, side in enumerate(("left", "right")):
         for name in ("ankle_pitch", "ankle_roll"):
             j = LEG[side].index(f"{side[0]}_{name}") + 5 * k
@@ -155,7 +159,7 @@ def slack_function(lower, upper, limit_margin: float, speed: float, servo):
                 for b in (1, -1):
                     rows.append(cap - a * tau[j] - b * step * qd[j] + (1 - contact[k]) * _MASKED)
     rows.append(ca.sumsqr(tau / servo.stall_torque()))
-    return ca.Function("joint_slacks", [q, qd, c6, tau, contact, ratio], [ca.vertcat(*rows)])
+    return ca.Function("joint_slacks", [q, qd, c6, tau, contact, ratio, share], [ca.vertcat(*rows)])
 
 
 def worst_function(n: int):
@@ -185,6 +189,7 @@ class Graph:
     fixed_names: list
     instants: Instants
     zmp_instant: np.ndarray
+    lag_instant: np.ndarray  # the instant of each lagged-ZMP row
 
 
 def row_joint(group: str, row: int) -> str:
@@ -211,7 +216,7 @@ def instant_time(p, at: Instants, k: int) -> float:
     seg = k // per
     kinds = [kind for kind, _ in segments(p)]
     index = 0 if seg == 0 else (p.steps + 1 if kinds[seg] == walk.END else seg)
-    kind, sig, a0, a1, b0, b1, frac = at.coefficients[:, k]
+    kind, sig, a0, a1, b0, b1, frac, _ = at.coefficients[:, k]
     tp, tds = float(p.step_time), float(p.double_support_time)
     return index * tp + a0 * tp + a1 * tds + frac * (b0 * tp + b1 * tds)
 
@@ -229,11 +234,14 @@ class Problem:
     names: tuple
     par_names: list
     ng: int
+    objective: str = "margin"
     solvers: dict = field(default_factory=dict)
 
 
-def build(robot, model_F, servo, rect, limit_margin: float, p0, names, compile: bool = True, notify=None) -> Graph:
-    """The constraint graph of walks like ``p0`` (``Graph``)."""
+def build(robot, model_F, servo, rect, limit_margin: float, p0, names, compile: bool = True, notify=None,
+          lagged: bool = False) -> Graph:
+    """The constraint graph of walks like ``p0`` (``Graph``); ``lagged``: with the rows of the
+    servo-lag-aware ZMP (else its output is empty)."""
     import casadi as ca
 
     at = instants(p0)
@@ -257,6 +265,7 @@ def build(robot, model_F, servo, rect, limit_margin: float, p0, names, compile: 
     model = F.map(n) if compile else F.map(n, "thread", 2)
     zmp, _, q, qd, c6, tau = model(x, xd, xdd, b, bdd, ca.DM(at.contact))
     margin, ratio = fx[fixed_names.index("margin")], fx[fixed_names.index("torque_ratio")]
+    lag_margin = fx[fixed_names.index("lag_margin")]
     # the support rows, each kind of support mapped over its instants, then put back in
     # instant order (4 rows a single-support instant, 6 a double-support one)
     parts, order = [], []
@@ -273,10 +282,29 @@ def build(robot, model_F, servo, rect, limit_margin: float, p0, names, compile: 
     position = {kr: i for i, kr in enumerate(order)}
     g_zmp = ca.vertcat(*parts)[[position[kr] for kr in sorted(order)]]
     zmp_instant = np.array([k for k, _ in sorted(order)])
-    S = slacks.map(n)(q, qd, c6, tau, ca.DM(at.contact), ca.repmat(ratio, 1, n))
+    # the servo-lag-aware ZMP: at each single-support instant, the ZMP of the motion zmp_lag
+    # earlier (what the lagging servos reach) inside that instant's support sole, by lag_margin
+    single = [k for k, s in enumerate(at.support) if s != "double"] if lagged else []
+    lag_parts, lag_instant = [], []
+    for side in ("left", "right"):
+        idx = [k for k in single if at.support[k] == side]
+        if not idx:
+            continue
+        C = at.coefficients[:, idx].copy()
+        C[7, :] = 1.0
+        xl, xdl, xddl, bl, bddl, _, _ = task.map(len(idx))(ca.repmat(th, 1, len(idx)), ca.repmat(fx, 1, len(idx)),
+                                                           ca.DM(C))
+        zl = (F.map(len(idx)) if compile else F.map(len(idx), "thread", 2))(xl, xdl, xddl, bl, bddl,
+                                                                             ca.DM(at.contact[:, idx]))[0]
+        sole = (ls if side == "left" else rs)[:, idx]
+        lag_parts.append(ca.vec(sup[side].map(len(idx))(zl, sole, ca.repmat(lag_margin, 1, len(idx)))))
+        lag_instant += [k for k in idx for _ in range(4)]
+    share = fx[fixed_names.index("ankle_share")]
+    S = slacks.map(n)(q, qd, c6, tau, ca.DM(at.contact), ca.repmat(ratio, 1, n), ca.repmat(share, 1, n))
     ks = worst.map(rows)(S[:rows, :].T).T
     effort = ca.sum2(S[rows, :]) / (n * 10)
     g_trq = ca.vertcat(ks[42:62], ks[62:78] * 0.25)
-    G = ca.Function("walk", [th, fx], [g_zmp, ks[0:20], ks[20:40], ks[40:42], g_trq, effort, S[:rows, :]],
-                    ["theta", "fixed"], ["zmp", "limits", "speed", "reach", "torque", "effort", "slacks"])
-    return Graph(G, fixed_names, at, zmp_instant)
+    g_lag = ca.vertcat(*lag_parts) if lag_parts else ca.MX(0, 1)
+    G = ca.Function("walk", [th, fx], [g_zmp, ks[0:20], ks[20:40], ks[40:42], g_trq, effort, S[:rows, :], g_lag],
+                    ["theta", "fixed"], ["zmp", "limits", "speed", "reach", "torque", "effort", "slacks", "lag"])
+    return Graph(G, fixed_names, at, zmp_instant, np.array(lag_instant))
