@@ -52,6 +52,11 @@ OBJECTIVES = ("margin", "speed", "effort")
 #: 20 Hz targets takes out of a plan's margin in the simulator (the CoP 15-20 mm RMS from the
 #: planned ZMP); with 5 mm, the fastest walks drift and fall in some robustness runs
 ZMP_MARGIN = 0.015
+#: the speed objective's default ZMP floor: check's own 5 mm. Measured in the simulator
+#: (docs/optimizer.md, "Fast walks judged by the simulator"), the 15 mm floor does not keep a fast
+#: walk standing: the stance ankles' share does. At 5 mm the fastest walk is 9 % faster and walks
+#: as often.
+SPEED_ZMP_MARGIN = 0.005
 #: the servos' lag (s) of the servo-lag-aware ZMP: the CoP in the simulator follows the planned
 #: ZMP best about this much behind (docs/simulation.md, "CoP error"; docs/optimizer.md)
 ZMP_LAG = 0.05
@@ -290,7 +295,7 @@ class Optimizer:
 
     # --- solving ------------------------------------------------------------------------
 
-    def solve(self, p0: GaitParams, objective: str = "margin", zmp_margin: float = ZMP_MARGIN, verbose: bool = False,
+    def solve(self, p0: GaitParams, objective: str = "margin", zmp_margin: float | None = None, verbose: bool = False,
               keep_best: bool = False, warm: bool = True, max_iter: int = 200) -> Result:
         """The best walk for ``objective`` from ``p0``, planned and verified on its final table.
 
@@ -310,6 +315,7 @@ class Optimizer:
         """
         if objective not in OBJECTIVES:
             raise OptimizationError(f"unknown objective {objective!r}; objectives: {', '.join(OBJECTIVES)}")
+        zmp_margin = default_zmp_margin(objective) if zmp_margin is None else zmp_margin
         _finite("zmp_margin", zmp_margin, -0.05, 0.05)
         if not isinstance(p0, GaitParams):
             raise InvalidInput(f"p0 must be GaitParams, not {type(p0).__name__}")
@@ -540,6 +546,12 @@ class Optimizer:
                 f"its servo has (at most {self.max_torque_ratio} requested); use --keep-best to write it anyway")
 
 
+def default_zmp_margin(objective: str) -> float:
+    """The ZMP floor an objective uses unless told: ``SPEED_ZMP_MARGIN`` for ``speed``,
+    ``ZMP_MARGIN`` for the others."""
+    return SPEED_ZMP_MARGIN if objective == "speed" else ZMP_MARGIN
+
+
 def tightened(zmp_floor: float, ratio: float, short_zmp: float, over: float) -> tuple[float, float]:
     """The solver's ZMP floor and torque ratio after a verification that found the table short:
     the floor up by the ZMP shortfall + ``VERIFY_BUFFER``, the ratio down by the excess + 0.01
@@ -589,7 +601,7 @@ class _Sym:
         return self._var.get(name, self._par.get(name, getattr(self._p0, name)))
 
 
-def optimize(p: GaitParams, robot_ff, objective: str = "margin", zmp_margin: float = ZMP_MARGIN, verbose=False,
+def optimize(p: GaitParams, robot_ff, objective: str = "margin", zmp_margin: float | None = None, verbose=False,
              keep_best=False) -> Result:
     """One-shot: build and solve (cold)."""
     return Optimizer(robot_ff).solve(p, objective, zmp_margin, verbose, keep_best)

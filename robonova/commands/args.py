@@ -131,11 +131,12 @@ def add_optimize_arguments(p) -> None:
                    help="margin (default): the largest smallest ZMP margin at your step length and time; "
                         "speed: the fastest walk meeting the margins; effort: the least torque effort, the mean "
                         "squared torque ratio (tau / stall torque)^2 of the ten leg joints over the walk")
-    from ..planners.optimize import ZMP_MARGIN
+    from ..planners.optimize import SPEED_ZMP_MARGIN, ZMP_MARGIN
 
-    g.add_argument("--zmp-margin", type=number(0.0, 0.05, unit="m"), default=ZMP_MARGIN, metavar="M",
-                   help=f"the ZMP's smallest distance inside the support polygon (default {ZMP_MARGIN} m: what the "
-                        "servos' lag takes out of a plan's margin in the simulator)")
+    g.add_argument("--zmp-margin", type=number(0.0, 0.05, unit="m"), default=None, metavar="M",
+                   help=f"the ZMP's smallest distance inside the support polygon (default {ZMP_MARGIN} m for margin "
+                        f"and effort: what the servos' lag takes out of a plan's margin in the simulator; "
+                        f"{SPEED_ZMP_MARGIN} m, check's, for speed)")
     g.add_argument("--limit-margin", type=number(0.0, 0.5, unit="rad"), default=0.035, metavar="RAD",
                    help="the joints' smallest distance to their limits (default 0.035 rad)")
     g.add_argument("--torque-ratio", type=number(0.05, 1.0), default=0.8, metavar="SHARE",

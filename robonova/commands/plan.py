@@ -38,15 +38,16 @@ def print_summary(table, out, file=None) -> None:
 
 
 def run_optimize(args, p, robot, preset):
-    from ..planners.optimize import Optimizer
+    from ..planners.optimize import Optimizer, default_zmp_margin
 
-    if args.zmp_margin < 0:
-        raise ParameterError("--zmp-margin", args.zmp_margin, ">= 0 m")
+    zmp_margin = default_zmp_margin(args.objective) if args.zmp_margin is None else args.zmp_margin
+    if zmp_margin < 0:
+        raise ParameterError("--zmp-margin", zmp_margin, ">= 0 m")
     opt = Optimizer(robot, limit_margin=args.limit_margin, max_torque_ratio=args.torque_ratio)
-    result = opt.solve(p, objective=args.objective, zmp_margin=args.zmp_margin, verbose=args.verbose,
+    result = opt.solve(p, objective=args.objective, zmp_margin=zmp_margin, verbose=args.verbose,
                        keep_best=args.keep_best)
     v = result.verified
-    if args.keep_best and (not result.success or v.min_zmp_margin.value < args.zmp_margin):
+    if args.keep_best and (not result.success or v.min_zmp_margin.value < zmp_margin):
         print(f"warning: keeping the best point found ({result.status}; verified ZMP margin "
               f"{v.min_zmp_margin.value * 1000:.2f} mm)", file=sys.stderr)
     opt_params = ", ".join(f"{k} {getattr(result.params, k):.4g} {'s' if k.endswith('time') else 'm'}"

@@ -200,11 +200,11 @@ class Session:
         """``robonova plan --optimize --objective O`` from the current walk: the optimum becomes
         the current walk (re-planned from its parameters, as ``plan --config`` of a saved preset
         would); returns it and what the optimiser reports (status, active constraints)."""
-        from ..planners.optimize import OBJECTIVES, ZMP_MARGIN
+        from ..planners.optimize import OBJECTIVES, default_zmp_margin
 
         if objective not in OBJECTIVES:
             raise InvalidInput(f"unknown objective {objective!r}; objectives: {', '.join(OBJECTIVES)}")
-        zmp_margin = ZMP_MARGIN if zmp_margin is None else zmp_margin
+        zmp_margin = default_zmp_margin(objective) if zmp_margin is None else zmp_margin
         if not (isinstance(zmp_margin, (int, float)) and math.isfinite(zmp_margin) and 0 <= zmp_margin <= 0.05):
             raise InvalidInput(f"--zmp-margin {zmp_margin!r}: must be in [0, 0.05] m")
         result = self.optimizer().solve(self.current.params, objective=objective, zmp_margin=float(zmp_margin))
