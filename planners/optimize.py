@@ -58,7 +58,7 @@ ZMP_MARGIN = 0.015
 #: as often.
 SPEED_ZMP_MARGIN = 0.005
 #: the servos' lag (s) of the servo-lag-aware ZMP: the CoP in the simulator follows the planned
-#: ZMP best about this much behind (docs/simulation.md, "CoP error"; docs/optimizer.md)
+#: ZMP best about this much behind (docs/simulation.md, "The verdict (`robonova/sim/metrics.py`, `RunResult`)")
 ZMP_LAG = 0.05
 TORQUE_BUFFER = 0.03  # of the torque ratio kept in hand for the verification (the graph's point masses, the table's spline)
 REACH_BUFFER = 1e-4  # m inside the parameters' reach bounds
@@ -430,7 +430,7 @@ class Optimizer:
         values = self._inside_bounds({n: float(x[i]) for i, n in enumerate(names)}, p0)  # IPOPT's tolerance
         point = Point(values, float(x[len(names)]), np.asarray(res["lam_g"]).ravel(), float(res["f"]))
         out = prob.groups(x, p)
-        value = {k: np.asarray(v).ravel() for k, v in zip(GROUPS, out)}
+        value: dict[str, Any] = {k: np.asarray(v).ravel() for k, v in zip(GROUPS, out)}
         value["slacks"] = np.asarray(out[len(GROUPS)])
         value["margin"] = point.margin
         return Attempt(bool(stats.get("success", False)), str(stats.get("return_status", "unknown")),

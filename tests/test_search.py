@@ -1,9 +1,9 @@
-"""robonova.sim.search: which optimised walk the simulator lets through (docs/optimizer.md)."""
+"""robonova.sweeps.search: which optimised walk the simulator lets through (docs/optimizer.md)."""
 
 from __future__ import annotations
 
 from robonova.planners import params
-from robonova.sim import search
+from robonova.sweeps import search
 
 P = params.load_preset("default")
 

@@ -44,7 +44,7 @@ def test_shipped_preset(robot_ff, name):
 
 @pytest.mark.parametrize("steps", (2, 4, 6))
 @pytest.mark.parametrize("objective", optimize.OBJECTIVES)
-@pytest.mark.parametrize("name", sorted(params.presets()))
+@pytest.mark.parametrize("name", sorted(n for n in params.presets() if n != "fast"))  # fast: default's speed optimum
 def test_optimized_walk(robot_ff, optimizer, name, objective, steps):
     r = optimizer.solve(params.load_preset(name).replace(steps=steps), objective, warm=False)
     report, nominal, robust = verdicts(robot_ff, r.table)

@@ -16,8 +16,8 @@ from dataclasses import asdict, dataclass
 from ..errors import RobonovaError
 from ..planners.optimize import Optimizer
 from ..planners.params import GaitParams
+from ..sim import robust, simulate
 from ..verdict.check import Thresholds, judge
-from . import robust, simulate
 
 
 @dataclass(frozen=True)
@@ -84,7 +84,7 @@ def evaluate(p0: GaitParams, robot_ff, setting: Setting, runs: int = 20, seed: i
     report = judge(r.evaluation, Thresholds(max_torque_ratio=0.8))
     s = r.verified
     nominal = simulate(table, urdf_text=robot_ff.urdf_text)
-    cand = Candidate(setting, r.params, s.distance / s.duration, s.min_zmp_margin.value, s.peak_torque_ratio.value,
+    cand = Candidate(setting, r.params, r.params.distance / r.params.duration, s.min_zmp_margin.value, s.peak_torque_ratio.value,
                      report.ok, tuple(f.message for f in report.failures), nominal.walked, nominal.feet_flat)
     if not nominal.walked or runs <= 0:
         return cand
