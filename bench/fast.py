@@ -8,7 +8,7 @@ streams it and --runs drawn runs) judge it. Prints one line per walk, the fastes
 per step count (check, nominal walked with flat feet, >= --min-walked of the drawn runs), and
 with --plot a figure of speed against the drawn runs' walked and flat shares.
 
-Run by hand:  nice -n 10 python bench/fast.py [--runs 10] [--steps 2 4 6] [--plot docs/img/fast-frontier.png]
+Run by hand:  nice -n 10 python bench/fast.py [--runs 10] [--steps 2 4 6] [--plot docs/fast-frontier.png]
               [--json out.json] [--add earlier.json]
 It takes several minutes (a solve and runs+1 simulations per line).
 """
@@ -33,7 +33,7 @@ def main() -> None:
     ap.add_argument("--runs", type=int, default=10)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--jobs", type=int, default=1)
-    ap.add_argument("--steps", type=int, nargs="+", default=[2, 4, 6])
+    ap.add_argument("--steps", type=int, nargs="*", default=[2, 4, 6], help="none: only plot --add's candidates")
     ap.add_argument("--min-walked", type=float, default=0.95)
     ap.add_argument("--plot", help="write the frontier's figure here (PNG)")
     ap.add_argument("--json", help="write every candidate here")
@@ -76,17 +76,19 @@ def main() -> None:
         if args.add:
             with open(args.add, encoding="utf-8") as f:
                 plotted = [(d["steps"], d) for d in json.load(f)] + plotted
-        fig, axes = plt.subplots(1, 3, figsize=(12, 3.6), sharey=True)
+        fig, axes = plt.subplots(1, 4, figsize=(15, 3.8), sharey=True)
         for steps in sorted({s for s, _ in plotted}):
             pts = [d for s, d in plotted if s == steps and d["params"] is not None]
-            for ax, key, label in zip(axes, ("zmp_margin", "walked", "flat"),
-                                      ("verified ZMP margin (mm)", "drawn runs walked (%)", "drawn runs flat-footed (%)")):
-                x = [d[key] * (1000 if key == "zmp_margin" else 100) for d in pts]
+            for ax, key, label in zip(axes, ("zmp_margin", "torque_ratio", "walked", "flat"),
+                                      ("verified ZMP margin (mm)", "peak torque ratio (RNEA)", "drawn runs walked (%)",
+                                       "drawn runs flat-footed (%)")):
+                x = [d[key] * {"zmp_margin": 1000, "torque_ratio": 1}.get(key, 100) for d in pts]
                 ax.scatter(x, [d["speed"] * 100 for d in pts], label=f"{steps} steps")
                 ax.set_xlabel(label)
         axes[0].set_ylabel("speed over the table (cm/s)")
         axes[0].legend()
-        fig.suptitle(f"--objective speed under the proxies' settings, judged by the simulator ({args.runs} drawn runs)")
+        fig.suptitle(f"--objective speed under the proxies' settings, judged by the simulator ({args.runs} drawn runs, "
+                     f"seed {args.seed})")
         fig.tight_layout()
         fig.savefig(args.plot, dpi=100)
         print(f"wrote {args.plot}")

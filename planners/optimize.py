@@ -31,19 +31,18 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from ..errors import InvalidInput, OptimizationError, OutOfReach, ParameterError
-from ..verdict.summary import Evaluation, Summary
 from . import plan as planner
 from . import problem
 from .casadi_model import SampleModel, sample_model
 from .params import GaitParams
-from .problem import SEND_PERIOD, TIMING
-from .reach import reach_margins
+from .problem import SEND_PERIOD, SHAPE, TIMING
+from .solution import Active, Attempt, Infeasible, Point, Result
 
 GROUPS = ("zmp", "limits", "speed", "reach", "torque", "lag")  # the constraint groups of the graph, in its order
 
@@ -62,8 +61,6 @@ SPEED_ZMP_MARGIN = 0.005
 ZMP_LAG = 0.05
 TORQUE_BUFFER = 0.03  # of the torque ratio kept in hand for the verification (the graph's point masses, the table's spline)
 REACH_BUFFER = 1e-4  # m inside the parameters' reach bounds
-SHAPE = ("body_height", "hip_rise", "foot_height", "foot_separation", "body_overshoot", "double_support_time",
-         "weight_shift_time")
 VERIFY_BUFFER = 0.0005  # m of ZMP margin kept in hand for the verification
 TIGHTEN = 3  # re-solves with the bounds tightened by what the verification found short
 #: the iterations the second start of a cold solve gets: this many times the first's, at
@@ -91,91 +88,6 @@ class Bounds:
     step_length: tuple = (0.005, 0.08)
     step_time: tuple = (0.3, 2.0)
     min_single_support: float = 0.15  # s, for the swing
-
-
-@dataclass(frozen=True)
-class Point:
-    """Where a solve ended: the decision variables by name, the smallest ZMP margin of the
-    solver's model (m), the constraints' duals (a warm start's) and the objective's value."""
-
-    values: dict
-    margin: float
-    lam_g: np.ndarray = field(repr=False)
-    objective: float
-
-
-@dataclass(frozen=True)
-class Active:
-    """A constraint at its bound: its group (``zmp``, ``limits``, ``speed``, ``reach``,
-    ``torque``, ``ankle`` or ``bound``), the joint (or variable) it is about, and the table
-    time of its worst instant (s; None for a bound on a parameter)."""
-
-    name: str
-    joint: str
-    t: float | None = None
-
-    def __str__(self) -> str:
-        if self.name == "bound":
-            return f"bound {self.joint}"
-        where = f" {self.joint}" if self.joint else ""
-        return f"{self.name}{where} at t = {self.t:.2f} s" if self.t is not None else f"{self.name}{where}"
-
-    def as_dict(self) -> dict:
-        return {"name": self.name, "joint": self.joint, "t": self.t}
-
-
-@dataclass(frozen=True)
-class Attempt:
-    """One IPOPT solve: whether it converged, its status, iterations and time, the point it
-    ended at, and each constraint group's rows there (``GROUPS``, the instants' slacks, the
-    margin)."""
-
-    ok: bool
-    status: str
-    iterations: int
-    solve_time: float
-    point: Point
-    value: dict = field(repr=False)
-
-
-@dataclass
-class Result:
-    table: Any  # robonova.table.GaitTable
-    params: GaitParams
-    initial: GaitParams
-    objective: str
-    status: str
-    success: bool
-    iterations: int
-    solve_time: float
-    model_zmp_margin: float
-    evaluation: Evaluation  # the final table's, from which ``verified`` comes
-    verified: Summary  # the final table's summary, as robonova check judges it
-    active: list = field(default_factory=list)  # Active
-    found: Point | None = field(default=None, repr=False)  # the solver's point (warm starts)
-    blocking: str = ""  # why it failed, when it did
-    tightened: int = 0  # re-solves with the bounds tightened by the verification's shortfall
-
-    def meta(self) -> dict:
-        v = self.verified
-        verified = {"zmp_margin": v.min_zmp_margin.value, "joint_limit_margin": v.min_joint_limit_margin.value,
-                    "singular_margin": v.min_singular_margin.value, "peak_joint_speed": v.peak_joint_speed.value,
-                    "peak_torque_ratio": v.peak_torque_ratio.value, "peak_torque_joint": v.peak_torque_ratio.joint,
-                    "bus_fits": v.bus.fits}
-        return {"objective": self.objective, "status": self.status, "iterations": self.iterations,
-                "solve_time_s": self.solve_time, "model_min_zmp_margin": self.model_zmp_margin,
-                "optimized": {k: getattr(self.params, k) for k in SHAPE + TIMING},
-                "initial": {k: getattr(self.initial, k) for k in SHAPE + TIMING},
-                "active_constraints": [a.as_dict() for a in self.active], "verified": verified,
-                "tightened": self.tightened, "rotational_inertia_in_solver": False}
-
-
-class Infeasible(Exception):
-    """The solver's point is outside the planner's own bounds (``reason``: which, in one line)."""
-
-    def __init__(self, reason: str):
-        super().__init__(reason)
-        self.reason = reason
 
 
 def _finite(name: str, value, lo: float, hi: float) -> None:
@@ -229,46 +141,13 @@ class Optimizer:
                              lagged=self.lag_margin is not None and objective != "margin")
 
     def _build(self, p0: GaitParams, objective: str) -> problem.Problem:
-        import casadi as ca
-
         key = (objective, p0.first_foot, p0.steps > 0, p0.steps % 2, p0.hip_half_width)  # what shapes the graph
         if key in self._problems:
             return self._problems[key]
         names = SHAPE + (TIMING if objective == "speed" else ())
         graph = self._graph(p0, names, objective)
-        fixed_names = graph.fixed_names
-        # x: the decision variables, then the smallest ZMP margin (maximised by "margin")
-        X = ca.MX.sym("x", len(names) + 1)
-        var = {n: X[i] for i, n in enumerate(names)}
-        margin = X[len(names)]
-        par_names = [f for f in fixed_names if f != "margin"] + ["steps", "zmp_margin"] + [f"ref_{n}" for n in names]
-        P = ca.MX.sym("p", len(par_names))
-        par = {n: P[i] for i, n in enumerate(par_names)}
-        fixed = ca.vertcat(*[margin if f == "margin" else par[f] for f in fixed_names])
-        g_zmp, g_lim, g_spd, g_rch, g_trq, effort, slacks, g_lag = graph.G(ca.vertcat(*[var[n] for n in names]), fixed)
-        rows = [g_zmp, g_lim, g_spd, g_rch, g_trq, g_lag]  # every row >= 0
-        # the parameters' own reach bounds (planners.reach)
-        rows += [g - REACH_BUFFER for g in reach_margins(_Sym(var, par, p0), sqrt=ca.sqrt,
-                                                         hypot=lambda a, b: ca.sqrt(a * a + b * b))]
-        # bounds: reach, clearance, feet apart at mid-swing, phase lengths (with the step time)
-        tp = var["step_time"] if "step_time" in var else par["step_time"]
-        for n, (lo, hi) in self._boxes(p0, tp).items():
-            if n in var:
-                rows += [var[n] - lo, hi - var[n]]
-        rows.append(tp - var["double_support_time"] - self.bounds.min_single_support)
-        rows.append(margin - par["zmp_margin"])
-        scale = {n: (0.1 if n in ("double_support_time", "weight_shift_time", "step_time") else 0.01) for n in names}
-        reg = sum(((var[n] - par[f"ref_{n}"]) / scale[n]) ** 2 for n in names) * 1e-4
-        if objective == "margin":
-            J = -margin / 0.001 + reg
-        elif objective == "speed":
-            J = -((par["steps"] + 1) * var["step_length"] / ((par["steps"] + 2) * var["step_time"])) / 0.01 + reg
-        else:
-            J = effort / 0.01 + reg
-        g = ca.vertcat(*rows)
-        prob = problem.Problem(nlp=ca.Function("robonova_nlp", [X, P], [J, g], ["x", "p"], ["f", "g"]),
-                               groups=ca.Function("groups", [X, P], [g_zmp, g_lim, g_spd, g_rch, g_trq, g_lag, slacks]),
-                               graph=graph, names=names, par_names=par_names, ng=g.shape[0], objective=objective)
+        prob = problem.assemble(graph, names, p0, objective, lambda tp: self._boxes(p0, tp),
+                                self.bounds.min_single_support, REACH_BUFFER)
         self._problems[key] = prob
         return prob
 
@@ -587,18 +466,6 @@ def _better(a: Result, b: Result, objective: str, zmp_margin: float, ratio: floa
         return a.params.distance / a.params.duration > b.params.distance / b.params.duration
     assert a.found is not None and b.found is not None
     return a.found.objective < b.found.objective
-
-
-class _Sym:
-    """The gait parameters as the solver sees them: its variables, its parameters, else p0."""
-
-    def __init__(self, var, par, p0):
-        self._var, self._par, self._p0 = var, par, p0
-
-    def __getattr__(self, name):
-        if name.startswith("_"):
-            raise AttributeError(name)
-        return self._var.get(name, self._par.get(name, getattr(self._p0, name)))
 
 
 def optimize(p: GaitParams, robot_ff, objective: str = "margin", zmp_margin: float | None = None, verbose=False,

@@ -26,6 +26,7 @@ from ..robot import robot_data
 from . import codegen, walk
 from .casadi_model import LEG, SymbolicParams, support_margins, task_at
 from .casadi_torque import torque_margins
+from .reach import reach_margins
 
 #: collocation instants per phase: (double, single, double)
 POINTS = (3, 10, 3)
@@ -42,6 +43,9 @@ ANKLE_SHARE = 0.9
 SEND_PERIOD = 10 / (robot_data.load().bus.send_share * robot_data.load().bus.commands_per_s)
 KS_RHO = 2000.0  # per rad (or rad/s): conservative by at most log(64) / 2000 = 0.002
 TIMING = ("step_length", "step_time")
+#: the decision variables of every objective (speed adds TIMING)
+SHAPE = ("body_height", "hip_rise", "foot_height", "foot_separation", "body_overshoot", "double_support_time",
+         "weight_shift_time")
 _LEGS = LEG["left"] + LEG["right"]  # the order of the instant model's q outputs
 _MASKED = 1e3  # added to the slack of an instant a row does not hold (exp(-KS_RHO 1e3) is 0)
 #: (start, length) of each phase of a segment, as coefficients of (step time, double support)
@@ -308,3 +312,58 @@ def build(robot, model_F, servo, rect, limit_margin: float, p0, names, compile: 
     G = ca.Function("walk", [th, fx], [g_zmp, ks[0:20], ks[20:40], ks[40:42], g_trq, effort, S[:rows, :], g_lag],
                     ["theta", "fixed"], ["zmp", "limits", "speed", "reach", "torque", "effort", "slacks", "lag"])
     return Graph(G, fixed_names, at, zmp_instant, np.array(lag_instant))
+
+
+def assemble(graph: Graph, names, p0, objective: str, boxes, min_single_support: float, reach_buffer: float) -> Problem:
+    """The NLP of ``objective`` over the variables ``names`` (then the smallest ZMP margin):
+    every row of ``graph``, the parameters' reach bounds (``planners.reach``, ``reach_buffer``
+    inside), the variables' bounds (``boxes``(step time) -> {name: (lower, upper)}), single
+    support at least ``min_single_support``, the margin at least its floor, and the objective
+    with its small pull towards the start (docs/optimizer.md, "Objectives")."""
+    import casadi as ca
+
+    fixed_names = graph.fixed_names
+    # x: the decision variables, then the smallest ZMP margin (maximised by "margin")
+    X = ca.MX.sym("x", len(names) + 1)
+    var = {n: X[i] for i, n in enumerate(names)}
+    margin = X[len(names)]
+    par_names = [f for f in fixed_names if f != "margin"] + ["steps", "zmp_margin"] + [f"ref_{n}" for n in names]
+    P = ca.MX.sym("p", len(par_names))
+    par = {n: P[i] for i, n in enumerate(par_names)}
+    fixed = ca.vertcat(*[margin if f == "margin" else par[f] for f in fixed_names])
+    g_zmp, g_lim, g_spd, g_rch, g_trq, effort, slacks, g_lag = graph.G(ca.vertcat(*[var[n] for n in names]), fixed)
+    rows = [g_zmp, g_lim, g_spd, g_rch, g_trq, g_lag]  # every row >= 0
+    # the parameters' own reach bounds (planners.reach)
+    rows += [g - reach_buffer for g in reach_margins(_Sym(var, par, p0), sqrt=ca.sqrt,
+                                                     hypot=lambda a, b: ca.sqrt(a * a + b * b))]
+    # bounds: reach, clearance, feet apart at mid-swing, phase lengths (with the step time)
+    tp = var["step_time"] if "step_time" in var else par["step_time"]
+    for n, (lo, hi) in boxes(tp).items():
+        if n in var:
+            rows += [var[n] - lo, hi - var[n]]
+    rows.append(tp - var["double_support_time"] - min_single_support)
+    rows.append(margin - par["zmp_margin"])
+    scale = {n: (0.1 if n in ("double_support_time", "weight_shift_time", "step_time") else 0.01) for n in names}
+    reg = sum(((var[n] - par[f"ref_{n}"]) / scale[n]) ** 2 for n in names) * 1e-4
+    if objective == "margin":
+        J = -margin / 0.001 + reg
+    elif objective == "speed":
+        J = -((par["steps"] + 1) * var["step_length"] / ((par["steps"] + 2) * var["step_time"])) / 0.01 + reg
+    else:
+        J = effort / 0.01 + reg
+    g = ca.vertcat(*rows)
+    return Problem(nlp=ca.Function("robonova_nlp", [X, P], [J, g], ["x", "p"], ["f", "g"]),
+                   groups=ca.Function("groups", [X, P], [g_zmp, g_lim, g_spd, g_rch, g_trq, g_lag, slacks]),
+                   graph=graph, names=names, par_names=par_names, ng=g.shape[0], objective=objective)
+
+
+class _Sym:
+    """The gait parameters as the solver sees them: its variables, its parameters, else p0."""
+
+    def __init__(self, var, par, p0):
+        self._var, self._par, self._p0 = var, par, p0
+
+    def __getattr__(self, name):
+        if name.startswith("_"):
+            raise AttributeError(name)
+        return self._var.get(name, self._par.get(name, getattr(self._p0, name)))
