@@ -60,6 +60,8 @@ def main() -> None:
                   f"nominal {'walked' if c.nominal_walked else 'FELL'}{', flat' if c.nominal_flat else ''}  "
                   f"drawn: {c.walked:.0%} walked, {c.flat:.0%} flat of {c.runs}  ({time.perf_counter() - t0:.0f} s)",
                   flush=True)
+            for line in c.failed[:3]:  # which drawn runs did not walk, and why
+                print(f"           {line}", flush=True)
         best = search.fastest(cands, args.min_walked)
         print(f"{steps:2d} steps: fastest passing: "
               + (f"{best.speed * 100:.2f} cm/s ({best.setting})" if best else "none"), flush=True)

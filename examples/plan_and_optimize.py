@@ -40,7 +40,8 @@ p = params.load_preset("default").replace(steps=2)  # the default walk, two full
 tables = {"planned": plan.plan(p, robot, preset="default")}
 t0 = time.monotonic()
 result = optimize.Optimizer(robot).solve(p, objective=objective)  # verified with Pinocchio, or it raises
-print(f"{objective}: {result.status} in {time.monotonic() - t0:.1f} s; active: {', '.join(result.active) or 'none'}")
+active = ", ".join(str(a) for a in result.active) or "none"  # each: the constraint, its joint, its time
+print(f"{objective}: {result.status} in {time.monotonic() - t0:.1f} s; active: {active}")
 tables["optimized"] = result.table.with_meta(preset="default")
 
 print(f"{'walk':9s} {'ZMP margin':>10s} {'torque ratio':>12s} {'effort':>7s}  body_height  double_support_time")
