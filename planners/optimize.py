@@ -305,6 +305,8 @@ class Optimizer:
         res = solver(x0=x0, p=p, lbg=0, ubg=np.inf, lam_g0=lam_g0, lam_x0=0)
         solve_time = time.perf_counter() - t0
         stats = solver.stats()
+        if stats.get("return_status") == "User_Requested_Stop":  # IPOPT caught a Ctrl-C: pass it on
+            raise KeyboardInterrupt
         x = np.asarray(res["x"]).ravel()
         values = self._inside_bounds({n: float(x[i]) for i, n in enumerate(names)}, p0)  # IPOPT's tolerance
         point = Point(values, float(x[len(names)]), np.asarray(res["lam_g"]).ravel(), float(res["f"]))
