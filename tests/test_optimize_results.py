@@ -58,6 +58,12 @@ def test_a_point_outside_the_planners_bounds_is_refused_in_one_line(tmp_path, ca
 
 def test_active_constraints_name_the_joint_and_the_time(robot_ff):
     r = optimize.Optimizer(robot_ff).solve(DEFAULT.replace(steps=6), objective="speed", warm=False)
+    # the speed objective's floor is check's 5 mm (docs/optimizer.md, "Fast walks judged by the
+    # simulator"): faster than the 4.27 cm/s of the old 15 mm floor, and still inside check's figures
+    assert optimize.default_zmp_margin("speed") == 0.005 and optimize.default_zmp_margin("margin") == 0.015
+    v = r.verified
+    assert r.params.distance / r.params.duration > 0.045
+    assert v.min_zmp_margin.value >= 0.005 and v.peak_torque_ratio.value <= 0.8
     timed = [a for a in r.active if a.t is not None]
     assert timed and all(0 <= a.t <= r.table.duration for a in timed)
     assert any(a.name == "torque" and a.joint in problem.LEG["left"] + problem.LEG["right"] for a in timed)
