@@ -17,7 +17,8 @@ support side and the last half step, whatever the number of steps (docs/optimize
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -25,6 +26,7 @@ from ..robot import robot_data
 from . import codegen, walk
 from .casadi_model import LEG, SymbolicParams, support_margins, task_at
 from .casadi_torque import torque_margins
+from .reach import reach_margins
 
 #: collocation instants per phase: (double, single, double)
 POINTS = (3, 10, 3)
@@ -41,6 +43,9 @@ ANKLE_SHARE = 0.9
 SEND_PERIOD = 10 / (robot_data.load().bus.send_share * robot_data.load().bus.commands_per_s)
 KS_RHO = 2000.0  # per rad (or rad/s): conservative by at most log(64) / 2000 = 0.002
 TIMING = ("step_length", "step_time")
+#: the decision variables of every objective (speed adds TIMING)
+SHAPE = ("body_height", "hip_rise", "foot_height", "foot_separation", "body_overshoot", "double_support_time",
+         "weight_shift_time")
 _LEGS = LEG["left"] + LEG["right"]  # the order of the instant model's q outputs
 _MASKED = 1e3  # added to the slack of an instant a row does not hold (exp(-KS_RHO 1e3) is 0)
 #: (start, length) of each phase of a segment, as coefficients of (step time, double support)
@@ -74,7 +79,7 @@ def segments(p0) -> list[tuple[int, str]]:
 
 @dataclass(frozen=True)
 class Instants:
-    """The collocation instants of a problem: coefficients (7, n) of ``walk_instant``, each
+    """The collocation instants of a problem: coefficients (8, n) of ``walk_instant``, each
     instant's support ("left", "right" or "double") and contact flags (2, n)."""
 
     coefficients: np.ndarray
@@ -91,7 +96,7 @@ def instants(p0) -> Instants:
     for kind, side in segments(p0):
         sig = 1.0 if side == "left" else -1.0
         for ph, frac in phase_instants():
-            C.append([kind, sig, *_PHASE[ph], frac])
+            C.append([kind, sig, *_PHASE[ph], frac, 0.0])
             support.append(side if ph == 1 else "double")
             contact.append([1.0, 1.0] if ph != 1 else [float(side == "left"), float(side == "right")])
     return Instants(np.array(C).T, tuple(support), np.array(contact).T)
@@ -100,16 +105,19 @@ def instants(p0) -> Instants:
 def task_function(p0, names):
     """``walk_instant``(theta, fixed, c) -> (x, xd, xdd, base, base_dd, l_sole_xy, r_sole_xy):
     one instant of a segment, c = (kind, side sign, phase start and length coefficients,
-    fraction in the phase). Returns the function and the fixed inputs' names."""
+    fraction in the phase, 1 for the motion ``zmp_lag`` earlier). Returns the function and the
+    fixed inputs' names."""
     import casadi as ca
 
     theta = {n: ca.SX.sym(n) for n in names}
-    fixed = {n: ca.SX.sym(n) for n in TIMING + ("margin", "torque_ratio") if n not in theta}
+    fixed = {n: ca.SX.sym(n) for n in TIMING + ("margin", "torque_ratio", "zmp_lag", "lag_margin", "ankle_share")
+             if n not in theta}
     p = SymbolicParams(p0, **theta, **{k: v for k, v in fixed.items() if k in TIMING})
-    c = ca.SX.sym("c", 7)
-    kind, sig, a0, a1, b0, b1, frac = (c[i] for i in range(7))
+    c = ca.SX.sym("c", 8)
+    kind, sig, a0, a1, b0, b1, frac, lagged = (c[i] for i in range(8))
     tp, tds = p.step_time, p.double_support_time
-    tau = a0 * tp + a1 * tds + frac * (b0 * tp + b1 * tds)
+    # a lagged instant (c[7] = 1) is the motion zmp_lag earlier (never before its segment's start)
+    tau = ca.fmax(a0 * tp + a1 * tds + frac * (b0 * tp + b1 * tds) - lagged * fixed["zmp_lag"], 0.0)
     (b, ls, rs), (bd, lsd, rsd), (bdd, lsdd, rsdd) = task_at(p, kind, sig, 0.0, tau)
     th_in, fx_in = ca.vertcat(*theta.values()), ca.vertcat(*fixed.values())
     f = ca.Function("walk_instant", [th_in, fx_in, c],
@@ -138,15 +146,16 @@ def slack_function(lower, upper, limit_margin: float, speed: float, servo):
     """``joint_slacks``(q, qd, c6, tau, contact, ratio) -> the rows of one instant, each >= 0
     where it holds: joint limits (20), speed (20), the knee bent (2), torque under the ratio of
     what the servo has at that speed (20, x 0.25), the stance ankles (16: torque plus a frame's
-    step of the target under ``ANKLE_SHARE`` of the stall torque, for each sign; +_MASKED where
+    step of the target under ``ankle_share`` (``ANKLE_SHARE`` by default) of the stall torque, for each sign; +_MASKED where
     that foot is in the air) and the instant's sum of squared torque ratios (1)."""
     import casadi as ca
 
     q, qd, tau = ca.SX.sym("q", 10), ca.SX.sym("qd", 10), ca.SX.sym("tau", 10)
     c6, contact, ratio = ca.SX.sym("c6", 2), ca.SX.sym("contact", 2), ca.SX.sym("ratio")
+    share = ca.SX.sym("ankle_share")
     rows = [q - (np.asarray(lower) + limit_margin), (np.asarray(upper) - limit_margin) - q, speed - qd, speed + qd,
             np.cos(KNEE_MIN) - c6, torque_margins(tau, qd, servo, ratio) * 0.25]
-    cap, step = ANKLE_SHARE * servo.stall_torque(), servo.position_gain * SEND_PERIOD
+    cap, step = share * servo.stall_torque(), servo.position_gain * SEND_PERIOD
     for k, side in enumerate(("left", "right")):
         for name in ("ankle_pitch", "ankle_roll"):
             j = LEG[side].index(f"{side[0]}_{name}") + 5 * k
@@ -154,7 +163,7 @@ def slack_function(lower, upper, limit_margin: float, speed: float, servo):
                 for b in (1, -1):
                     rows.append(cap - a * tau[j] - b * step * qd[j] + (1 - contact[k]) * _MASKED)
     rows.append(ca.sumsqr(tau / servo.stall_torque()))
-    return ca.Function("joint_slacks", [q, qd, c6, tau, contact, ratio], [ca.vertcat(*rows)])
+    return ca.Function("joint_slacks", [q, qd, c6, tau, contact, ratio, share], [ca.vertcat(*rows)])
 
 
 def worst_function(n: int):
@@ -169,9 +178,74 @@ def worst_function(n: int):
     return ca.Function("worst_instant", [s], [m - ca.log(ca.sum1(ca.exp(-KS_RHO * (s - m)))) / KS_RHO])
 
 
-def build(robot, model_F, servo, rect, limit_margin: float, p0, names, compile: bool = True, notify=None):
-    """G(theta, fixed) -> (zmp, limits, speed, reach, torque, effort) and the fixed inputs'
-    names (TIMING not in ``names``, then margin and torque_ratio)."""
+#: the joint of each stance-ankle row (both signs of torque and rate, per foot and joint)
+ANKLE_JOINTS = tuple(f"{side[0]}_{name}" for side in ("left", "right") for name in ("ankle_pitch", "ankle_roll")
+                     for _ in range(4))
+
+
+@dataclass(frozen=True)
+class Graph:
+    """The constraint graph: ``G``(theta, fixed) -> (zmp, limits, speed, reach, torque, effort,
+    slacks), the fixed inputs' names (TIMING not in the variables, then margin and
+    torque_ratio), the instants, and the instant of each ZMP row."""
+
+    G: Any
+    fixed_names: list
+    instants: Instants
+    zmp_instant: np.ndarray
+    lag_instant: np.ndarray  # the instant of each lagged-ZMP row
+
+
+def row_joint(group: str, row: int) -> str:
+    """The joint a row of a folded group is about (``GROUPS`` order; torque: 20 torque rows,
+    then 16 stance-ankle rows)."""
+    if group == "reach":
+        return ("l_knee", "r_knee")[row]
+    if group == "torque" and row >= 20:
+        return ANKLE_JOINTS[row - 20]
+    return _LEGS[row % 10]
+
+
+def slack_row(group: str, row: int) -> int:
+    """The row of ``joint_slacks`` that a row of a folded group folds."""
+    first = {"limits": 0, "speed": 20, "reach": 40, "torque": 42}[group]
+    return first + row
+
+
+def instant_time(p, at: Instants, k: int) -> float:
+    """The table time (s) of instant ``k`` of ``at`` for the walk ``p``: its segment's start
+    plus its place in the segment (the modelled segments stand for the walk's first half step,
+    its first two full steps and its last half step)."""
+    per = sum(POINTS)
+    seg = k // per
+    kinds = [kind for kind, _ in segments(p)]
+    index = 0 if seg == 0 else (p.steps + 1 if kinds[seg] == walk.END else seg)
+    kind, sig, a0, a1, b0, b1, frac, _ = at.coefficients[:, k]
+    tp, tds = float(p.step_time), float(p.double_support_time)
+    return index * tp + a0 * tp + a1 * tds + frac * (b0 * tp + b1 * tds)
+
+
+@dataclass
+class Problem:
+    """One optimisation problem, built once per kind of walk and kept: the NLP
+    (``nlp``(x, p) -> f, g), its constraint groups (``groups``(x, p)), the graph, the decision
+    variables' and the fixed parameters' names, its row count and its IPOPT solvers (one per
+    mode, created once)."""
+
+    nlp: Any
+    groups: Any
+    graph: Graph
+    names: tuple
+    par_names: list
+    ng: int
+    objective: str = "margin"
+    solvers: dict = field(default_factory=dict)
+
+
+def build(robot, model_F, servo, rect, limit_margin: float, p0, names, compile: bool = True, notify=None,
+          lagged: bool = False) -> Graph:
+    """The constraint graph of walks like ``p0`` (``Graph``); ``lagged``: with the rows of the
+    servo-lag-aware ZMP (else its output is empty)."""
     import casadi as ca
 
     at = instants(p0)
@@ -195,6 +269,7 @@ def build(robot, model_F, servo, rect, limit_margin: float, p0, names, compile: 
     model = F.map(n) if compile else F.map(n, "thread", 2)
     zmp, _, q, qd, c6, tau = model(x, xd, xdd, b, bdd, ca.DM(at.contact))
     margin, ratio = fx[fixed_names.index("margin")], fx[fixed_names.index("torque_ratio")]
+    lag_margin = fx[fixed_names.index("lag_margin")]
     # the support rows, each kind of support mapped over its instants, then put back in
     # instant order (4 rows a single-support instant, 6 a double-support one)
     parts, order = [], []
@@ -210,10 +285,85 @@ def build(robot, model_F, servo, rect, limit_margin: float, p0, names, compile: 
         order += [(k, r) for k in idx for r in range(width)]
     position = {kr: i for i, kr in enumerate(order)}
     g_zmp = ca.vertcat(*parts)[[position[kr] for kr in sorted(order)]]
-    S = slacks.map(n)(q, qd, c6, tau, ca.DM(at.contact), ca.repmat(ratio, 1, n))
+    zmp_instant = np.array([k for k, _ in sorted(order)])
+    # the servo-lag-aware ZMP: at each single-support instant, the ZMP of the motion zmp_lag
+    # earlier (what the lagging servos reach) inside that instant's support sole, by lag_margin
+    single = [k for k, s in enumerate(at.support) if s != "double"] if lagged else []
+    lag_parts, lag_instant = [], []
+    for side in ("left", "right"):
+        idx = [k for k in single if at.support[k] == side]
+        if not idx:
+            continue
+        C = at.coefficients[:, idx].copy()
+        C[7, :] = 1.0
+        xl, xdl, xddl, bl, bddl, _, _ = task.map(len(idx))(ca.repmat(th, 1, len(idx)), ca.repmat(fx, 1, len(idx)),
+                                                           ca.DM(C))
+        zl = (F.map(len(idx)) if compile else F.map(len(idx), "thread", 2))(xl, xdl, xddl, bl, bddl,
+                                                                             ca.DM(at.contact[:, idx]))[0]
+        sole = (ls if side == "left" else rs)[:, idx]
+        lag_parts.append(ca.vec(sup[side].map(len(idx))(zl, sole, ca.repmat(lag_margin, 1, len(idx)))))
+        lag_instant += [k for k in idx for _ in range(4)]
+    share = fx[fixed_names.index("ankle_share")]
+    S = slacks.map(n)(q, qd, c6, tau, ca.DM(at.contact), ca.repmat(ratio, 1, n), ca.repmat(share, 1, n))
     ks = worst.map(rows)(S[:rows, :].T).T
     effort = ca.sum2(S[rows, :]) / (n * 10)
     g_trq = ca.vertcat(ks[42:62], ks[62:78] * 0.25)
-    G = ca.Function("walk", [th, fx], [g_zmp, ks[0:20], ks[20:40], ks[40:42], g_trq, effort], ["theta", "fixed"],
-                    ["zmp", "limits", "speed", "reach", "torque", "effort"])
-    return G, fixed_names
+    g_lag = ca.vertcat(*lag_parts) if lag_parts else ca.MX(0, 1)
+    G = ca.Function("walk", [th, fx], [g_zmp, ks[0:20], ks[20:40], ks[40:42], g_trq, effort, S[:rows, :], g_lag],
+                    ["theta", "fixed"], ["zmp", "limits", "speed", "reach", "torque", "effort", "slacks", "lag"])
+    return Graph(G, fixed_names, at, zmp_instant, np.array(lag_instant))
+
+
+def assemble(graph: Graph, names, p0, objective: str, boxes, min_single_support: float, reach_buffer: float) -> Problem:
+    """The NLP of ``objective`` over the variables ``names`` (then the smallest ZMP margin):
+    every row of ``graph``, the parameters' reach bounds (``planners.reach``, ``reach_buffer``
+    inside), the variables' bounds (``boxes``(step time) -> {name: (lower, upper)}), single
+    support at least ``min_single_support``, the margin at least its floor, and the objective
+    with its small pull towards the start (docs/optimizer.md, "Objectives")."""
+    import casadi as ca
+
+    fixed_names = graph.fixed_names
+    # x: the decision variables, then the smallest ZMP margin (maximised by "margin")
+    X = ca.MX.sym("x", len(names) + 1)
+    var = {n: X[i] for i, n in enumerate(names)}
+    margin = X[len(names)]
+    par_names = [f for f in fixed_names if f != "margin"] + ["steps", "zmp_margin"] + [f"ref_{n}" for n in names]
+    P = ca.MX.sym("p", len(par_names))
+    par = {n: P[i] for i, n in enumerate(par_names)}
+    fixed = ca.vertcat(*[margin if f == "margin" else par[f] for f in fixed_names])
+    g_zmp, g_lim, g_spd, g_rch, g_trq, effort, slacks, g_lag = graph.G(ca.vertcat(*[var[n] for n in names]), fixed)
+    rows = [g_zmp, g_lim, g_spd, g_rch, g_trq, g_lag]  # every row >= 0
+    # the parameters' own reach bounds (planners.reach)
+    rows += [g - reach_buffer for g in reach_margins(_Sym(var, par, p0), sqrt=ca.sqrt,
+                                                     hypot=lambda a, b: ca.sqrt(a * a + b * b))]
+    # bounds: reach, clearance, feet apart at mid-swing, phase lengths (with the step time)
+    tp = var["step_time"] if "step_time" in var else par["step_time"]
+    for n, (lo, hi) in boxes(tp).items():
+        if n in var:
+            rows += [var[n] - lo, hi - var[n]]
+    rows.append(tp - var["double_support_time"] - min_single_support)
+    rows.append(margin - par["zmp_margin"])
+    scale = {n: (0.1 if n in ("double_support_time", "weight_shift_time", "step_time") else 0.01) for n in names}
+    reg = sum(((var[n] - par[f"ref_{n}"]) / scale[n]) ** 2 for n in names) * 1e-4
+    if objective == "margin":
+        J = -margin / 0.001 + reg
+    elif objective == "speed":
+        J = -((par["steps"] + 1) * var["step_length"] / ((par["steps"] + 2) * var["step_time"])) / 0.01 + reg
+    else:
+        J = effort / 0.01 + reg
+    g = ca.vertcat(*rows)
+    return Problem(nlp=ca.Function("robonova_nlp", [X, P], [J, g], ["x", "p"], ["f", "g"]),
+                   groups=ca.Function("groups", [X, P], [g_zmp, g_lim, g_spd, g_rch, g_trq, g_lag, slacks]),
+                   graph=graph, names=names, par_names=par_names, ng=g.shape[0], objective=objective)
+
+
+class _Sym:
+    """The gait parameters as the solver sees them: its variables, its parameters, else p0."""
+
+    def __init__(self, var, par, p0):
+        self._var, self._par, self._p0 = var, par, p0
+
+    def __getattr__(self, name):
+        if name.startswith("_"):
+            raise AttributeError(name)
+        return self._var.get(name, self._par.get(name, getattr(self._p0, name)))

@@ -49,7 +49,7 @@ STRAIGHT = sorted(n for n in params.presets() if params.load_preset(n).side_step
 
 @pytest.mark.parametrize("steps", (2, 4, 6))
 @pytest.mark.parametrize("objective", optimize.OBJECTIVES)
-@pytest.mark.parametrize("name", STRAIGHT)
+@pytest.mark.parametrize("name", [n for n in STRAIGHT if n != "fast"])  # fast: default's speed optimum
 def test_optimized_walk(robot_ff, optimizer, name, objective, steps):
     r = optimizer.solve(params.load_preset(name).replace(steps=steps), objective, warm=False)
     report, nominal, robust = verdicts(robot_ff, r.table)

@@ -92,9 +92,9 @@ def params_text(new, old) -> str:
 
 
 def run_optimize(args, p, robot, preset):
-    from ..planners.optimize import ZMP_MARGIN, Optimizer
+    from ..planners.optimize import Optimizer, default_zmp_margin
 
-    zmp_margin = ZMP_MARGIN if args.zmp_margin is None else args.zmp_margin
+    zmp_margin = default_zmp_margin(args.objective) if args.zmp_margin is None else args.zmp_margin
     if zmp_margin < 0:
         raise ParameterError("--zmp-margin", zmp_margin, ">= 0 m")
     if p.side_step != 0 or p.step_length < 0 or getattr(args, "footsteps", None):
@@ -104,19 +104,20 @@ def run_optimize(args, p, robot, preset):
     opt = Optimizer(robot, limit_margin=args.limit_margin, max_torque_ratio=args.torque_ratio)
     result = opt.solve(p, objective=args.objective, zmp_margin=zmp_margin, verbose=args.verbose,
                        keep_best=args.keep_best)
-    if args.keep_best and (not result.success or result.verified["zmp_margin"] < zmp_margin):
-        print(f"warning: keeping the best point found ({result.status}; verified ZMP margin "
-              f"{result.verified['zmp_margin'] * 1000:.2f} mm)", file=sys.stderr)
     v = result.verified
+    if args.keep_best and (not result.success or v.min_zmp_margin.value < zmp_margin):
+        print(f"warning: keeping the best point found ({result.status}; verified ZMP margin "
+              f"{v.min_zmp_margin.value * 1000:.2f} mm)", file=sys.stderr)
     print(f"optimized ({args.objective}): {result.status} in {result.iterations} iterations, {result.solve_time:.2f} s; "
-          f"verified ZMP margin {v['zmp_margin'] * 1000:.1f} mm (solver's model {result.model_zmp_margin * 1000:.1f} mm)",
+          f"verified ZMP margin {v.min_zmp_margin.value * 1000:.1f} mm (solver's model {result.model_zmp_margin * 1000:.1f} mm), "
+          f"peak torque {v.peak_torque_ratio.value:.2f} of what the servo has ({v.peak_torque_ratio.joint})",
           file=sys.stderr)
     if args.objective == "margin" and args.zmp_margin is not None:
         print(f"  note: --objective margin makes the ZMP margin as large as it can be; --zmp-margin "
-              f"{zmp_margin * 1000:.1f} mm is only the floor it had to reach (it reached {v['zmp_margin'] * 1000:.1f} mm)",
-              file=sys.stderr)
+              f"{zmp_margin * 1000:.1f} mm is only the floor it had to reach (it reached "
+              f"{v.min_zmp_margin.value * 1000:.1f} mm)", file=sys.stderr)
     print(f"  parameters: {params_text(result.params, p)}", file=sys.stderr)
-    print(f"  active: {', '.join(result.active) or 'none'}", file=sys.stderr)
+    print(f"  limited by: {', '.join(str(a) for a in result.active) or 'nothing at its bound'}", file=sys.stderr)
     table = result.table.with_meta(preset=preset)
     return table
 

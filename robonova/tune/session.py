@@ -204,11 +204,11 @@ class Session:
         """``robonova plan --optimize --objective O`` from the current walk: the optimum becomes
         the current walk (re-planned from its parameters, as ``plan --config`` of a saved preset
         would); returns it and what the optimiser reports (status, active constraints)."""
-        from ..planners.optimize import OBJECTIVES, ZMP_MARGIN
+        from ..planners.optimize import OBJECTIVES, default_zmp_margin
 
         if objective not in OBJECTIVES:
             raise InvalidInput(f"unknown objective {objective!r}; objectives: {', '.join(OBJECTIVES)}")
-        zmp_margin = ZMP_MARGIN if zmp_margin is None else zmp_margin
+        zmp_margin = default_zmp_margin(objective) if zmp_margin is None else zmp_margin
         if not (isinstance(zmp_margin, (int, float)) and not isinstance(zmp_margin, bool)
                 and -1 <= zmp_margin <= 1 and math.isfinite(zmp_margin) and 0 <= zmp_margin <= 0.05):
             shown = repr(zmp_margin) if len(repr(zmp_margin)) <= 40 else f"{repr(zmp_margin)[:12]}…"
@@ -219,8 +219,10 @@ class Session:
         planned = self.plan_params(result.params)
         v = result.verified
         info = {"objective": objective, "status": result.status, "iterations": result.iterations,
-                "solve_time": result.solve_time, "active": list(result.active),
-                "verified_zmp_margin": v["zmp_margin"], "model_zmp_margin": result.model_zmp_margin}
+                "solve_time": result.solve_time, "active": [str(a) for a in result.active],
+                "active_constraints": [a.as_dict() for a in result.active],
+                "verified_zmp_margin": v.min_zmp_margin.value, "verified_torque_ratio": v.peak_torque_ratio.value,
+                "model_zmp_margin": result.model_zmp_margin}
         return planned, info
 
     # --- simulating -----------------------------------------------------------------------
