@@ -140,8 +140,8 @@ def add_optimize_arguments(p) -> None:
     g.add_argument("--zmp-margin", type=number(0.0, 0.05, unit="m"), default=None, metavar="M",
                    help=f"the ZMP's smallest distance inside the support polygon (default {ZMP_MARGIN} m for margin "
                         f"and effort: what the servos' lag takes out of a plan's margin in the simulator; "
-                        f"{SPEED_ZMP_MARGIN} m, check's, for speed); with --objective margin, which makes that distance as large as it "
-                        "can be, only the floor the result must reach")
+                        f"{SPEED_ZMP_MARGIN} m, check's, for speed); with --objective margin, which makes that distance "
+                        "as large as it can be, only the floor the result must reach")
     g.add_argument("--limit-margin", type=number(0.0, 0.5, unit="rad"), default=0.035, metavar="RAD",
                    help="the joints' smallest distance to their limits (default 0.035 rad)")
     g.add_argument("--torque-ratio", type=number(0.05, 1.0), default=0.8, metavar="SHARE",

@@ -26,7 +26,7 @@ def value_text(name: str, v) -> str:
         _, _, unset = info.meaning.partition("(unset: ")
         return f"unset: {unset.rstrip(')') or 'the planner chooses'}"
     if isinstance(v, float):
-        return f"{v:g} {info.unit}" if info.unit in ("m", "s") else f"{v:g}"
+        return f"{v:.4g} {info.unit}" if info.unit in ("m", "s") else f"{v:.4g}"
     return str(v)
 
 def presets(args) -> int:
