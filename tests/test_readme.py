@@ -236,4 +236,21 @@ def test_every_readme_command_runs_in_order(tmp_path, emulated_port, scheduler):
         assert not changed, f"{command!r} changed {changed}, written by an earlier command ({done})"
         for f in written_files(command):
             assert (work / f).is_file(), f"{command!r} says it writes {f}; it did not"
+        if command.startswith("robonova sweep") and "body_height=" in command:
+            _sweep_is_as_the_readme_says(work / written_files(command)[0])
         done.append(command)
+
+
+def _sweep_is_as_the_readme_says(path) -> None:
+    """The check sweep's outcome, as the README's prose counts it (pass, fail, out of reach)."""
+    import csv
+
+    m = re.search(r"The sweep above maps where the default walk holds: (\d+) of its (\d+) points pass \(.*?\), "
+                  r"(\d+) fail .*? and one, .*?, is out of reach", " ".join(README.split()))
+    assert m, "the README no longer counts the sweep's outcome: update this test"
+    with open(path, newline="") as f:
+        rows = list(csv.DictReader(f))
+    status = [r["status"] for r in rows]
+    unreachable = [r for r in rows if r["status"] == "error" and r["reason"].startswith("unreachable")]
+    assert (status.count("pass"), len(rows), status.count("fail"), len(unreachable)) == (
+        int(m.group(1)), int(m.group(2)), int(m.group(3)), 1), status
