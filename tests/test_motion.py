@@ -200,3 +200,21 @@ def test_remembered_chain_transforms_are_the_computed_ones(rng):
     n = kk.REMEMBER_SAMPLES + 1  # past what is remembered: computed, the same way
     big = {j: np.resize(v, n) for j, v in q.items()}
     np.testing.assert_array_equal(kk.chain_transforms("l_sole", big)[-1][:50], fresh[-1])
+
+
+def test_remembered_chains_follow_the_kk_lengths(monkeypatch, rng):
+    """kk.LENGTHS is the one source of the geometry (the IK reads it live): a chain computed and
+    remembered before a length changes is not served after it (the FK and the IK stay each
+    other's inverse)."""
+    from robonova.robot import kk
+
+    q = {"l_hip_pitch": rng.uniform(-0.5, 0.0, 20), "l_knee": rng.uniform(0.3, 1.0, 20)}
+    q["l_ankle_pitch"] = -q["l_hip_pitch"] - q["l_knee"]
+    before = kk.fk("l_sole", q)[:, :3, 3]
+    monkeypatch.setitem(kk.LENGTHS, "l8", kk.LENGTHS["l8"] + 0.01)
+    assert [r.d for r in kk.chain_rows("l_shank")][-1] == pytest.approx(kk.LENGTHS["l8"], abs=0)
+    after = kk.fk("l_sole", q)[:, :3, 3]
+    assert np.abs(after - before).max() > 5e-3
+    np.testing.assert_allclose(ik.leg_ik("left", after)[:, 1:4], np.c_[q["l_hip_pitch"], q["l_knee"], q["l_ankle_pitch"]],
+                               atol=1e-9)
+

@@ -14,7 +14,7 @@ Lengths are in metres (Table 2.1), angles in radians.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import cache, lru_cache
+from functools import lru_cache
 from math import pi
 
 import numpy as np
@@ -177,12 +177,19 @@ def _joint_transform_np(row: ResolvedRow, q) -> np.ndarray:
 
 def chain_rows(end_frame: str) -> list[ResolvedRow]:
     """Rows from the torso down to ``end_frame``, in order."""
-    return [row for row, _ in _chain(end_frame)]
+    return [row for row, _ in _chain(end_frame, _lengths())]
 
 
-@cache
-def _chain(end_frame: str) -> tuple[tuple[ResolvedRow, np.ndarray], ...]:
-    """``chain_rows`` with each row's ``constant_part``, computed once per frame (read-only)."""
+def _lengths() -> tuple:
+    """The link lengths as they are now: what the remembered chains are keyed by besides their
+    frame, so that a change to ``LENGTHS`` (the IK reads it live) is never served stale."""
+    return tuple(LENGTHS.items())
+
+
+@lru_cache(maxsize=64)  # a few sets of lengths at the most
+def _chain(end_frame: str, lengths: tuple) -> tuple[tuple[ResolvedRow, np.ndarray], ...]:
+    """``chain_rows`` with each row's ``constant_part``, computed once per frame and set of
+    lengths (read-only)."""
     out = []
     for row in _chain_rows(end_frame):
         C = constant_part(row)
@@ -241,13 +248,15 @@ def chain_transforms(end_frame: str, q: dict) -> list:
     lead = _leading(q)
     if lead.size > REMEMBER_SAMPLES:
         return _chain_transforms(end_frame, q, lead)
-    values = tuple((row.joint, np.asarray(q.get(row.joint, 0.0), dtype=float)) for row, _ in _chain(end_frame) if row.joint)
+    lengths = _lengths()
+    values = tuple((row.joint, np.asarray(q.get(row.joint, 0.0), dtype=float)) for row, _ in _chain(end_frame, lengths)
+                   if row.joint)
     key = tuple((j, v.shape, v.tobytes()) for j, v in values)
-    return [T.copy() for T in _remembered(end_frame, lead.shape, key)]
+    return [T.copy() for T in _remembered(end_frame, lengths, lead.shape, key)]
 
 
 @lru_cache(maxsize=8)
-def _remembered(end_frame: str, shape: tuple, key: tuple) -> tuple:
+def _remembered(end_frame: str, lengths: tuple, shape: tuple, key: tuple) -> tuple:
     q = {j: np.frombuffer(b).reshape(s) for j, s, b in key}
     return tuple(_chain_transforms(end_frame, q, np.zeros(shape)))
 
@@ -259,7 +268,7 @@ def _chain_transforms(end_frame: str, q: dict, lead: np.ndarray) -> list:
     out = []
     bottom = np.zeros((1, 4, n))
     bottom[0, 3] = 1.0
-    for row, C in _chain(end_frame):
+    for row, C in _chain(end_frame, _lengths()):
         if T is None:
             A = np.repeat(C[:3, :, None], n, axis=2)
         else:
