@@ -29,6 +29,7 @@ import numpy as np
 
 import robonova
 from robonova.planners import params, plan
+from robonova.robot import kk
 
 HERE = Path(__file__).resolve().parent
 
@@ -102,6 +103,9 @@ def versus_placo(robot, repeats: int, python: str | None):
     runner, why = placo_runner(python, placo_walk(thesis, table, robot))
     ours, theirs = [], []
     for _ in range(repeats):
+        # the K-K chains a plan remembers would serve the next plan of the same walk: forgotten, so
+        # that each repeat plans the walk as its first plan does (the torques' and checks' FK included)
+        kk._remembered.cache_clear()
         t0, c0 = time.perf_counter(), time.process_time()
         plan.plan(thesis, robot)
         ours.append((time.perf_counter() - t0, time.process_time() - c0))
@@ -136,6 +140,7 @@ def main(argv=None):
         reps = 11 if steps < 40 else 3
         times = []
         for _ in range(reps):
+            kk._remembered.cache_clear()  # each repeat as a first plan (versus_placo)
             t0 = time.perf_counter()
             table = plan.plan(p, robot)
             times.append(time.perf_counter() - t0)
