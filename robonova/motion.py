@@ -32,7 +32,7 @@ def _array(name: str, x, shape: tuple) -> np.ndarray:
     return a
 
 
-@dataclass(frozen=True, kw_only=True)
+@dataclass(frozen=True, kw_only=True, eq=False)
 class Motion:
     """Samples of an upright-torso motion (N samples; checked when made: shapes, finite values,
     phases). ``dbase``/``ddbase`` and ``dq``/``ddq`` are the first and second time derivatives of
@@ -66,6 +66,15 @@ class Motion:
 
     def __len__(self) -> int:
         return len(self.t)
+
+    def __eq__(self, other) -> bool:
+        """Equal samples, field by field (the generated ``==`` would compare arrays as truth
+        values and raise)."""
+        if not isinstance(other, Motion):
+            return NotImplemented
+        return all(np.array_equal(getattr(self, f.name), getattr(other, f.name)) for f in fields(self))
+
+    __hash__ = None  # type: ignore[assignment]  # arrays: not hashable
 
     def sole(self, side: str) -> np.ndarray:
         return self.l_sole if side == "left" else self.r_sole

@@ -131,6 +131,7 @@ def test_motion_checks_what_it_holds():
               l_sole=np.zeros((n, 3)), r_sole=np.zeros((n, 3)))
     m = Motion(**ok)
     assert len(m) == n and m.q.dtype == float and m.sole("right") is m.r_sole
+    assert m == Motion(**ok) and m != Motion(**{**ok, "ddq": np.ones((n, 18))}) and m != "motion"  # by value
     with pytest.raises(InvalidInput, match=r"dq must be finite numbers of shape \(3, 18\), got shape \(3, 10\)"):
         Motion(**{**ok, "dq": np.zeros((n, 10))})
     with pytest.raises(InvalidInput, match="l_sole must be finite"):
