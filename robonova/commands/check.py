@@ -34,7 +34,8 @@ def _print_report(r: dict, th, file) -> None:
         print(f"  {limb:<10} min singular {v['min_singular_margin']:.4f} m/rad at t = {v['t']:.3f} s, "
               f"{v['condition']}{held}", file=file)
     z = r["zmp"]
-    print(f"  ZMP margin {z['min_margin'] * 1000:+.1f} mm at t = {z['t']:.3f} s; peak speed {r['speed']['peak']:.3f} "
+    zmp = "none (no foot on the ground)" if z["min_margin"] is None else f"{z['min_margin'] * 1000:+.1f} mm at t = {z['t']:.3f} s"
+    print(f"  ZMP margin {zmp}; peak speed {r['speed']['peak']:.3f} "
           f"of {r['speed']['limit']:.3f} rad/s ({r['speed']['joint']}); bus {r['bus']['commands_per_s_needed']:.0f} of "
           f"{r['bus']['commands_per_s_available']:.1f} commands/s; FK error {r['fk']['max_error']:.1e} m", file=file)
     tq = r["torque"]

@@ -9,10 +9,14 @@ whole microseconds (exactly what the servos will be told):
   difference of consecutive commands over the frame period, against the no-load speed);
 - the frames, joined by straight lines (the servo moving from one command to the next),
   stay within ``tolerance`` of the table's targets at its samples;
-- its balance holds: the ZMP inside the support polygon by the check's margin, and no joint
-  needs more than the check's share of the torque its servo has at that speed, unless the
-  user accepts an unbalanced table (``--unbalanced-ok``: the thesis's own walk fails these,
-  and a researcher may still send it).
+- its balance holds, judged by ``robonova check``'s own judge (``robonova.verdict``) on the motion
+  the table's targets command from its base, never on its zmp, phase or sole columns: the soles
+  where the joints put them (the FK test), a foot flat on the ground at every sample, the ZMP
+  inside the support polygon by the check's margin, and no joint needing more than the check's
+  share of the torque its servo has at that speed; unless the user accepts an unbalanced table
+  (``--unbalanced-ok``: the thesis's own walk fails these, and a researcher may still send it).
+
+The speed limit is the servo's no-load speed (robot data), or the URDF's where that is lower.
 
 No flag overrides limits or speed. Each refusal names the joint, the time and the values
 (``UnsafeTable``). docs/servo-protocol.md, "The safety gate".
@@ -22,13 +26,23 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..errors import UnsafeTable
+from dataclasses import replace
+
+from ..errors import InvalidInput, PlanningError, UnsafeTable
 from ..joints import NAMES
+from ..robot import Robot
 from ..robot.calibration import Calibration
 from ..table import GaitTable
+from ..verdict.check import Thresholds, judge
+from ..verdict.commanded import TARGET_TOLERANCE, speed_limit
+from ..verdict.summary import evaluate
+from .sender import plan_frames
 
 #: default largest departure of the sent frames from the table (rad): 0.5°
-RESAMPLE_TOLERANCE = np.radians(0.5)
+RESAMPLE_TOLERANCE = TARGET_TOLERANCE
+#: the checks of the verdict the gate judges (its own limits, speed and resampling checks are
+#: on the frames), in the order a user fixes them
+BALANCE_CHECKS = ("fk", "contact", "zmp", "torque")
 
 
 def check_limits(t, q, lower, upper, what: str) -> None:
@@ -74,66 +88,93 @@ def check_resampling(frames, q_sent, table: GaitTable, tolerance: float) -> None
                           NAMES[j], float(table.t[k]), float(err[k, j]), tolerance)
 
 
-def check_balance(robot, table: GaitTable, min_zmp_margin: float) -> None:
-    """The table's ZMP inside its support polygon by ``min_zmp_margin`` (m) at every sample."""
-    from ..dynamics.support import zmp_margin
-
-    rects = robot.sole_rectangle("left"), robot.sole_rectangle("right")
-    m = zmp_margin(table.zmp, table.phase, table.l_sole[:, :2], table.r_sole[:, :2], *rects)
-    k = int(np.argmin(m))
-    if m[k] < min_zmp_margin:
-        where = "inside" if m[k] >= 0 else "outside"
-        raise UnsafeTable("balance", f"the ZMP is {abs(m[k]) * 1000:.1f} mm {where} the support polygon's edge at "
-                          f"t = {table.t[k]:.3f} s (the check's margin is {min_zmp_margin * 1000:.1f} mm): the robot "
-                          "may tip; re-plan it (robonova plan --optimize), or send it anyway with --unbalanced-ok",
-                          None, float(table.t[k]), float(m[k]), min_zmp_margin)
-
-
-def check_torque(robot, table: GaitTable, max_torque_ratio: float) -> None:
-    """No joint needs more than ``max_torque_ratio`` of the torque its servo has at that
-    instant's speed (the torque-speed line, docs/torque.md): the check's torque test."""
-    from ..dynamics.torque import torque_profile_from_table
-
-    p = torque_profile_from_table(robot, table, strict=False)
-    bad = ~np.isfinite(p.tau) | np.isnan(p.ratio)
+def check_balance(robot, table: GaitTable, th: Thresholds, tolerance: float = RESAMPLE_TOLERANCE) -> None:
+    """The verdict of ``robonova check`` on the motion the table commands (its targets, from its
+    base), filtered to ``BALANCE_CHECKS``: the first failure raises ``UnsafeTable``. Targets
+    within ``tolerance`` of the servo model's for the planned joints judge the planned joints;
+    others, the joints they make the servos reach (``robonova.verdict.commanded``)."""
+    commanded = table if table.targets is not None else replace(table, targets=table.joints)
+    try:
+        ev = evaluate(robot, commanded, target_tolerance=tolerance)
+    except PlanningError as e:  # fail closed: a motion that cannot be judged is not a safe one
+        raise UnsafeTable("balance", f"the motion the table commands cannot be judged ({e}): re-plan it, or send it "
+                          "anyway with --unbalanced-ok") from None
+    bad = ~np.isfinite(ev.torque.tau) | np.isnan(ev.torque.ratio)
     if bad.any():  # fail closed: a torque that cannot be computed is not a safe one
         k, j = np.argwhere(bad)[0]
         raise UnsafeTable("balance", f"{NAMES[j]}'s torque at t = {table.t[k]:.3f} s cannot be computed (not "
                           "finite): re-plan it, or send it anyway with --unbalanced-ok", NAMES[j], float(table.t[k]),
-                          float("nan"), max_torque_ratio)
-    k, j = np.unravel_index(np.argmax(p.ratio), p.ratio.shape)
-    ratio = float(min(p.ratio[k, j], 1e9))
-    if ratio > max_torque_ratio:
-        raise UnsafeTable("balance", f"{NAMES[j]} needs {abs(p.tau[k, j]):.3f} N·m at t = {table.t[k]:.3f} s, "
-                          f"{ratio:.2f} of the {p.available[k, j]:.3f} N·m its servo has at that speed (the check's "
-                          f"bound is {max_torque_ratio:.2f}): the servo may give way; re-plan it, or send it anyway "
-                          "with --unbalanced-ok", NAMES[j], float(table.t[k]), ratio, max_torque_ratio)
+                          float("nan"), th.max_torque_ratio)
+    report = judge(ev, th)
+    failures = sorted((f for f in report.failures if f.check in BALANCE_CHECKS),
+                      key=lambda f: BALANCE_CHECKS.index(f.check))
+    if not failures:
+        return
+    f = failures[0]
+    advice = "re-plan it, or send it anyway with --unbalanced-ok"
+    if f.check == "zmp":
+        where = "inside" if f.value >= 0 else "outside"
+        raise UnsafeTable("balance", f"the ZMP is {abs(f.value) * 1000:.1f} mm {where} the support polygon's edge at "
+                          f"t = {f.t:.3f} s (the check's margin is {th.min_zmp_margin * 1000:.1f} mm): the robot "
+                          "may tip; re-plan it (robonova plan --optimize), or send it anyway with --unbalanced-ok",
+                          None, f.t, f.value, th.min_zmp_margin)
+    if f.check == "torque":
+        j = NAMES.index(f.name)
+        k = int(np.argmax(ev.torque.ratio[:, j]))
+        tau, avail = ev.torque.tau[k, j], ev.torque.available[k, j]
+        if not avail > 0:
+            raise UnsafeTable("balance", f"{f.name} turns at {abs(ev.motion.dq[k, j]):.2f} "
+                              f"rad/s at t = {f.t:.3f} s, where its servo has no torque left (its no-load speed is "
+                              f"{speed_limit(robot):.2f} rad/s): {advice}", f.name, f.t, f.value, th.max_torque_ratio)
+        raise UnsafeTable("balance", f"{f.name} needs {abs(tau):.3f} N·m at t = {f.t:.3f} s, {f.value:.2f} of the "
+                          f"{avail:.3f} N·m its servo has at that speed (the check's bound is "
+                          f"{th.max_torque_ratio:.2f}): the servo may give way; {advice}",
+                          f.name, f.t, f.value, th.max_torque_ratio)
+    raise UnsafeTable("balance", f"{f.message}: {advice}", None, f.t, f.value, f.threshold)
+
+
+def _thresholds(min_zmp_margin, max_torque_ratio) -> Thresholds:
+    d = Thresholds()
+    return Thresholds(min_limit_margin=d.min_limit_margin, min_singular=d.min_singular,
+                      min_zmp_margin=d.min_zmp_margin if min_zmp_margin is None else min_zmp_margin,
+                      max_torque_ratio=d.max_torque_ratio if max_torque_ratio is None else max_torque_ratio)
+
+
+def _arguments(table, calib, robot, tolerance) -> None:
+    if not isinstance(table, GaitTable):
+        raise InvalidInput(f"table must be a GaitTable (robonova.table), not {type(table).__name__}")
+    if not isinstance(calib, Calibration):
+        raise InvalidInput(f"calib must be a Calibration (robonova.robot.calibration), not {type(calib).__name__}")
+    if not isinstance(robot, Robot) or not robot.free_flyer:
+        raise InvalidInput("robot must be a free-flyer Robot: robonova.load(free_flyer=True)")
+    if isinstance(tolerance, bool) or not isinstance(tolerance, (int, float, np.floating)) \
+            or not (np.isfinite(tolerance) and tolerance > 0):
+        raise UnsafeTable("resampling", f"tolerance (the resampling tolerance) must be a number > 0 (rad), not {tolerance!r}")
 
 
 def check(frames, table: GaitTable, calib: Calibration, robot, tolerance: float = RESAMPLE_TOLERANCE,
-          balance: bool = True, min_zmp_margin: float = 0.005, max_torque_ratio: float = 0.8) -> None:
-    """Every check of the gate, in the order a user fixes them; raises ``UnsafeTable``."""
-    if not (np.isfinite(tolerance) and tolerance > 0):
-        raise UnsafeTable("resampling", f"the resampling tolerance must be > 0, not {tolerance}")
+          balance: bool = True, min_zmp_margin: float | None = None, max_torque_ratio: float | None = None) -> None:
+    """Every check of the gate, in the order a user fixes them; raises ``UnsafeTable``. The
+    balance thresholds default to ``robonova check``'s (``Thresholds``)."""
+    _arguments(table, calib, robot, tolerance)
+    th = _thresholds(min_zmp_margin, max_torque_ratio)
     lower, upper = robot.lower, robot.upper
     check_limits(table.t, table.joints, lower, upper, "the table")
     check_limits(table.t, table.commanded, lower, upper, "the table's servo targets")
     q_sent = sent_angles(frames, calib)
     check_limits(frames.t, q_sent, lower, upper, f"sent at {frames.rate:.2f} frames/s")
-    check_speed(frames, q_sent, float(robot.velocity_limit.min()))
+    check_speed(frames, q_sent, speed_limit(robot))
     check_resampling(frames, q_sent, table, tolerance)
     if balance:
-        check_balance(robot, table, min_zmp_margin)
-        check_torque(robot, table, max_torque_ratio)
+        check_balance(robot, table, th, tolerance)
 
 
 def prepare(table: GaitTable, calib: Calibration, robot, rate: float | None = None, read: bool = False,
             reads_per_frame: int | None = None, tolerance: float = RESAMPLE_TOLERANCE, balance: bool = True,
-            min_zmp_margin: float = 0.005, max_torque_ratio: float = 0.8):
+            min_zmp_margin: float | None = None, max_torque_ratio: float | None = None):
     """The frames ``send`` streams for ``table`` (``sender.plan_frames``), through every check
     of the gate: what ``robonova send`` and ``robonova tune``'s Send both call."""
-    from .sender import plan_frames
-
+    _arguments(table, calib, robot, tolerance)
     frames = plan_frames(table, calib, rate=rate, read=read, reads_per_frame=reads_per_frame)
     check(frames, table, calib, robot, tolerance=tolerance, balance=balance, min_zmp_margin=min_zmp_margin,
           max_torque_ratio=max_torque_ratio)

@@ -91,7 +91,7 @@ class LimbReport:
 
 @dataclass(frozen=True)
 class ZmpReport:
-    min_margin: float  # m
+    min_margin: float | None  # m (None: no sample has a foot on the ground)
     t: float
 
 
@@ -182,9 +182,16 @@ def judge(ev: Evaluation, th: Thresholds, file: str = "") -> Report:
             fail("singular", limb, ev.t[i], s[i], th.min_singular,
                  f"{limb.replace('_', ' ')} is near a singularity ({condition}) at t = {ev.t[i]:.3f} s: "
                  f"smallest singular value {s[i]:.4f} m/rad (threshold {th.min_singular})")
-    i = int(np.argmin(ev.zmp_margin))
-    zmp = ZmpReport(float(ev.zmp_margin[i]), float(ev.t[i]))
-    if zmp.min_margin < th.min_zmp_margin:
+    down = np.flatnonzero(ev.unsupported)
+    if len(down):
+        k = int(down[0])
+        fail("contact", "contact", ev.t[k], len(down), 0,
+             f"no foot stands flat on the ground at t = {ev.t[k]:.3f} s ({len(down)} of {len(ev.t)} samples): the "
+             "joints put both soles off the floor, or tilted, from the table's base")
+    supported = np.flatnonzero(~ev.unsupported)
+    i = int(supported[np.argmin(ev.zmp_margin[supported])]) if len(supported) else 0
+    zmp = ZmpReport(float(ev.zmp_margin[i]) if len(supported) else None, float(ev.t[i]))
+    if zmp.min_margin is not None and zmp.min_margin < th.min_zmp_margin:
         where = "inside" if zmp.min_margin >= 0 else "outside"
         fail("zmp", "zmp", ev.t[i], zmp.min_margin, th.min_zmp_margin,
              f"the ZMP is {abs(zmp.min_margin) * 1000:.1f} mm {where} the support polygon's edge at t = {ev.t[i]:.3f} s "
@@ -210,5 +217,6 @@ def judge(ev: Evaluation, th: Thresholds, file: str = "") -> Report:
     fk = FkReport(ev.fk_error, FK_TOLERANCE)
     if ev.fk_error > FK_TOLERANCE:
         fail("fk", "fk", ev.t[0], ev.fk_error, FK_TOLERANCE,
-             f"the joint columns put the soles {ev.fk_error * 1000:.3f} mm from the sole columns")
+             f"{'the joints its targets make the servos reach' if ev.motion.reached else 'the joint columns'} put "
+             f"the soles {ev.fk_error * 1000:.3f} mm from the sole columns")
     return Report(file, tuple(failures), joints, limbs, zmp, speed, torque, bus, fk)

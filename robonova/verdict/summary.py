@@ -17,10 +17,11 @@ import numpy as np
 
 from .. import joints
 from ..dynamics.support import zmp_margin
-from ..dynamics.torque import TorqueProfile, torque_profile_from_table
-from ..errors import TableError
+from ..dynamics.torque import TorqueProfile
+from ..errors import PlanningError, TableError
 from ..kinematics import margins as _margins
 from ..robot import Robot, kk, robot_data
+from .commanded import TARGET_TOLERANCE, CommandedMotion, derive, speed_limit
 
 if TYPE_CHECKING:  # the table's sidecar holds a Summary: table.py imports this module
     from ..table import GaitTable
@@ -50,6 +51,8 @@ class Evaluation:
     fk_error: float  # m, joints vs sole columns
     bus_capacity: float  # commands/s the bus carries
     torque: TorqueProfile  # the joint torques, the servos' available torque, their ratio
+    unsupported: np.ndarray  # (N,) bool: no foot on the ground, or no ZMP (zmp_margin NaN there)
+    motion: CommandedMotion  # what was judged (the planned joints, or those the targets reach)
 
     @property
     def moving_joints(self) -> int:
@@ -182,7 +185,9 @@ def _from_json(cls, d, where):
 
 def summarize(ev: Evaluation, duration: float, distance: float | None = None, steps: int | None = None) -> Summary:
     """The typed summary of an evaluation."""
-    (i,), zmp = _argmin(ev.zmp_margin)
+    if ev.unsupported.all():
+        raise PlanningError("no foot stands flat on the ground at any sample: the walk has no support")
+    (i,), zmp = _argmin(np.where(ev.unsupported, np.inf, ev.zmp_margin))
     (ij, jj), lim = _argmin(ev.joint_limit_margin)
     limbs = ev.moving_limbs() or list(ev.singular)
     limb = min(limbs, key=lambda k: ev.singular[k].min())
@@ -221,21 +226,35 @@ def sole_fk_error(table: GaitTable) -> float:
     return err
 
 
-def evaluate(robot: Robot, table: GaitTable, bus_commands_per_s: float | None = None) -> Evaluation:
-    """Every figure of ``table`` for ``robot`` (the free-flyer model: the torques need it); the
-    bus capacity defaults to the robot data's. Torques come from the table's samples (their
-    clamped cubic spline, the curve ``robonova send`` resamples), so ``check`` of a written
-    table and the planner's own summary agree."""
+def evaluate(robot: Robot, table: GaitTable, bus_commands_per_s: float | None = None,
+             target_tolerance: float = TARGET_TOLERANCE) -> Evaluation:
+    """Every figure of the motion ``table`` commands, for ``robot`` (the free-flyer model: the
+    torques need it): the joints its targets make the servos reach from its base, the ZMP,
+    phases and soles derived from them (``robonova.verdict.commanded``), never its own zmp,
+    phase or sole columns (those are only compared with the derived soles: the FK test). The
+    bus capacity defaults to the robot data's. Rates come from the clamped cubic spline through
+    the samples (the curve ``robonova send`` resamples), so ``check`` of a written table, the
+    planner's own summary and the gate agree."""
+    motion = derive(robot, table, target_tolerance=target_tolerance)
+    q = motion.joints
     rects = robot.sole_rectangle("left"), robot.sole_rectangle("right")
-    zm = zmp_margin(table.zmp, table.phase, table.l_sole[:, :2], table.r_sole[:, :2], *rects)
-    m = _margins.margins(table.joints, robot.lower, robot.upper)
-    expl = {k: _margins.explain(k, table.joints)[0] for k in _margins.LIMBS}
+    unsupported = (motion.phase == "none") | ~np.all(np.isfinite(motion.zmp), axis=1)
+    phase = np.where(unsupported, "double", motion.phase)
+    # the soles' xy to the nanometre: a foot that stands still keeps one support polygon
+    soles = {s: np.round(motion.soles[s][:, :2], 9) for s in joints.SIDES}
+    zmp = np.where(unsupported[:, None], 0.0, motion.zmp)
+    zm = zmp_margin(zmp, phase, soles["left"], soles["right"], *rects)
+    zm = np.where(unsupported, np.nan, zm)
+    m = _margins.margins(q, robot.lower, robot.upper)
+    # the limit margin of the planned joints and of those judged (the targets' reach), the smaller
+    limit = np.minimum(m.joint_limit, _margins.margins(table.joints, robot.lower, robot.upper).joint_limit) \
+        if motion.reached else m.joint_limit
+    expl = {k: _margins.explain(k, q)[0] for k in _margins.LIMBS}
     # the real step between samples, as send will command it (a forward difference; a central
     # one would halve a one-sample jump); each sample carries the step that leaves it
-    step = np.abs(np.diff(table.joints, axis=0)) / table.sample_period
+    step = np.abs(np.diff(q, axis=0)) / table.sample_period
     speed = np.vstack([step, step[-1:]])
-    moving = np.ptp(table.joints, axis=0) > MOVING
+    moving = np.ptp(q, axis=0) > MOVING
     capacity = bus_capacity() if bus_commands_per_s is None else float(bus_commands_per_s)
-    torque = torque_profile_from_table(robot, table, strict=False)  # the FK test judges the sole columns
-    return Evaluation(table.t, zm, m.joint_limit, m.singular, expl, speed, float(robot.velocity_limit.min()),
-                      table.sample_period, moving, sole_fk_error(table), capacity, torque)
+    return Evaluation(table.t, zm, limit, m.singular, expl, speed, speed_limit(robot),
+                      table.sample_period, moving, motion.fk_error(table), capacity, motion.torque, unsupported, motion)

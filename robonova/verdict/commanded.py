@@ -1,0 +1,165 @@
+"""The motion a gait table commands, derived from what it commands and nothing else.
+
+A table's verdict (``robonova check``, the planner's summary, ``robonova send``'s gate and
+``tune``'s Send) is of the motion its ``target_`` columns make the servos reach from its base,
+never of its own ``zmp``, ``phase`` or sole columns (docs/schemas.md, "What is judged"):
+
+- the servo targets (``table.targets``; a table without them is being planned, and is judged
+  as planned) are compared with the servo model's targets for the planned joints
+  (``dynamics.torque.commanded_targets``: the planned angles plus each servo's sag under its
+  torque). Within ``target_tolerance`` the planned joints are the motion judged; otherwise the
+  motion judged is the one the servos reach when commanded those targets (``reached``: the
+  servo model solved for the joints, a fixed point), so that a target edited away from the
+  planned joints is judged by what it does;
+- the soles are the joints' forward kinematics from the base; a foot is on the ground when its
+  sole is within ``CONTACT_HEIGHT`` of the floor and flat (``FLAT``), and the phase follows
+  (``double``, ``left``, ``right``, or ``none``: no foot on the ground);
+- the ZMP is the multibody ZMP of that motion (``dynamics.zmp``), its rates those of the
+  clamped cubic spline through the samples (the curve ``send`` resamples);
+- the torques are those of that motion on those contacts (``dynamics.torque``).
+
+The table's sole columns are only compared with the soles derived (the FK test): an edit of
+them can fail a table, never pass one.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .. import joints as J
+from ..dynamics.torque import FRICTION_VELOCITY, TorqueProfile, commanded_targets, torque_profile
+from ..dynamics.zmp import com_and_zmp
+from ..errors import InvalidInput, PlanningError
+from ..interp import ClampedCubic
+from ..robot import Robot, kk, robot_data
+
+#: a sole within this height of the floor (m) is on it (a planned swing foot is 0.2 mm up or more)
+CONTACT_HEIGHT = 1e-5
+#: a sole on the floor is flat when its frame's rotation departs from the world's by at most this
+FLAT = 1e-6
+#: default largest departure of the targets from the servo model's (rad): send's resampling tolerance, 0.5°
+TARGET_TOLERANCE = float(np.radians(0.5))
+#: the reached motion solves the servo model to this (rad), well under a pulse (0.1°)
+REACHED_TOLERANCE = 1e-6
+REACHED_ITERATIONS = 50
+
+
+@dataclass(frozen=True)
+class CommandedMotion:
+    """A table's motion as the verdict judges it (rows = samples, columns = ``joints.NAMES``)."""
+
+    t: np.ndarray
+    base: np.ndarray  # (N, 3) m, the table's
+    joints: np.ndarray  # (N, 18) rad: the planned joints, or those the targets reach
+    dq: np.ndarray
+    ddq: np.ndarray
+    soles: dict  # side -> (N, 3) m, the joints' FK from the base
+    phase: np.ndarray  # (N,) double / left / right / none, from the soles' heights
+    com: np.ndarray  # (N, 3)
+    zmp: np.ndarray  # (N, 2) or NaN where no ZMP exists (the robot would leave the ground)
+    torque: TorqueProfile
+    targets: np.ndarray  # (N, 18) rad: what the table commands
+    model_targets: np.ndarray  # (N, 18) rad: the servo model's targets for the planned joints
+    reached: bool  # True: the targets are not the servo model's; ``joints`` are what they reach
+
+    @property
+    def target_error(self) -> float:
+        """Largest departure (rad) of the commanded targets from the servo model's."""
+        return float(np.abs(self.targets - self.model_targets).max())
+
+    def fk_error(self, table) -> float:
+        """Largest distance (m) between the table's sole columns and the soles derived."""
+        return max(float(np.abs(self.soles[side] - table.sole(side)).max()) for side in J.SIDES)
+
+
+def speed_limit(robot: Robot, servo=None) -> float:
+    """The fastest a joint may turn (rad/s): the servo's no-load speed (robot data), or the
+    URDF's velocity limit where that is lower."""
+    servo = robot_data.load().servo if servo is None else servo
+    return float(min(servo.no_load_speed(), float(np.min(robot.velocity_limit))))
+
+
+def _rates(t, x):
+    cs = ClampedCubic(t, x)
+    return cs(t, 1), cs(t, 2)
+
+
+def _soles(base, q):
+    qd = {name: q[:, j] for j, name in enumerate(J.NAMES)}
+    soles, flat = {}, {}
+    for side in J.SIDES:
+        T = kk.fk(f"{side[0]}_sole", qd)
+        soles[side] = base + T[:, :3, 3]
+        flat[side] = np.abs(T[:, :3, :3] - np.eye(3)).max(axis=(1, 2)) <= FLAT
+    return soles, flat
+
+
+def _phase(soles, flat) -> np.ndarray:
+    on = {s: (np.abs(soles[s][:, 2]) <= CONTACT_HEIGHT) & flat[s] for s in J.SIDES}
+    return np.where(on["left"] & on["right"], "double",
+                    np.where(on["left"], "left", np.where(on["right"], "right", "none")))
+
+
+def _dynamics(robot, t, base, db, ddb, q, servo):
+    dq, ddq = _rates(t, q)
+    soles, flat = _soles(base, q)
+    phase = _phase(soles, flat)
+    try:
+        com, zmp = com_and_zmp(robot, base, db, ddb, q, dq, ddq)
+    except PlanningError:  # a sample the ground cannot hold: no ZMP there
+        com = robot.centroidal_rate(q, dq, ddq, base, db, ddb)[0]
+        zmp = np.full((len(t), 2), np.nan)
+    # the torque of a sample with no foot down is computed as if both were (and judged by its phase)
+    tau = torque_profile(robot, t, base, db, ddb, q, dq, ddq, np.where(phase == "none", "double", phase),
+                         soles["left"], soles["right"], servo, strict=False)
+    return dq, ddq, soles, phase, com, zmp, tau
+
+
+def derive(robot: Robot, table, servo=None, target_tolerance: float = TARGET_TOLERANCE) -> CommandedMotion:
+    """The motion ``table`` commands (see the module)."""
+    if not isinstance(robot, Robot) or not robot.free_flyer:
+        raise InvalidInput("robot must be a free-flyer Robot: robonova.load(free_flyer=True)")
+    for name in ("t", "base", "joints", "targets"):
+        if not hasattr(table, name):
+            raise InvalidInput(f"table must be a GaitTable, not {type(table).__name__}")
+    if isinstance(target_tolerance, bool) or not isinstance(target_tolerance, (int, float)) \
+            or not np.isfinite(target_tolerance) or not target_tolerance > 0:
+        raise InvalidInput(f"target_tolerance must be a number > 0 (rad), not {target_tolerance!r}")
+    servo = robot_data.load().servo if servo is None else servo
+    t, base, q = np.asarray(table.t, float), np.asarray(table.base, float), np.asarray(table.joints, float)
+    db, ddb = _rates(t, base)
+    dq, ddq, soles, phase, com, zmp, tau = _dynamics(robot, t, base, db, ddb, q, servo)
+    model = commanded_targets(tau, q, dq, servo)
+    # a table without targets (being planned) is judged as planned; what streams one commands its
+    # joints, and gives it them as targets first (``servo.gate``)
+    targets = model if table.targets is None else np.asarray(table.targets, float)
+    if np.abs(targets - model).max() <= target_tolerance:
+        return CommandedMotion(t, base, q, dq, ddq, soles, phase, com, zmp, tau, targets, model, False)
+    r = reached(robot, t, base, db, ddb, targets, servo)
+    dq, ddq, soles, phase, com, zmp, tau = _dynamics(robot, t, base, db, ddb, r, servo)
+    return CommandedMotion(t, base, r, dq, ddq, soles, phase, com, zmp, tau, targets, model, True)
+
+
+def reached(robot: Robot, t, base, db, ddb, targets, servo) -> np.ndarray:
+    """(N, 18) joints the servos reach when commanded ``targets`` from ``base``: the servo model
+    (docs/torque.md, "Servo sag") solved for the joints, q = target - sag(q). The sag without
+    friction is solved by fixed point from the targets (it contracts: the load's stiffness is a
+    tenth of the servo's); the friction is then taken at the speeds found (within its band,
+    friction_loss / position_gain = 0.1°, a servo holds any angle: the reached one is not defined
+    closer). ``PlanningError`` when it does not settle (judged a failure)."""
+    q = np.array(targets, dtype=float)
+    step = np.inf
+    for _ in range(REACHED_ITERATIONS):
+        dq, _, _, _, _, _, tau = _dynamics(robot, t, base, db, ddb, q, servo)
+        new = targets - (commanded_targets(tau, q, dq, servo, friction=False) - q)
+        step = float(np.abs(new - q).max()) if np.all(np.isfinite(new)) else np.inf
+        if not np.isfinite(step):
+            break
+        q = new
+        if step <= REACHED_TOLERANCE:
+            dq = _rates(t, q)[0]
+            return q - servo.friction_loss * np.clip(dq / FRICTION_VELOCITY, -1.0, 1.0) / servo.position_gain
+    raise PlanningError(f"the joints the servos reach for these targets cannot be found (the servo model does not "
+                        f"settle: last step {np.degrees(step):.3g}°)")
