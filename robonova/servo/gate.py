@@ -24,9 +24,9 @@ No flag overrides limits or speed. Each refusal names the joint, the time and th
 
 from __future__ import annotations
 
-import numpy as np
-
 from dataclasses import replace
+
+import numpy as np
 
 from ..errors import InvalidInput, PlanningError, UnsafeTable
 from ..joints import NAMES

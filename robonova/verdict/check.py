@@ -150,6 +150,10 @@ class Report:
 
 
 def judge(ev: Evaluation, th: Thresholds, file: str = "") -> Report:
+    if not isinstance(ev, Evaluation):
+        raise InvalidInput(f"ev must be an Evaluation (robonova.verdict.summary.evaluate), not {type(ev).__name__}")
+    if not isinstance(th, Thresholds):
+        raise InvalidInput(f"th must be Thresholds (robonova.verdict.check), not {type(th).__name__}")
     failures: list[Failure] = []
 
     def fail(check, name, t, value, threshold, message):

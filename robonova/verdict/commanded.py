@@ -8,8 +8,8 @@ never of its own ``zmp``, ``phase`` or sole columns (docs/schemas.md, "What is j
   as planned) are compared with the servo model's targets for the planned joints
   (``dynamics.torque.commanded_targets``: the planned angles plus each servo's sag under its
   torque). Within ``target_tolerance`` the planned joints are the motion judged; otherwise the
-  motion judged is the one the servos reach when commanded those targets (``reached``: the
-  servo model solved for the joints, a fixed point), so that a target edited away from the
+  motion judged is the one the servos reach when commanded those targets (``reached``: each
+  servo sagging as the servo model says it does for the planned motion), so that a target edited away from the
   planned joints is judged by what it does;
 - the soles are the joints' forward kinematics from the base; a foot is on the ground when its
   sole is within ``CONTACT_HEIGHT`` of the floor and flat (``FLAT``), and the phase follows
@@ -29,7 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import joints as J
-from ..dynamics.torque import FRICTION_VELOCITY, TorqueProfile, commanded_targets, torque_profile
+from ..dynamics.torque import TorqueProfile, commanded_targets, torque_profile
 from ..dynamics.zmp import com_and_zmp
 from ..errors import InvalidInput, PlanningError
 from ..interp import ClampedCubic
@@ -41,9 +41,6 @@ CONTACT_HEIGHT = 1e-5
 FLAT = 1e-6
 #: default largest departure of the targets from the servo model's (rad): send's resampling tolerance, 0.5°
 TARGET_TOLERANCE = float(np.radians(0.5))
-#: the reached motion solves the servo model to this (rad), well under a pulse (0.1°)
-REACHED_TOLERANCE = 1e-6
-REACHED_ITERATIONS = 50
 
 
 @dataclass(frozen=True)
@@ -103,6 +100,8 @@ def _phase(soles, flat) -> np.ndarray:
 
 
 def _dynamics(robot, t, base, db, ddb, q, servo):
+    """Rates, soles, phase, CoM, ZMP and torques of joints ``q`` from ``base``; a sample with no
+    foot down (judged a failure by its phase) has its torques as if both feet were down."""
     dq, ddq = _rates(t, q)
     soles, flat = _soles(base, q)
     phase = _phase(soles, flat)
@@ -111,10 +110,13 @@ def _dynamics(robot, t, base, db, ddb, q, servo):
     except PlanningError:  # a sample the ground cannot hold: no ZMP there
         com = robot.centroidal_rate(q, dq, ddq, base, db, ddb)[0]
         zmp = np.full((len(t), 2), np.nan)
-    # the torque of a sample with no foot down is computed as if both were (and judged by its phase)
-    tau = torque_profile(robot, t, base, db, ddb, q, dq, ddq, np.where(phase == "none", "double", phase),
-                         soles["left"], soles["right"], servo, strict=False)
+    tau = torque_profile(robot, t, base, db, ddb, q, dq, ddq, _support(phase), soles["left"], soles["right"], servo,
+                         strict=False)
     return dq, ddq, soles, phase, com, zmp, tau
+
+
+def _support(phase) -> np.ndarray:
+    return np.where(phase == "none", "double", phase)
 
 
 def derive(robot: Robot, table, servo=None, target_tolerance: float = TARGET_TOLERANCE) -> CommandedMotion:
@@ -137,29 +139,16 @@ def derive(robot: Robot, table, servo=None, target_tolerance: float = TARGET_TOL
     targets = model if table.targets is None else np.asarray(table.targets, float)
     if np.abs(targets - model).max() <= target_tolerance:
         return CommandedMotion(t, base, q, dq, ddq, soles, phase, com, zmp, tau, targets, model, False)
-    r = reached(robot, t, base, db, ddb, targets, servo)
+    r = reached(targets, q, model)
     dq, ddq, soles, phase, com, zmp, tau = _dynamics(robot, t, base, db, ddb, r, servo)
     return CommandedMotion(t, base, r, dq, ddq, soles, phase, com, zmp, tau, targets, model, True)
 
 
-def reached(robot: Robot, t, base, db, ddb, targets, servo) -> np.ndarray:
-    """(N, 18) joints the servos reach when commanded ``targets`` from ``base``: the servo model
-    (docs/torque.md, "Servo sag") solved for the joints, q = target - sag(q). The sag without
-    friction is solved by fixed point from the targets (it contracts: the load's stiffness is a
-    tenth of the servo's); the friction is then taken at the speeds found (within its band,
-    friction_loss / position_gain = 0.1°, a servo holds any angle: the reached one is not defined
-    closer). ``PlanningError`` when it does not settle (judged a failure)."""
-    q = np.array(targets, dtype=float)
-    step = np.inf
-    for _ in range(REACHED_ITERATIONS):
-        dq, _, _, _, _, _, tau = _dynamics(robot, t, base, db, ddb, q, servo)
-        new = targets - (commanded_targets(tau, q, dq, servo, friction=False) - q)
-        step = float(np.abs(new - q).max()) if np.all(np.isfinite(new)) else np.inf
-        if not np.isfinite(step):
-            break
-        q = new
-        if step <= REACHED_TOLERANCE:
-            dq = _rates(t, q)[0]
-            return q - servo.friction_loss * np.clip(dq / FRICTION_VELOCITY, -1.0, 1.0) / servo.position_gain
-    raise PlanningError(f"the joints the servos reach for these targets cannot be found (the servo model does not "
-                        f"settle: last step {np.degrees(step):.3g}°)")
+def reached(targets, planned, model_targets) -> np.ndarray:
+    """(N, 18) joints the servos reach when commanded ``targets``, to first order about the
+    planned joints: each servo sags by what the servo model gives for the planned motion
+    (docs/torque.md, "Servo sag"), q = target - (model_target - planned). The sag's own change
+    with a departure d of the targets is about a tenth of d (the load's stiffness over the
+    servo's gain); a full solve with the base held where the table puts it is not defined (the
+    robot's base would move: ``robonova simulate`` shows that motion)."""
+    return np.asarray(targets, float) - (np.asarray(model_targets, float) - np.asarray(planned, float))
