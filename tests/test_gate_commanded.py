@@ -115,7 +115,11 @@ def test_hip_rolls_moved_in_joints_and_targets_are_refused(tmp_path, capsys, wal
     tg[:, HIP_ROLLS] += 0.15
     path = write(tmp_path, replace(walk, joints=q, targets=tg))
     code, out, err = send(capsys, path)
-    assert code == 2 and out == "" and "mm from the sole columns" in err and "--unbalanced-ok" in err, err
+    assert code == 2 and out == "" and "departs from the servo model's target" in err and "--unbalanced-ok" in err, err
+    # check fails it on the same judge: the targets, and the soles the joints they reach put off the floor
+    assert main(["check", str(path), "--json"]) == 1
+    failed = {f["check"] for f in json.loads(capsys.readouterr().out)["tables"][0]["failures"]}
+    assert {"targets", "fk", "contact"} <= failed, failed
 
 
 def test_hip_rolls_moved_with_the_sole_columns_rewritten_to_match_are_refused(tmp_path, capsys, walk, robot_ff):
@@ -143,15 +147,35 @@ def _relabelled(t):
     return replace(t, phase=np.full(len(t), "double"))
 
 
+def _centre(side):
+    r = load().sole_rectangle(side)
+    return (r.min(axis=0) + r.max(axis=0)) / 2
+
+
 def _zmp_centred(t):
-    return replace(t, zmp=(t.l_sole[:, :2] + t.r_sole[:, :2]) / 2)  # the ZMP between the feet
+    # the ZMP at the centre of the foot (or feet) the phase column says carry the robot
+    left, right = t.l_sole[:, :2] + _centre("left"), t.r_sole[:, :2] + _centre("right")
+    zmp = np.where((t.phase == "left")[:, None], left, np.where((t.phase == "right")[:, None], right, (left + right) / 2))
+    return replace(t, zmp=zmp)
 
 
-def _soles_apart(t):
+def _soles_under_zmp(t):
+    # the sole columns put each foot's centre under the ZMP
     ls, rs = t.l_sole.copy(), t.r_sole.copy()
-    ls[:, 1] += 0.1
-    rs[:, 1] -= 0.1
+    ls[:, :2] = t.zmp - _centre("left")
+    rs[:, :2] = t.zmp - _centre("right")
     return replace(t, l_sole=ls, r_sole=rs)
+
+
+def test_the_edits_pass_a_judge_of_the_columns(short_double, robot_ff):
+    # what the gate judged before: the ZMP column against the phase and sole columns
+    from robonova.dynamics.support import zmp_margin
+
+    rects = robot_ff.sole_rectangle("left"), robot_ff.sole_rectangle("right")
+    for t, ok in [(short_double, False), (_relabelled(short_double), True), (_zmp_centred(short_double), True),
+                  (_soles_under_zmp(short_double), True)]:
+        m = zmp_margin(t.zmp, t.phase, t.l_sole[:, :2], t.r_sole[:, :2], *rects).min()
+        assert (m >= Thresholds().min_zmp_margin) == ok, m
 
 
 def test_the_short_double_support_walk_is_refused(tmp_path, capsys, short_double):
@@ -159,7 +183,7 @@ def test_the_short_double_support_walk_is_refused(tmp_path, capsys, short_double
     assert code == 2 and out == "" and re.search(r"the ZMP is \d+\.\d mm (outside|inside)", err), err
 
 
-@pytest.mark.parametrize("edit", [_relabelled, _zmp_centred, _soles_apart])
+@pytest.mark.parametrize("edit", [_relabelled, _zmp_centred, _soles_under_zmp])
 def test_rewriting_phase_zmp_or_sole_columns_never_passes_it(tmp_path, capsys, short_double, edit):
     path = write(tmp_path, edit(short_double))
     code, out, err = send(capsys, path)

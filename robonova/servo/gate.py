@@ -42,7 +42,7 @@ from .sender import plan_frames
 RESAMPLE_TOLERANCE = TARGET_TOLERANCE
 #: the checks of the verdict the gate judges (its own limits, speed and resampling checks are
 #: on the frames), in the order a user fixes them
-BALANCE_CHECKS = ("fk", "contact", "zmp", "torque")
+BALANCE_CHECKS = ("targets", "fk", "contact", "zmp", "torque")
 
 
 def check_limits(t, q, lower, upper, what: str) -> None:

@@ -19,7 +19,9 @@ docs/schemas.md)::
              "moving_joints": int, "sample_period": s, "fits": bool},
      "fk": {"max_error": m, "tolerance": m}}
 
-``check`` values: "joint_limit", "singular", "zmp", "speed", "torque", "bus", "fk". A held
+``check`` values: "joint_limit", "singular", "zmp", "speed", "torque", "bus", "fk", "targets" (the
+target columns are not the servo model's for the joint columns), "contact" (a sample with no foot
+flat on the ground). A held
 limb (no joint moving) is reported but not judged for singularity. A joint's torque ratio is
 its torque over what its servo has at that instant's speed, in that direction (the
 torque-speed line, docs/torque.md).
@@ -186,6 +188,14 @@ def judge(ev: Evaluation, th: Thresholds, file: str = "") -> Report:
             fail("singular", limb, ev.t[i], s[i], th.min_singular,
                  f"{limb.replace('_', ' ')} is near a singularity ({condition}) at t = {ev.t[i]:.3f} s: "
                  f"smallest singular value {s[i]:.4f} m/rad (threshold {th.min_singular})")
+    if ev.motion.reached:
+        d = np.abs(ev.motion.targets - ev.motion.model_targets)
+        k, j = np.unravel_index(np.argmax(d), d.shape)
+        name = J.NAMES[int(j)]
+        fail("targets", name, ev.t[k], d[k, j], ev.target_tolerance,
+             f"target_{name} departs from the servo model's target for {name} by {np.degrees(d[k, j]):.2f}° at "
+             f"t = {ev.t[k]:.3f} s (tolerance {np.degrees(ev.target_tolerance):.2f}°): the servos would not reach the "
+             "planned joints (the figures are of the joints they reach)")
     down = np.flatnonzero(ev.unsupported)
     if len(down):
         k = int(down[0])

@@ -53,6 +53,7 @@ class Evaluation:
     torque: TorqueProfile  # the joint torques, the servos' available torque, their ratio
     unsupported: np.ndarray  # (N,) bool: no foot on the ground, or no ZMP (zmp_margin NaN there)
     motion: CommandedMotion  # what was judged (the planned joints, or those the targets reach)
+    target_tolerance: float = TARGET_TOLERANCE  # rad: the targets' largest departure from the servo model's
 
     @property
     def moving_joints(self) -> int:
@@ -257,4 +258,5 @@ def evaluate(robot: Robot, table: GaitTable, bus_commands_per_s: float | None = 
     moving = np.ptp(q, axis=0) > MOVING
     capacity = bus_capacity() if bus_commands_per_s is None else float(bus_commands_per_s)
     return Evaluation(table.t, zm, limit, m.singular, expl, speed, speed_limit(robot),
-                      table.sample_period, moving, motion.fk_error(table), capacity, motion.torque, unsupported, motion)
+                      table.sample_period, moving, motion.fk_error(table), capacity, motion.torque, unsupported, motion,
+                      float(target_tolerance))
