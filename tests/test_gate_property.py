@@ -13,7 +13,8 @@ from robonova.errors import UnsafeTable
 from robonova.planners import params, plan
 from robonova.robot import load
 from robonova.servo import gate
-from robonova.verdict.check import Thresholds
+from robonova.verdict.check import Thresholds, judge
+from robonova.verdict.summary import evaluate
 
 ROBOT = load(free_flyer=True)
 TH = Thresholds()
@@ -87,3 +88,15 @@ def test_target_edits_away_from_the_servo_model_are_refused(data):
     tg[idx, j] += size
     out = verdict(replace(PASSING, targets=tg))
     assert out is not None and out.startswith("balance: "), out
+
+
+@settings(max_examples=10, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
+@given(data=st.data())
+def test_the_judged_figures_never_read_the_columns(data):
+    # the figures the balance is judged on are the same, bit for bit, whatever the columns say
+    ev0 = evaluate(ROBOT, REFUSED)
+    ev = evaluate(ROBOT, data.draw(column_edits(REFUSED)))
+    assert np.array_equal(ev.zmp_margin, ev0.zmp_margin, equal_nan=True)
+    assert np.array_equal(ev.unsupported, ev0.unsupported)
+    assert np.array_equal(ev.torque.tau, ev0.torque.tau) and np.array_equal(ev.torque.ratio, ev0.torque.ratio)
+    assert {f.check for f in judge(ev, TH).failures} - {"fk"} == {f.check for f in judge(ev0, TH).failures}
