@@ -296,7 +296,7 @@ class Optimizer:
             verified: dict[str, Any] = {
                 "zmp_margin": s.min_zmp_margin.value, "joint_limit_margin": s.min_joint_limit_margin.value,
                 "singular_margin": s.min_singular_margin.value, "peak_joint_speed": s.peak_joint_speed.value,
-                "peak_torque_ratio": s.peak_torque_ratio.value, "peak_torque_joint": s.peak_torque_ratio.joint,
+                "peak_torque_ratio": s.peak_torque_ratio.ratio, "peak_torque_joint": s.peak_torque_ratio.joint,
                 "bus_fits": s.bus.fits}
             result = Result(table, params, p0, objective, status, ok, total_iter, total_time, found["_margin"],
                             evaluation, active, verified, found=found, blocking=blocking, tightened=attempt)

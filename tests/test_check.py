@@ -3,6 +3,7 @@
 import csv
 import json
 
+import numpy as np
 import pytest
 
 from robonova import table as gait_table
@@ -64,15 +65,18 @@ def test_json_schema(tmp_path, default_table, capsys):
     path = write(tmp_path, default_table)
     assert main(["check", str(path), str(path), "--json"]) == 0
     doc = json.loads(capsys.readouterr().out)
-    assert doc["schema"] == "robonova-check" and doc["version"] == 2 and doc["ok"] is True
+    assert doc["schema"] == "robonova-check" and doc["version"] == 3 and doc["ok"] is True
     assert set(doc["thresholds"]) == {"min_limit_margin", "min_singular", "min_zmp_margin", "max_torque_ratio"}
     assert len(doc["tables"]) == 2
     t = doc["tables"][0]
     assert set(t) == {"file", "ok", "failures", "joints", "limbs", "zmp", "speed", "torque", "bus", "fk"}
     assert list(t["joints"]) == list(JOINT_NAMES)
     assert set(t["joints"]["l_knee"]) == {"min_limit_margin", "t", "peak_speed", "t_peak_speed", "peak_torque",
-                                          "peak_torque_ratio", "t_peak_torque_ratio"}
-    assert set(t["torque"]) == {"peak_ratio", "joint", "t", "torque", "available", "stall", "threshold"}
+                                          "peak_torque_ratio", "t_peak_torque_ratio", "speed_without_torque"}
+    assert t["joints"]["l_knee"]["speed_without_torque"] is None
+    assert set(t["torque"]) == {"peak_ratio", "joint", "t", "torque", "available", "stall", "threshold", "speed",
+                                "no_load_speed"}
+    assert t["torque"]["speed"] is None and t["torque"]["no_load_speed"] == pytest.approx(np.radians(364.5))
     assert 0 < t["torque"]["peak_ratio"] <= t["torque"]["threshold"] == 0.8
     assert set(t["limbs"]) == {"left_leg", "right_leg", "left_arm", "right_arm"}
     assert set(t["limbs"]["left_leg"]) >= {"min_singular_margin", "t", "condition", "moving"}

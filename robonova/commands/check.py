@@ -12,7 +12,7 @@ def register(sub) -> None:
     p = sub.add_parser("check", help="joint-limit, singularity, ZMP, speed, torque, bus and FK checks of gait tables",
                        description="Exit 0 when every table passes, 1 when one fails, 2 when one cannot be read.")
     p.add_argument("tables", nargs="+", help="gait tables (walk.csv with walk.json beside it)")
-    p.add_argument("--json", action="store_true", help="print the reports as JSON (schema robonova-check v2)")
+    p.add_argument("--json", action="store_true", help="print the reports as JSON (schema robonova-check v3)")
     p.add_argument("--urdf", help="the URDF the tables were planned with")
     add_threshold_arguments(p)
     p.set_defaults(func=check)
@@ -25,10 +25,11 @@ def _print_report(r: dict, th, file) -> None:
           f"{'of available':>12} {'at t':>8}", file=file)
     for j, v in r["joints"].items():
         flag = " <" if v["min_limit_margin"] < th.min_limit_margin else ""
-        flag += " <" if v["peak_torque_ratio"] > th.max_torque_ratio else ""
+        ratio = v["peak_torque_ratio"]
+        flag += " <" if ratio is None or ratio > th.max_torque_ratio else ""
+        share = f"{ratio:>12.2f}" if ratio is not None else f"{'none left':>12}"
         print(f"  {j:<18} {v['min_limit_margin']:>13.4f} rad {v['t']:>7.3f}s {v['peak_speed']:>7.3f} r/s "
-              f"{v['peak_torque']:>8.3f} N·m {v['peak_torque_ratio']:>12.2f} {v['t_peak_torque_ratio']:>7.3f}s{flag}",
-              file=file)
+              f"{v['peak_torque']:>8.3f} N·m {share} {v['t_peak_torque_ratio']:>7.3f}s{flag}", file=file)
     for limb, v in r["limbs"].items():
         held = "" if v["moving"] else " (held still: not judged)"
         print(f"  {limb:<10} min singular {v['min_singular_margin']:.4f} m/rad at t = {v['t']:.3f} s, "
@@ -39,8 +40,12 @@ def _print_report(r: dict, th, file) -> None:
           f"of {r['speed']['limit']:.3f} rad/s ({r['speed']['joint']}); bus {r['bus']['commands_per_s_needed']:.0f} of "
           f"{r['bus']['commands_per_s_available']:.1f} commands/s; FK error {r['fk']['max_error']:.1e} m", file=file)
     tq = r["torque"]
-    print(f"  peak torque {tq['peak_ratio']:.2f} of what the servo has ({tq['joint']} at t = {tq['t']:.3f} s: "
-          f"{abs(tq['torque']):.3f} of {tq['available']:.3f} N·m; stall {tq['stall']:.3f} N·m)", file=file)
+    if tq["peak_ratio"] is None:
+        print(f"  peak torque: none left for {tq['joint']}, which needs {tq['speed']:.2f} rad/s at t = {tq['t']:.3f} s; "
+              f"the servo does {tq['no_load_speed']:.2f} unloaded (stall {tq['stall']:.3f} N·m)", file=file)
+    else:
+        print(f"  peak torque {tq['peak_ratio']:.2f} of what the servo has ({tq['joint']} at t = {tq['t']:.3f} s: "
+              f"{abs(tq['torque']):.3f} of {tq['available']:.3f} N·m; stall {tq['stall']:.3f} N·m)", file=file)
     for f in r["failures"]:
         print(f"  FAIL {f['check']}: {f['message']}", file=file)
 

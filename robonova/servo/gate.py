@@ -33,9 +33,9 @@ from ..joints import NAMES
 from ..robot import Robot
 from ..robot.calibration import Calibration
 from ..table import GaitTable
-from ..verdict.check import Thresholds, judge
+from ..verdict.check import Thresholds, judge, no_torque
 from ..verdict.commanded import TARGET_TOLERANCE, speed_limit
-from ..verdict.summary import evaluate
+from ..verdict.summary import evaluate, torque_peak
 from .sender import plan_frames
 
 #: default largest departure of the sent frames from the table (rad): 0.5°
@@ -119,17 +119,13 @@ def check_balance(robot, table: GaitTable, th: Thresholds, tolerance: float = RE
                           "may tip; re-plan it (robonova plan --optimize), or send it anyway with --unbalanced-ok",
                           None, f.t, f.value, th.min_zmp_margin)
     if f.check == "torque":
-        j = NAMES.index(f.name)
-        k = int(np.argmax(ev.torque.ratio[:, j]))
-        tau, avail = ev.torque.tau[k, j], ev.torque.available[k, j]
-        if not avail > 0:
-            raise UnsafeTable("balance", f"{f.name} turns at {abs(ev.motion.dq[k, j]):.2f} "
-                              f"rad/s at t = {f.t:.3f} s, where its servo has no torque left (its no-load speed is "
-                              f"{speed_limit(robot):.2f} rad/s): {advice}", f.name, f.t, f.value, th.max_torque_ratio)
-        raise UnsafeTable("balance", f"{f.name} needs {abs(tau):.3f} N·m at t = {f.t:.3f} s, {f.value:.2f} of the "
-                          f"{avail:.3f} N·m its servo has at that speed (the check's bound is "
+        tp = torque_peak(ev, NAMES.index(f.name))
+        if tp.value is None:
+            raise UnsafeTable("balance", f"{no_torque(ev, tp)}: {advice}", f.name, tp.t, tp.speed, ev.no_torque_speed)
+        raise UnsafeTable("balance", f"{f.name} needs {abs(tp.torque):.3f} N·m at t = {tp.t:.3f} s, {tp.value:.2f} of "
+                          f"the {tp.available:.3f} N·m its servo has at that speed (the check's bound is "
                           f"{th.max_torque_ratio:.2f}): the servo may give way; {advice}",
-                          f.name, f.t, f.value, th.max_torque_ratio)
+                          f.name, tp.t, tp.value, th.max_torque_ratio)
     raise UnsafeTable("balance", f"{f.message}: {advice}", None, f.t, f.value, f.threshold)
 
 

@@ -278,7 +278,7 @@ def csv_row(spec: SweepSpec, r: dict) -> list:
     s = r.get("simulation") or {}
 
     def cell(k):
-        return "" if k not in m else f"{m[k]:.6g}"
+        return "" if m.get(k) is None else f"{m[k]:.6g}"  # a torque ratio past the no-load speed: none
 
     return [r["point"], *[r["params"][a.name] for a in spec.axes], r["status"], cell("zmp"), cell("joint_limit"),
             cell("singular"), cell("peak_joint_speed"), cell("peak_torque_ratio"),

@@ -107,7 +107,11 @@ def readouts(planned: Planned, th: Thresholds) -> list[dict]:
         {"key": "speed", "label": "peak joint speed", "value": sp.value, "unit": "rad/s", "digits": 2,
          "detail": f"{sp.joint}; ≤ {sp.limit:.2f} rad/s", "fail": "speed" in failed},
         {"key": "torque", "label": "peak torque ratio", "value": tq.value, "unit": "", "digits": 2,
-         "detail": f"{tq.joint} at t = {tq.t:.2f} s; ≤ {th.max_torque_ratio:g}", "fail": "torque" in failed},
+         "detail": f"{tq.joint} at t = {tq.t:.2f} s; ≤ {th.max_torque_ratio:g}", "fail": "torque" in failed}
+        if tq.value is not None else  # past the no-load speed: no ratio, the speed it needs
+        {"key": "torque", "label": "speed without torque", "value": tq.speed, "unit": "rad/s", "digits": 1,
+         "detail": f"{tq.joint} needs {tq.speed:.2f} rad/s at t = {tq.t:.2f} s; the servo does "
+                   f"{tq.no_load_speed:.2f} unloaded", "fail": True},
         {"key": "bus", "label": "bus use", "value": use * 100, "unit": "%", "digits": 0,
          "detail": f"{bus.commands_per_s_needed:.0f} of {bus.commands_per_s_available:.1f} commands/s"
                    + ("" if bus.fits else " (send resamples it)"), "fail": "bus" in failed},

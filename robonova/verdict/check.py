@@ -39,7 +39,7 @@ from ..errors import InvalidInput
 from .summary import BusFit, Evaluation, torque_peak
 
 SCHEMA = "robonova-check"
-SCHEMA_VERSION = 2  # 2: joint torques
+SCHEMA_VERSION = 3  # 2: joint torques; 3: no ratio past the no-load speed (null, and the speed), targets and contact
 FK_TOLERANCE = 1e-6  # m
 
 
@@ -78,8 +78,9 @@ class JointReport:
     peak_speed: float  # rad/s
     t_peak_speed: float
     peak_torque: float  # N·m, |torque|
-    peak_torque_ratio: float  # |torque| / available
+    peak_torque_ratio: float | None  # |torque| / available (None: past the no-load speed, see speed_without_torque)
     t_peak_torque_ratio: float
+    speed_without_torque: float | None  # rad/s: where the joint turns at or past its servo's no-load speed
 
 
 @dataclass(frozen=True)
@@ -107,13 +108,15 @@ class SpeedReport:
 
 @dataclass(frozen=True)
 class TorqueReport:
-    peak_ratio: float
+    peak_ratio: float | None  # None: a joint turns at or past its servo's no-load speed (speed)
     joint: str
     t: float
     torque: float  # N·m, signed
     available: float  # N·m
     stall: float  # N·m
     threshold: float
+    speed: float | None  # rad/s the joint needs there, when peak_ratio is None
+    no_load_speed: float  # rad/s, the servo's
 
 
 @dataclass(frozen=True)
@@ -165,10 +168,9 @@ def judge(ev: Evaluation, th: Thresholds, file: str = "") -> Report:
     for j, name in enumerate(J.NAMES):
         i = int(np.argmin(ev.joint_limit_margin[:, j]))
         k = int(np.argmax(ev.joint_speed[:, j]))
-        kt = int(np.argmax(ev.torque.ratio[:, j]))
+        tp = torque_peak(ev, j)
         r = JointReport(float(ev.joint_limit_margin[i, j]), float(ev.t[i]), float(ev.joint_speed[k, j]), float(ev.t[k]),
-                        float(np.abs(ev.torque.tau[:, j]).max()), float(min(ev.torque.ratio[kt, j], 1e9)),
-                        float(ev.t[kt]))
+                        float(np.abs(ev.torque.tau[:, j]).max()), tp.value, tp.t, tp.speed)
         joints[name] = r
         if r.min_limit_margin < th.min_limit_margin:
             fail("joint_limit", name, ev.t[i], r.min_limit_margin, th.min_limit_margin,
@@ -212,15 +214,17 @@ def judge(ev: Evaluation, th: Thresholds, file: str = "") -> Report:
              f"(threshold {th.min_zmp_margin * 1000:.1f} mm inside)")
     ks, js = np.unravel_index(np.argmax(ev.joint_speed), ev.joint_speed.shape)
     speed = SpeedReport(float(ev.joint_speed[ks, js]), J.NAMES[int(js)], float(ev.t[ks]), ev.speed_limit)
-    peak = torque_peak(ev.torque)
-    torque = TorqueReport(peak.value, peak.joint, peak.t, peak.torque, peak.available, peak.stall, th.max_torque_ratio)
-    for name, r in joints.items():
-        if r.peak_torque_ratio > th.max_torque_ratio:
-            kt = int(np.argmax(ev.torque.ratio[:, J.INDEX[name]]))
-            tau, avail = ev.torque.tau[kt, J.INDEX[name]], ev.torque.available[kt, J.INDEX[name]]
-            fail("torque", name, ev.t[kt], r.peak_torque_ratio, th.max_torque_ratio,
-                 f"{name} needs {abs(tau):.3f} N·m at t = {ev.t[kt]:.3f} s, where its servo has {avail:.3f} N·m "
-                 f"at that speed: {r.peak_torque_ratio:.2f} of it (threshold {th.max_torque_ratio})")
+    peak = torque_peak(ev)
+    torque = TorqueReport(peak.value, peak.joint, peak.t, peak.torque, peak.available, peak.stall, th.max_torque_ratio,
+                          peak.speed, ev.no_load_speed)
+    for name in joints:
+        tp = torque_peak(ev, J.INDEX[name])
+        if tp.value is None:
+            fail("torque", name, tp.t, tp.speed, ev.no_torque_speed, no_torque(ev, tp))
+        elif tp.value > th.max_torque_ratio:
+            fail("torque", name, tp.t, tp.value, th.max_torque_ratio,
+                 f"{name} needs {abs(tp.torque):.3f} N·m at t = {tp.t:.3f} s, where its servo has {tp.available:.3f} N·m "
+                 f"at that speed: {tp.value:.2f} of it (threshold {th.max_torque_ratio})")
     bus = ev.bus()
     if not bus.fits:
         period = ev.moving_joints / ev.bus_capacity
@@ -234,3 +238,9 @@ def judge(ev: Evaluation, th: Thresholds, file: str = "") -> Report:
              f"{'the joints its targets make the servos reach' if ev.motion.reached else 'the joint columns'} put "
              f"the soles {ev.fk_error * 1000:.3f} mm from the sole columns")
     return Report(file, tuple(failures), joints, limbs, zmp, speed, torque, bus, fk)
+
+
+def no_torque(ev: Evaluation, tp) -> str:
+    """A joint past the speed where its servo has no torque left, as a user reads it."""
+    return (f"{tp.joint} needs {tp.speed:.2f} rad/s at t = {tp.t:.3f} s; the servo does {ev.no_load_speed:.2f} "
+            f"unloaded, and has no torque left past {ev.no_torque_speed:.2f} (its friction takes the rest)")

@@ -10,7 +10,7 @@ JSON forms: docs/schemas.md.
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, fields
+from dataclasses import MISSING, asdict, dataclass, fields
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -54,6 +54,8 @@ class Evaluation:
     unsupported: np.ndarray  # (N,) bool: no foot on the ground, or no ZMP (zmp_margin NaN there)
     motion: CommandedMotion  # what was judged (the planned joints, or those the targets reach)
     target_tolerance: float = TARGET_TOLERANCE  # rad: the targets' largest departure from the servo model's
+    no_load_speed: float = 0.0  # rad/s, the servo's
+    no_torque_speed: float = 0.0  # rad/s: past it the servo has no torque left (its friction takes the rest)
 
     @property
     def moving_joints(self) -> int:
@@ -110,14 +112,30 @@ class SpeedPeak:
 
 @dataclass(frozen=True)
 class TorquePeak:
-    """The largest ratio of a joint's torque to what its servo has at that instant's speed."""
+    """The largest ratio of a joint's torque to what its servo has at that instant's speed. A
+    joint that turns at or past its servo's no-load speed, needing torque that way, has no
+    torque left there: no ratio (``value`` None) but the speed it needs and the servo's."""
 
-    value: float  # |torque| / available
+    value: float | None  # |torque| / available (None: past the no-load speed, see ``speed``)
     joint: str
     t: float
     torque: float  # N·m, signed
     available: float  # N·m, at that speed, in that direction (docs/torque.md)
     stall: float  # N·m, the servo's stall torque at the supply voltage
+    speed: float | None = None  # rad/s the joint turns at there, when ``value`` is None
+    no_load_speed: float | None = None  # rad/s, the servo's, when ``value`` is None
+
+    @property
+    def ratio(self) -> float:
+        """The ratio for comparisons: infinite past the no-load speed."""
+        return float("inf") if self.value is None else self.value
+
+    def text(self) -> str:
+        """The peak as a user reads it."""
+        if self.value is None:
+            return (f"{self.joint} needs {self.speed:.2f} rad/s at t = {self.t:.3f} s; the servo does "
+                    f"{self.no_load_speed:.2f} unloaded")
+        return f"{self.value:.2f} of what the servo has ({self.joint} at t = {self.t:.3f} s)"
 
 
 @dataclass(frozen=True)
@@ -164,6 +182,8 @@ def _from_json(cls, d, where):
         raise TableError(where, f"must be an object, not {type(d).__name__}")
     values = {}
     for f in fields(cls):
+        if f.name not in d and f.default is not MISSING:  # added since: an older sidecar has none
+            continue
         if f.name not in d:
             raise TableError(where, f"missing {f.name!r}")
         v = d[f.name]
@@ -201,14 +221,25 @@ def summarize(ev: Evaluation, duration: float, distance: float | None = None, st
         min_singular_margin=LimbExtreme(sg, limb, float(ev.t[isg]), tuple(limbs), str(ev.explanation[limb][isg])),
         peak_joint_speed=SpeedPeak(float(ev.joint_speed[isp, jsp]), joints.NAMES[jsp], float(ev.t[isp]),
                                    ev.speed_limit),
-        peak_torque_ratio=torque_peak(ev.torque), bus=ev.bus(), fk_error_m=ev.fk_error)
+        peak_torque_ratio=torque_peak(ev), bus=ev.bus(), fk_error_m=ev.fk_error)
 
 
-def torque_peak(p: TorqueProfile) -> TorquePeak:
-    """The worst torque ratio of a profile (an infinite ratio, past the no-load speed, as 1e9)."""
-    (k, j), value = _argmin(-p.ratio)
-    return TorquePeak(min(-value, 1e9), joints.NAMES[j], float(p.t[k]), float(p.tau[k, j]), float(p.available[k, j]),
-                      p.stall)
+def torque_peak(ev: Evaluation, j: int | None = None) -> TorquePeak:
+    """The worst torque ratio of an evaluation (of joint ``j``, or of every joint)."""
+    p, j_given = ev.torque, j
+    ratio = p.ratio if j is None else p.ratio[:, j:j + 1]
+    k, jj = np.unravel_index(np.argmax(ratio), ratio.shape)
+    j = int(jj) if j is None else j
+    value = float(ratio[k, 0 if ratio.shape[1] == 1 else jj])
+    if np.isfinite(value):
+        return TorquePeak(value, joints.NAMES[j], float(p.t[k]), float(p.tau[k, j]), float(p.available[k, j]), p.stall)
+    # no torque left: the sample (of the joint, or of any) where it turns fastest among those
+    cols = slice(None) if j_given is None else slice(j, j + 1)
+    speed = np.where(np.isfinite(p.ratio[:, cols]), -1.0, np.abs(ev.motion.dq[:, cols]))
+    k, jj = np.unravel_index(np.argmax(speed), speed.shape)
+    j = int(jj) if j_given is None else j
+    return TorquePeak(None, joints.NAMES[j], float(p.t[k]), float(p.tau[k, j]), float(p.available[k, j]), p.stall,
+                      float(abs(ev.motion.dq[k, j])), ev.no_load_speed)
 
 
 def _argmin(x):
@@ -257,6 +288,8 @@ def evaluate(robot: Robot, table: GaitTable, bus_commands_per_s: float | None = 
     speed = np.vstack([step, step[-1:]])
     moving = np.ptp(q, axis=0) > MOVING
     capacity = bus_capacity() if bus_commands_per_s is None else float(bus_commands_per_s)
+    servo = robot_data.load().servo
     return Evaluation(table.t, zm, limit, m.singular, expl, speed, speed_limit(robot),
                       table.sample_period, moving, motion.fk_error(table), capacity, motion.torque, unsupported, motion,
-                      float(target_tolerance))
+                      float(target_tolerance), servo.no_load_speed(),
+                      servo.no_load_speed() * (1 - servo.friction_loss / servo.stall_torque()))
