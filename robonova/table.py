@@ -39,7 +39,8 @@ MAX_SAMPLES = 200_000
 #: the longest walk a table may hold (s): what is sent, simulated or previewed is bounded by it
 MAX_DURATION = 3600.0
 FORMAT = "robonova-gait-table"
-VERSION = 2  # 2: the target_ columns
+VERSION = 3  # 2: the target_ columns; 3: the summary's torque peak may be null, with the speed it needs
+READABLE_VERSIONS = (2, 3)  # a version-2 sidecar reads as it is (its summary has no speed fields)
 PHASES = ("double", "left", "right")
 XYZ = ("x", "y", "z")
 TASK_COLUMNS = (
@@ -225,7 +226,7 @@ def read(path, model_hash: str | None = None, require_meta: bool = True) -> Gait
             raise TableError(side, f"must be a JSON object, not {type(meta).__name__}")
         if meta.get("format") != FORMAT:
             raise TableError(side, f"format {meta.get('format')!r} is not {FORMAT!r}")
-        if meta.get("version") != VERSION:
+        if meta.get("version") not in READABLE_VERSIONS:
             raise TableError(side, f"version {meta.get('version')!r} is not {VERSION} (re-plan it)")
     elif require_meta:
         raise TableError(side, f"missing: a gait table's metadata lies beside it ({side.name})")
