@@ -132,15 +132,17 @@ def add_optimize_arguments(p) -> None:
                         "speed: the fastest walk meeting the margins; effort: the least torque effort, the mean "
                         "squared torque ratio (tau / stall torque)^2 of the ten leg joints over the walk")
     from ..planners.optimize import ZMP_MARGIN
+    from ..verdict.check import ZMP_MARGIN_RANGE, Thresholds
 
-    g.add_argument("--zmp-margin", type=number(0.0, 0.05, unit="m"), default=ZMP_MARGIN, metavar="M",
+    d = Thresholds()
+    g.add_argument("--zmp-margin", type=number(*ZMP_MARGIN_RANGE, unit="m"), default=ZMP_MARGIN, metavar="M",
                    help=f"the ZMP's smallest distance inside the support polygon (default {ZMP_MARGIN} m: what the "
                         "servos' lag takes out of a plan's margin in the simulator)")
-    g.add_argument("--limit-margin", type=number(0.0, 0.5, unit="rad"), default=0.035, metavar="RAD",
-                   help="the joints' smallest distance to their limits (default 0.035 rad)")
-    g.add_argument("--torque-ratio", type=number(0.05, 1.0), default=0.8, metavar="SHARE",
+    g.add_argument("--limit-margin", type=number(0.0, 0.5, unit="rad"), default=d.min_limit_margin, metavar="RAD",
+                   help=f"the joints' smallest distance to their limits (default {d.min_limit_margin} rad)")
+    g.add_argument("--torque-ratio", type=number(0.05, 1.0), default=d.max_torque_ratio, metavar="SHARE",
                    help="the largest share of the torque a servo has at its joint's speed that a joint may need "
-                        "(default 0.8, as `robonova check`)")
+                        f"(default {d.max_torque_ratio}, as `robonova check`)")
     g.add_argument("--verbose", action="store_true", help="show IPOPT's iterations")
     g.add_argument("--keep-best", action="store_true", help="write the best point even if the solve or its verification fails")
 

@@ -26,7 +26,7 @@ from ..planners import params as gp
 from ..planners import plan as planner
 from ..planners.params import GaitParams
 from ..table import GaitTable
-from ..verdict.check import Report, Thresholds, judge
+from ..verdict.check import Report, Thresholds, judge, zmp_margin_request
 from ..verdict.summary import Evaluation
 
 #: a saved walk's name: letters, digits, ``-``, ``_``, ``.``; no folder
@@ -140,8 +140,8 @@ class Session:
     """The parameters, the last good walk and the page's actions on them (thread-safe)."""
 
     def __init__(self, robot_ff, preset: str | None = None, config=None, overrides: dict | None = None,
-                 thresholds: Thresholds | None = None, out_dir=".", urdf: str | None = None, limit_margin: float = 0.035,
-                 torque_ratio: float = 0.8):
+                 thresholds: Thresholds | None = None, out_dir=".", urdf: str | None = None, limit_margin: float | None = None,
+                 torque_ratio: float | None = None):
         self.robot = robot_ff
         self.preset = preset or gp.DEFAULT_PRESET
         base = gp.load_preset(self.preset)
@@ -151,7 +151,9 @@ class Session:
         self.thresholds = thresholds or Thresholds()
         self.out_dir = Path(out_dir)
         self.urdf = urdf
-        self.limit_margin, self.torque_ratio = limit_margin, torque_ratio
+        d = Thresholds()  # the defaults are written once, there
+        self.limit_margin = d.min_limit_margin if limit_margin is None else limit_margin
+        self.torque_ratio = d.max_torque_ratio if torque_ratio is None else torque_ratio
         self._lock = threading.Lock()
         self._save_lock = threading.Lock()
         self._revision = 0
@@ -208,10 +210,8 @@ class Session:
 
         if objective not in OBJECTIVES:
             raise InvalidInput(f"unknown objective {objective!r}; objectives: {', '.join(OBJECTIVES)}")
-        zmp_margin = ZMP_MARGIN if zmp_margin is None else zmp_margin
-        if not (isinstance(zmp_margin, (int, float)) and math.isfinite(zmp_margin) and 0 <= zmp_margin <= 0.05):
-            raise InvalidInput(f"--zmp-margin {zmp_margin!r}: must be in [0, 0.05] m")
-        result = self.optimizer().solve(self.current.params, objective=objective, zmp_margin=float(zmp_margin))
+        zmp_margin = zmp_margin_request(ZMP_MARGIN if zmp_margin is None else zmp_margin, "--zmp-margin")
+        result = self.optimizer().solve(self.current.params, objective=objective, zmp_margin=zmp_margin)
         if not result.success:  # pragma: no cover - solve raises unless keep_best
             raise OptimizationError(f"no {objective} walk found ({result.status})")
         planned = self.plan_params(result.params)

@@ -43,6 +43,21 @@ SCHEMA_VERSION = 3  # 2: joint torques; 3: no ratio past the no-load speed (null
 FK_TOLERANCE = 1e-6  # m
 
 
+#: the optimiser's ZMP margin (m) may be asked for in this range, by its flag, the tuner or the API
+ZMP_MARGIN_RANGE = (0.0, 0.05)
+
+
+def zmp_margin_request(value, what: str = "zmp_margin") -> float:
+    """``value`` as a ZMP margin to optimise for (m): a finite number in ``ZMP_MARGIN_RANGE``,
+    else ``InvalidInput`` naming ``what``. The one validation of it."""
+    lo, hi = ZMP_MARGIN_RANGE
+    ok = not isinstance(value, bool) and isinstance(value, (int, float, np.floating, np.integer)) and lo <= value <= hi
+    if not ok:  # NaN fails the comparison; a huge int is never turned into a float
+        shown = f"{value!r}" if len(repr(value)) < 40 else f"{repr(value)[:20]}…"
+        raise InvalidInput(f"{what} {shown}: must be a number in [{lo:g}, {hi:g}] m")
+    return float(value)
+
+
 @dataclass(frozen=True)
 class Thresholds:
     min_limit_margin: float = 0.035  # rad (2°)
