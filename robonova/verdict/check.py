@@ -207,11 +207,11 @@ def judge(ev: Evaluation, th: Thresholds, file: str = "") -> Report:
                  f"smallest singular value {s[i]:.4f} m/rad (threshold {th.min_singular})")
     if ev.motion.reached:
         d = np.abs(ev.motion.targets - ev.motion.model_targets)
-        k, j = np.unravel_index(np.argmax(d), d.shape)
-        name = J.NAMES[int(j)]
-        fail("targets", name, ev.t[k], d[k, j], ev.target_tolerance,
-             f"target_{name} departs from the servo model's target for {name} by {np.degrees(d[k, j]):.2f}° at "
-             f"t = {ev.t[k]:.3f} s (tolerance {np.degrees(ev.target_tolerance):.2f}°): the servos would not reach the "
+        kd, jd = np.unravel_index(np.argmax(d), d.shape)
+        name = J.NAMES[int(jd)]
+        fail("targets", name, ev.t[kd], d[kd, jd], ev.target_tolerance,
+             f"target_{name} departs from the servo model's target for {name} by {np.degrees(d[kd, jd]):.2f}° at "
+             f"t = {ev.t[kd]:.3f} s (tolerance {np.degrees(ev.target_tolerance):.2f}°): the servos would not reach the "
              "planned joints (the figures are of the joints they reach)")
     down = np.flatnonzero(ev.unsupported)
     if len(down):
