@@ -69,18 +69,23 @@ def test_json_schema(tmp_path, default_table, capsys):
     assert set(doc["thresholds"]) == {"min_limit_margin", "min_singular", "min_zmp_margin", "max_torque_ratio"}
     assert len(doc["tables"]) == 2
     t = doc["tables"][0]
-    assert set(t) == {"file", "ok", "failures", "joints", "limbs", "zmp", "speed", "torque", "bus", "fk"}
+    assert set(t) == {"file", "ok", "duration", "distance", "steps", "min_zmp_margin", "min_joint_limit_margin",
+                      "min_singular_margin", "peak_joint_speed", "peak_torque_ratio", "bus", "fk_error_m", "failures",
+                      "joints", "limbs"}
+    # one Report: the table's sidecar stores the same form
+    assert set(t) - {"file", "ok"} == set(json.loads(path.with_suffix(".json").read_text())["summary"])
+    assert t["distance"] == pytest.approx(default_table.summary.distance) and t["steps"] == default_table.summary.steps
     assert list(t["joints"]) == list(JOINT_NAMES)
     assert set(t["joints"]["l_knee"]) == {"min_limit_margin", "t", "peak_speed", "t_peak_speed", "peak_torque",
                                           "peak_torque_ratio", "t_peak_torque_ratio", "speed_without_torque"}
     assert t["joints"]["l_knee"]["speed_without_torque"] is None
-    assert set(t["torque"]) == {"peak_ratio", "joint", "t", "torque", "available", "stall", "threshold", "speed",
-                                "no_load_speed"}
-    assert t["torque"]["speed"] is None and t["torque"]["no_load_speed"] == pytest.approx(np.radians(364.5))
-    assert 0 < t["torque"]["peak_ratio"] <= t["torque"]["threshold"] == 0.8
+    tq = t["peak_torque_ratio"]
+    assert set(tq) == {"value", "joint", "t", "torque", "available", "stall", "speed", "no_load_speed"}
+    assert tq["speed"] is None and tq["no_load_speed"] == pytest.approx(np.radians(364.5))
+    assert 0 < tq["value"] <= doc["thresholds"]["max_torque_ratio"] == 0.8
     assert set(t["limbs"]) == {"left_leg", "right_leg", "left_arm", "right_arm"}
     assert set(t["limbs"]["left_leg"]) >= {"min_singular_margin", "t", "condition", "moving"}
-    assert set(t["zmp"]) == {"min_margin", "t"} and t["fk"]["max_error"] < 1e-9
+    assert set(t["min_zmp_margin"]) == {"value", "t"} and t["fk_error_m"] < 1e-9
     assert t["bus"]["fits"] is True
 
 

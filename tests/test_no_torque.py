@@ -39,8 +39,8 @@ def test_check_json_has_null_and_the_speed(fast, capsys):
     text = capsys.readouterr().out
     assert "1000000000" not in text and "1e+09" not in text
     t = json.loads(text)["tables"][0]
-    tq = t["torque"]
-    assert tq["peak_ratio"] is None and tq["joint"] == "l_ankle_pitch"
+    tq = t["peak_torque_ratio"]
+    assert tq["value"] is None and tq["joint"] == "l_ankle_pitch"
     assert tq["speed"] == pytest.approx(9.03, abs=0.005) and tq["no_load_speed"] == pytest.approx(np.radians(364.5))
     j = t["joints"]["l_ankle_pitch"]
     assert j["peak_torque_ratio"] is None and j["speed_without_torque"] == pytest.approx(9.03, abs=0.005)
@@ -100,3 +100,25 @@ def test_the_tuners_readout_says_the_speed():
     assert r["label"] == "speed without torque" and r["unit"] == "rad/s" and r["fail"] is True
     assert r["value"] == pytest.approx(9.03, abs=0.005) and "the servo does 6.36 unloaded" in r["detail"]
     assert evaluate(robot, table).no_torque_speed == pytest.approx(6.19, abs=0.005)
+
+
+def test_a_version_2_sidecar_still_reads(tmp_path):
+    # a sidecar written before the one Report: version 2, its summary without failures, joints, limbs or speeds
+    from robonova import table as gait_table
+
+    t = plan.plan(params.load_preset("default").replace(steps=0))
+    path = tmp_path / "walk.csv"
+    gait_table.write(t, path)
+    side = path.with_suffix(".json")
+    meta = json.loads(side.read_text())
+    meta["version"] = 2
+    s = meta["summary"]
+    for k in ("failures", "joints", "limbs"):
+        del s[k]
+    for k in ("speed", "no_load_speed"):
+        del s["peak_torque_ratio"][k]
+    side.write_text(json.dumps(meta))
+    r = gait_table.read(path).summary
+    assert r.failures is None and r.joints is None and not r.ok  # not judged: no verdict of its own
+    assert r.min_zmp_margin.value == pytest.approx(t.summary.min_zmp_margin.value)
+    assert main(["check", str(path)]) == 0  # check judges it again

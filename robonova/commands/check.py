@@ -34,17 +34,17 @@ def _print_report(r: dict, th, file) -> None:
         held = "" if v["moving"] else " (held still: not judged)"
         print(f"  {limb:<10} min singular {v['min_singular_margin']:.4f} m/rad at t = {v['t']:.3f} s, "
               f"{v['condition']}{held}", file=file)
-    z = r["zmp"]
-    zmp = "none (no foot on the ground)" if z["min_margin"] is None else f"{z['min_margin'] * 1000:+.1f} mm at t = {z['t']:.3f} s"
-    print(f"  ZMP margin {zmp}; peak speed {r['speed']['peak']:.3f} "
-          f"of {r['speed']['limit']:.3f} rad/s ({r['speed']['joint']}); bus {r['bus']['commands_per_s_needed']:.0f} of "
-          f"{r['bus']['commands_per_s_available']:.1f} commands/s; FK error {r['fk']['max_error']:.1e} m", file=file)
-    tq = r["torque"]
-    if tq["peak_ratio"] is None:
+    z, sp = r["min_zmp_margin"], r["peak_joint_speed"]
+    zmp = "none (no foot on the ground)" if z["value"] is None else f"{z['value'] * 1000:+.1f} mm at t = {z['t']:.3f} s"
+    print(f"  ZMP margin {zmp}; peak speed {sp['value']:.3f} "
+          f"of {sp['limit']:.3f} rad/s ({sp['joint']}); bus {r['bus']['commands_per_s_needed']:.0f} of "
+          f"{r['bus']['commands_per_s_available']:.1f} commands/s; FK error {r['fk_error_m']:.1e} m", file=file)
+    tq = r["peak_torque_ratio"]
+    if tq["value"] is None:
         print(f"  peak torque: none left for {tq['joint']}, which needs {tq['speed']:.2f} rad/s at t = {tq['t']:.3f} s; "
               f"the servo does {tq['no_load_speed']:.2f} unloaded (stall {tq['stall']:.3f} N·m)", file=file)
     else:
-        print(f"  peak torque {tq['peak_ratio']:.2f} of what the servo has ({tq['joint']} at t = {tq['t']:.3f} s: "
+        print(f"  peak torque {tq['value']:.2f} of what the servo has ({tq['joint']} at t = {tq['t']:.3f} s: "
               f"{abs(tq['torque']):.3f} of {tq['available']:.3f} N·m; stall {tq['stall']:.3f} N·m)", file=file)
     for f in r["failures"]:
         print(f"  FAIL {f['check']}: {f['message']}", file=file)
@@ -62,7 +62,9 @@ def check(args) -> int:
     for path in args.tables:
         try:
             table = gait_table.read(path, model_hash=robot.hash)
-            reports.append(judge(evaluate(robot, table), th, file=str(path)).to_json())
+            s = table.summary  # a planned walk's distance and steps, as its sidecar records them
+            report = judge(evaluate(robot, table), th, table.duration, s.distance if s else None, s.steps if s else None)
+            reports.append({"file": str(path), "ok": report.ok, **report.to_json()})
         except RobonovaError as e:
             unusable = True
             reports.append({"file": str(path), "ok": False, "error": str(e)})

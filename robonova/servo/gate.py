@@ -106,7 +106,7 @@ def check_balance(robot, table: GaitTable, th: Thresholds, tolerance: float = RE
                           "finite): re-plan it, or send it anyway with --unbalanced-ok", NAMES[j], float(table.t[k]),
                           float("nan"), th.max_torque_ratio)
     report = judge(ev, th)
-    failures = sorted((f for f in report.failures if f.check in BALANCE_CHECKS),
+    failures = sorted((f for f in report.failures or () if f.check in BALANCE_CHECKS),
                       key=lambda f: BALANCE_CHECKS.index(f.check))
     if not failures:
         return

@@ -201,13 +201,11 @@ def evaluate_point(spec: SweepSpec, index: int) -> dict:
     except RobonovaError as e:
         return {**result, "reason": f"not planned: {e}"}
     report = judge(ev, spec.thresholds)
-    moving = [k for k, v in report.limbs.items() if v.moving] or list(report.limbs)
     result.update(status="pass" if report.ok else "fail",
-                  margins={"zmp": report.zmp.min_margin,
-                           "joint_limit": min(v.min_limit_margin for v in report.joints.values()),
-                           "singular": min(report.limbs[k].min_singular_margin for k in moving),
-                           "peak_joint_speed": report.speed.peak, "peak_torque_ratio": report.torque.peak_ratio},
-                  bus_fits=report.bus.fits, failures=[asdict(f) for f in report.failures])
+                  margins={"zmp": report.min_zmp_margin.value, "joint_limit": report.min_joint_limit_margin.value,
+                           "singular": report.min_singular_margin.value, "peak_joint_speed": report.peak_joint_speed.value,
+                           "peak_torque_ratio": report.peak_torque_ratio.value},
+                  bus_fits=report.bus.fits, failures=[asdict(f) for f in report.failures or ()])
     if spec.simulate_runs:
         result["simulation"] = _simulate(table, spec, index, ctx)
     return result

@@ -96,6 +96,7 @@ def readouts(planned: Planned, th: Thresholds) -> list[dict]:
     z, lim, sg, sp, tq, bus = (s.min_zmp_margin, s.min_joint_limit_margin, s.min_singular_margin, s.peak_joint_speed,
                                s.peak_torque_ratio, s.bus)
     use = bus.commands_per_s_needed / bus.commands_per_s_available
+    assert z.value is not None  # a planned walk stands on a foot at every sample
     return [
         {"key": "zmp", "label": "ZMP margin", "value": z.value * 1000, "unit": "mm", "digits": 1,
          "detail": f"at t = {z.t:.2f} s; ≥ {th.min_zmp_margin * 1000:g} mm", "fail": "zmp" in failed},
@@ -187,7 +188,7 @@ class Session:
         planned = planned or self.current
         return {"revision": planned.revision, "values": planned.params.as_dict(),
                 "readouts": readouts(planned, self.thresholds), "ok": planned.report.ok,
-                "failures": [f.message for f in planned.report.failures],
+                "failures": [f.message for f in planned.report.failures or ()],
                 "samples": len(planned.table), "duration": planned.table.duration,
                 "server_ms": planned.elapsed * 1000, "server_cpu_ms": planned.cpu * 1000}
 

@@ -1,45 +1,32 @@
-"""Judging a gait table: its evaluation against thresholds, for ``robonova check`` and ``sweep``.
-
-``judge`` turns an ``Evaluation`` (``robonova.verdict.summary``) into a typed ``Report``; its JSON form
-(``Report.to_json``) is schema ``robonova-check`` (``SCHEMA``, version ``SCHEMA_VERSION``,
-docs/schemas.md)::
-
-    {"file": str, "ok": bool,
-     "failures": [{"check": str, "name": str, "t": float, "value": float, "threshold": float,
-                   "message": str}],
-     "joints": {joint: {"min_limit_margin": rad, "t": s, "peak_speed": rad/s, "t_peak_speed": s,
-                        "peak_torque": N·m, "peak_torque_ratio": float, "t_peak_torque_ratio": s}},
-     "limbs": {limb: {"min_singular_margin": m/rad, "t": s, "condition": str, "moving": bool,
-                      "joints": [str]}},
-     "zmp": {"min_margin": m, "t": s},
-     "speed": {"peak": rad/s, "joint": str, "t": s, "limit": rad/s},
-     "torque": {"peak_ratio": float, "joint": str, "t": s, "torque": N·m, "available": N·m,
-                "stall": N·m, "threshold": float},
-     "bus": {"commands_per_s_needed": float, "commands_per_s_available": float,
-             "moving_joints": int, "sample_period": s, "fits": bool},
-     "fk": {"max_error": m, "tolerance": m}}
+"""Judging a gait table: ``Thresholds`` and ``judge``, the one reduction of an ``Evaluation``
+(``robonova.verdict.evaluation``) to a ``Report`` (``robonova.verdict.report``), for the planner's
+summary, ``robonova check``, ``sweep``, ``tune``, the optimiser's verification and ``send``'s gate.
+``robonova check --json`` is schema ``robonova-check`` (``SCHEMA``, version ``SCHEMA_VERSION``): each
+table is ``Report.to_json()`` with its file and ``ok`` (docs/schemas.md).
 
 ``check`` values: "joint_limit", "singular", "zmp", "speed", "torque", "bus", "fk", "targets" (the
 target columns are not the servo model's for the joint columns), "contact" (a sample with no foot
-flat on the ground). A held
-limb (no joint moving) is reported but not judged for singularity. A joint's torque ratio is
-its torque over what its servo has at that instant's speed, in that direction (the
-torque-speed line, docs/torque.md).
+flat on the ground). A held limb (no joint moving) is reported but not judged for singularity. A
+joint's torque ratio is its torque over what its servo has at that instant's speed, in that
+direction (the torque-speed line, docs/torque.md).
 """
 
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
-from typing import Any
 
 import numpy as np
 
 from .. import joints as J
 from ..errors import InvalidInput
-from .summary import BusFit, Evaluation, torque_peak
+from .evaluation import Evaluation, torque_peak
+from .report import Extreme, Failure, JointExtreme, JointReport, LimbExtreme, LimbReport, Report, SpeedPeak
+
+__all__ = ["SCHEMA", "SCHEMA_VERSION", "FK_TOLERANCE", "ZMP_MARGIN_RANGE", "Thresholds", "judge", "no_torque",
+           "zmp_margin_request", "Failure", "JointReport", "LimbReport", "Report"]
 
 SCHEMA = "robonova-check"
-SCHEMA_VERSION = 3  # 2: joint torques; 3: no ratio past the no-load speed (null, and the speed), targets and contact
+SCHEMA_VERSION = 3  # 2: joint torques; 3: each table is the one Report (docs/schemas.md)
 FK_TOLERANCE = 1e-6  # m
 
 
@@ -76,100 +63,11 @@ class Thresholds:
         return asdict(self)
 
 
-@dataclass(frozen=True)
-class Failure:
-    check: str  # joint_limit, singular, zmp, speed, bus, fk
-    name: str  # the joint, the limb, or the check's own name
-    t: float  # s
-    value: float
-    threshold: float
-    message: str
-
-
-@dataclass(frozen=True)
-class JointReport:
-    min_limit_margin: float  # rad
-    t: float
-    peak_speed: float  # rad/s
-    t_peak_speed: float
-    peak_torque: float  # N·m, |torque|
-    peak_torque_ratio: float | None  # |torque| / available (None: past the no-load speed, see speed_without_torque)
-    t_peak_torque_ratio: float
-    speed_without_torque: float | None  # rad/s: where the joint turns at or past its servo's no-load speed
-
-
-@dataclass(frozen=True)
-class LimbReport:
-    min_singular_margin: float  # m/rad
-    t: float
-    condition: str
-    moving: bool
-    joints: tuple[str, ...]
-
-
-@dataclass(frozen=True)
-class ZmpReport:
-    min_margin: float | None  # m (None: no sample has a foot on the ground)
-    t: float
-
-
-@dataclass(frozen=True)
-class SpeedReport:
-    peak: float  # rad/s
-    joint: str
-    t: float
-    limit: float
-
-
-@dataclass(frozen=True)
-class TorqueReport:
-    peak_ratio: float | None  # None: a joint turns at or past its servo's no-load speed (speed)
-    joint: str
-    t: float
-    torque: float  # N·m, signed
-    available: float  # N·m
-    stall: float  # N·m
-    threshold: float
-    speed: float | None  # rad/s the joint needs there, when peak_ratio is None
-    no_load_speed: float  # rad/s, the servo's
-
-
-@dataclass(frozen=True)
-class FkReport:
-    max_error: float  # m
-    tolerance: float
-
-
-@dataclass(frozen=True)
-class Report:
-    """One table judged: every figure, and what failed."""
-
-    file: str
-    failures: tuple[Failure, ...]
-    joints: dict[str, JointReport]
-    limbs: dict[str, LimbReport]
-    zmp: ZmpReport
-    speed: SpeedReport
-    torque: TorqueReport
-    bus: BusFit
-    fk: FkReport
-
-    @property
-    def ok(self) -> bool:
-        return not self.failures
-
-    def failed_checks(self) -> list[str]:
-        return sorted({f.check for f in self.failures})
-
-    def to_json(self) -> dict[str, Any]:
-        d = asdict(self)
-        for v in d["limbs"].values():
-            v["joints"] = list(v["joints"])
-        d["failures"] = list(d["failures"])
-        return {"file": self.file, "ok": self.ok, **{k: v for k, v in d.items() if k != "file"}}
-
-
-def judge(ev: Evaluation, th: Thresholds, file: str = "") -> Report:
+def judge(ev: Evaluation, th: Thresholds, duration: float | None = None, distance: float | None = None,
+          steps: int | None = None) -> Report:
+    """The one reduction of ``ev`` against ``th``: its worst values, per joint and limb, and its
+    failures. ``duration`` defaults to the evaluation's; ``distance`` and ``steps`` are a planned
+    walk's (None otherwise)."""
     if not isinstance(ev, Evaluation):
         raise InvalidInput(f"ev must be an Evaluation (robonova.verdict.summary.evaluate), not {type(ev).__name__}")
     if not isinstance(th, Thresholds):
@@ -221,17 +119,19 @@ def judge(ev: Evaluation, th: Thresholds, file: str = "") -> Report:
              "joints put both soles off the floor, or tilted, from the table's base")
     supported = np.flatnonzero(~ev.unsupported)
     i = int(supported[np.argmin(ev.zmp_margin[supported])]) if len(supported) else 0
-    zmp = ZmpReport(float(ev.zmp_margin[i]) if len(supported) else None, float(ev.t[i]))
-    if zmp.min_margin is not None and zmp.min_margin < th.min_zmp_margin:
-        where = "inside" if zmp.min_margin >= 0 else "outside"
-        fail("zmp", "zmp", ev.t[i], zmp.min_margin, th.min_zmp_margin,
-             f"the ZMP is {abs(zmp.min_margin) * 1000:.1f} mm {where} the support polygon's edge at t = {ev.t[i]:.3f} s "
+    zmp = Extreme(float(ev.zmp_margin[i]) if len(supported) else None, float(ev.t[i]))
+    if zmp.value is not None and zmp.value < th.min_zmp_margin:
+        where = "inside" if zmp.value >= 0 else "outside"
+        fail("zmp", "zmp", ev.t[i], zmp.value, th.min_zmp_margin,
+             f"the ZMP is {abs(zmp.value) * 1000:.1f} mm {where} the support polygon's edge at t = {ev.t[i]:.3f} s "
              f"(threshold {th.min_zmp_margin * 1000:.1f} mm inside)")
     ks, js = np.unravel_index(np.argmax(ev.joint_speed), ev.joint_speed.shape)
-    speed = SpeedReport(float(ev.joint_speed[ks, js]), J.NAMES[int(js)], float(ev.t[ks]), ev.speed_limit)
-    peak = torque_peak(ev)
-    torque = TorqueReport(peak.value, peak.joint, peak.t, peak.torque, peak.available, peak.stall, th.max_torque_ratio,
-                          peak.speed, ev.no_load_speed)
+    speed = SpeedPeak(float(ev.joint_speed[ks, js]), J.NAMES[int(js)], float(ev.t[ks]), ev.speed_limit)
+    lj = min(joints, key=lambda n: joints[n].min_limit_margin)
+    limit = JointExtreme(joints[lj].min_limit_margin, lj, joints[lj].t)
+    judged = [k for k in limbs if limbs[k].moving] or list(limbs)
+    lb = min(judged, key=lambda k: limbs[k].min_singular_margin)
+    singular = LimbExtreme(limbs[lb].min_singular_margin, lb, limbs[lb].t, tuple(judged), limbs[lb].condition)
     for name in joints:
         tp = torque_peak(ev, J.INDEX[name])
         if tp.value is None:
@@ -247,12 +147,13 @@ def judge(ev: Evaluation, th: Thresholds, file: str = "") -> Report:
              f"{ev.moving_joints} moving servos every {ev.sample_period * 1000:.0f} ms need "
              f"{ev.bus_rate_needed:.0f} commands/s; the 19200-baud bus carries {ev.bus_capacity:.1f} "
              f"(plan with --sample-period >= {period:.4f} s, or let `robonova send` resample)")
-    fk = FkReport(ev.fk_error, FK_TOLERANCE)
     if ev.fk_error > FK_TOLERANCE:
         fail("fk", "fk", ev.t[0], ev.fk_error, FK_TOLERANCE,
              f"{'the joints its targets make the servos reach' if ev.motion.reached else 'the joint columns'} put "
              f"the soles {ev.fk_error * 1000:.3f} mm from the sole columns")
-    return Report(file, tuple(failures), joints, limbs, zmp, speed, torque, bus, fk)
+    return Report(float(ev.t[-1] - ev.t[0]) if duration is None else float(duration),
+                  None if distance is None else float(distance), steps, zmp, limit, singular, speed, torque_peak(ev),
+                  bus, ev.fk_error, tuple(failures), joints, limbs)
 
 
 def no_torque(ev: Evaluation, tp) -> str:
