@@ -116,7 +116,8 @@ def judge(ev: Evaluation, th: Thresholds, duration: float | None = None, distanc
         k = int(down[0])
         fail("contact", "contact", ev.t[k], len(down), 0,
              f"no foot stands flat on the ground at t = {ev.t[k]:.3f} s ({len(down)} of {len(ev.t)} samples): the "
-             "joints put both soles off the floor, or tilted, from the table's base")
+             "joints put both soles off the floor, or tilted, from the table's base (or the ground cannot hold the "
+             "motion: no ZMP)")
     supported = np.flatnonzero(~ev.unsupported)
     i = int(supported[np.argmin(ev.zmp_margin[supported])]) if len(supported) else 0
     zmp = Extreme(float(ev.zmp_margin[i]) if len(supported) else None, float(ev.t[i]))

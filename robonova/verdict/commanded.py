@@ -9,8 +9,9 @@ never of its own ``zmp``, ``phase`` or sole columns (docs/schemas.md, "What is j
   (``dynamics.torque.commanded_targets``: the planned angles plus each servo's sag under its
   torque). Within ``target_tolerance`` the planned joints are the motion judged; otherwise the
   motion judged is the one the servos reach when commanded those targets (``reached``: each
-  servo sagging as the servo model says it does for the planned motion), so that a target edited away from the
-  planned joints is judged by what it does;
+  servo sagging as the servo model says it does for the planned motion), so that a target
+  edited away from the planned joints is judged by what it does (and fails check's ``targets``
+  test: the joint columns are not what the servos reach);
 - the soles are the joints' forward kinematics from the base; a foot is on the ground when its
   sole is within ``CONTACT_HEIGHT`` of the floor and flat (``FLAT``), and the phase follows
   (``double``, ``left``, ``right``, or ``none``: no foot on the ground);
