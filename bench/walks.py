@@ -35,7 +35,7 @@ def judge_walk(robot, table, runs: int, seed: int, jobs: int) -> dict:
     return {"check": report.ok, "failed": report.failed_checks(), "walked": nominal.walked,
             "flat": nominal.feet_flat, "distance": nominal.distance, "planned": nominal.planned_distance,
             "robust": robust.share_walked if robust else None, "robust_flat": robust.share_flat if robust else None,
-            "speed": s.distance / s.duration, "torque": s.peak_torque_ratio.value, "zmp": s.min_zmp_margin.value,
+            "speed": s.distance / s.duration, "torque": s.peak_torque_ratio.ratio, "zmp": s.min_zmp_margin.value,
             "step_length": float(table.meta["parameters"]["step_length"]),
             "step_time": float(table.meta["parameters"]["step_time"])}
 

@@ -48,7 +48,7 @@ print(f"{'walk':9s} {'ZMP margin':>10s} {'torque ratio':>12s} {'effort':>7s}  bo
 for name, table in tables.items():
     gait_table.write(table, out / f"{name}.csv")  # and its .json sidecar
     s, q = table.summary, table.meta["parameters"]
-    print(f"{name:9s} {s.min_zmp_margin.value * 1000:7.1f} mm {s.peak_torque_ratio.value:12.3f} {effort(table):7.4f}"
+    print(f"{name:9s} {s.min_zmp_margin.value * 1000:7.1f} mm {s.peak_torque_ratio.ratio:12.3f} {effort(table):7.4f}"
           f"  {q['body_height']:.4f} m     {q['double_support_time']:.3f} s")
 plot_gait(tables["optimized"], out / "optimized.png", robot, title=f"optimised: {objective}")
 print(f"wrote planned.csv, optimized.csv (and their .json) and optimized.png in {out}")

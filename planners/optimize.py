@@ -263,7 +263,7 @@ class Optimizer:
             result = Result(table, params, p0, objective, status, ok, total_iter, total_time, found.margin,
                             evaluation, summary, active, found=found, blocking=blocking, tightened=attempt)
             short_zmp = zmp_margin - summary.min_zmp_margin.value if objective != "margin" else 0.0
-            over = float(summary.peak_torque_ratio.value) - self.max_torque_ratio
+            over = float(summary.peak_torque_ratio.ratio) - self.max_torque_ratio
             if not ok or (short_zmp <= 0 and over <= 0) or attempt == TIGHTEN:
                 return result
             zmp_floor, ratio = tightened(zmp_floor, ratio, short_zmp, over)
@@ -421,9 +421,9 @@ class Optimizer:
             raise OptimizationError(f"verification failed: {v.peak_joint_speed.joint} steps at "
                                     f"{v.peak_joint_speed.value:.2f} rad/s between samples, faster than the servos' "
                                     f"{speed:.2f} rad/s")
-        if v.peak_torque_ratio.value > self.max_torque_ratio:
+        if v.peak_torque_ratio.ratio > self.max_torque_ratio:
             raise OptimizationError(
-                f"verification failed: {v.peak_torque_ratio.joint} needs {v.peak_torque_ratio.value:.3f} of the torque "
+                f"verification failed: {v.peak_torque_ratio.joint} needs {v.peak_torque_ratio.ratio:.3f} of the torque "
                 f"its servo has (at most {self.max_torque_ratio} requested); use --keep-best to write it anyway")
 
 
@@ -452,14 +452,14 @@ def _better(a: Result, b: Result, objective: str, zmp_margin: float, ratio: floa
     objective decides (the verified margin, the walk's speed, the solver's effort)."""
     def passes(r: Result) -> bool:
         v = r.verified
-        return r.success and v.peak_torque_ratio.value <= ratio and v.min_zmp_margin.value >= zmp_margin and v.bus.fits
+        return r.success and v.peak_torque_ratio.ratio <= ratio and v.min_zmp_margin.value >= zmp_margin and v.bus.fits
 
     if passes(a) != passes(b):
         return passes(a)
     if not passes(a):  # both fail: the smaller shortfall
         def short(r: Result) -> float:
             v = r.verified
-            return max(0.0, zmp_margin - v.min_zmp_margin.value) * 100 + max(0.0, v.peak_torque_ratio.value - ratio)
+            return max(0.0, zmp_margin - v.min_zmp_margin.value) * 100 + max(0.0, v.peak_torque_ratio.ratio - ratio)
 
         return short(a) < short(b)
     if objective == "margin":

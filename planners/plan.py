@@ -5,7 +5,6 @@ from __future__ import annotations
 import numpy as np
 
 from .. import joints
-from ..dynamics.torque import commanded_targets, torque_profile
 from ..dynamics.zmp import com_and_zmp
 from ..errors import OutOfReach, Unreachable
 from ..kinematics import ik
@@ -104,22 +103,21 @@ def plan_evaluated(p: GaitParams, robot_ff: Robot | None = None,
         meta["footsteps"] = {"first_foot": steps.first_foot, "steps": steps.as_list()}
     table = build_table(robot_ff, motion, meta)
     # the torques of the table's samples through their clamped spline, the curve send plays and
-    # check computes them on (docs/torque.md, "The motion"): computed once, the summary's and the targets'
-    played = table.motion()
-    ev = evaluate(robot_ff, table, torque=torque_profile(robot_ff, played, strict=False))
+    # check computes them on (docs/torque.md, "The motion"): computed once, by the verdict
+    # (robonova.verdict.commanded), the summary's and the targets'
+    ev = evaluate(robot_ff, table)
     distance = float(np.hypot(*steps.displacement(p)))
     count = p.steps if footsteps is None else len(steps.steps)
-    return with_targets(table, ev, played).with_summary(summarize(ev, table.duration, distance, count)), ev
+    return with_targets(table, ev).with_summary(summarize(ev, table.duration, distance, count)), ev
 
 
-def with_targets(table: GaitTable, ev: Evaluation, motion: Motion | None = None) -> GaitTable:
+def with_targets(table: GaitTable, ev: Evaluation) -> GaitTable:
     """The table with its servo targets: the planned joints plus the deflection each position
-    servo loses under the evaluation's torques (docs/torque.md, "Servo sag"), at the rates of
-    ``motion``, the one the torques were computed on (default: the table's, ``GaitTable.motion()``)."""
+    servo loses under the evaluation's torques (docs/torque.md, "Servo sag"), the servo model's
+    targets of the motion the verdict judged (``robonova.verdict.commanded``)."""
     from dataclasses import replace
 
-    dq = (table.motion() if motion is None else motion).dq
-    return replace(table, targets=commanded_targets(ev.torque, table.joints, dq))
+    return replace(table, targets=ev.motion.model_targets)
 
 
 def plan(p: GaitParams, robot_ff: Robot | None = None, preset: str | None = None, footsteps=None) -> GaitTable:

@@ -110,7 +110,7 @@ def run_optimize(args, p, robot, preset):
               f"{v.min_zmp_margin.value * 1000:.2f} mm)", file=sys.stderr)
     print(f"optimized ({args.objective}): {result.status} in {result.iterations} iterations, {result.solve_time:.2f} s; "
           f"verified ZMP margin {v.min_zmp_margin.value * 1000:.1f} mm (solver's model {result.model_zmp_margin * 1000:.1f} mm), "
-          f"peak torque {v.peak_torque_ratio.value:.2f} of what the servo has ({v.peak_torque_ratio.joint})",
+          f"peak torque {v.peak_torque_ratio.text()}",
           file=sys.stderr)
     if args.objective == "margin" and args.zmp_margin is not None:
         print(f"  note: --objective margin makes the ZMP margin as large as it can be; --zmp-margin "

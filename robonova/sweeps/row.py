@@ -112,7 +112,9 @@ class SweepResult:
             status = Status(c["status"])  # ValueError if it is none
         margins = {k: _number(c[col]) for k, col in MARGIN_COLUMNS.items()}
         if status.planned:
-            if any(v is None for v in margins.values()) or c["bus_fits"] not in ("true", "false"):
+            # a torque ratio is empty past the speed where a servo has no torque left (no ratio exists)
+            if any(v is None for k, v in margins.items() if k != "peak_torque_ratio") \
+                    or c["bus_fits"] not in ("true", "false"):
                 raise ValueError("a planned point without its margins")
         elif any(v is not None for v in margins.values()) or c["bus_fits"]:
             raise ValueError("margins of a point not planned")

@@ -26,7 +26,7 @@ from ..planners import params as gp
 from ..planners import plan as planner
 from ..planners.params import GaitParams
 from ..table import GaitTable
-from ..verdict.check import Report, Thresholds, judge
+from ..verdict.check import Report, Thresholds, judge, zmp_margin_request
 from ..verdict.summary import Evaluation
 
 #: a saved walk's name: letters, digits, ``-``, ``_``, ``.``; no folder
@@ -100,6 +100,7 @@ def readouts(planned: Planned, th: Thresholds) -> list[dict]:
     z, lim, sg, sp, tq, bus = (s.min_zmp_margin, s.min_joint_limit_margin, s.min_singular_margin, s.peak_joint_speed,
                                s.peak_torque_ratio, s.bus)
     use = bus.commands_per_s_needed / bus.commands_per_s_available
+    assert z.value is not None  # a planned walk stands on a foot at every sample
     return [
         {"key": "zmp", "label": "ZMP margin", "value": z.value * 1000, "unit": "mm", "digits": 1,
          "detail": f"at t = {z.t:.2f} s; ≥ {th.min_zmp_margin * 1000:g} mm", "fail": "zmp" in failed},
@@ -111,7 +112,11 @@ def readouts(planned: Planned, th: Thresholds) -> list[dict]:
         {"key": "speed", "label": "peak joint speed", "value": sp.value, "unit": "rad/s", "digits": 2,
          "detail": f"{sp.joint}; ≤ {sp.limit:.2f} rad/s", "fail": "speed" in failed},
         {"key": "torque", "label": "peak torque ratio", "value": tq.value, "unit": "", "digits": 2,
-         "detail": f"{tq.joint} at t = {tq.t:.2f} s; ≤ {th.max_torque_ratio:g}", "fail": "torque" in failed},
+         "detail": f"{tq.joint} at t = {tq.t:.2f} s; ≤ {th.max_torque_ratio:g}", "fail": "torque" in failed}
+        if tq.value is not None else  # past the no-load speed: no ratio, the speed it needs
+        {"key": "torque", "label": "speed without torque", "value": tq.speed, "unit": "rad/s", "digits": 1,
+         "detail": f"{tq.joint} needs {tq.speed:.2f} rad/s at t = {tq.t:.2f} s; the servo does "
+                   f"{tq.no_load_speed:.2f} unloaded", "fail": True},
         {"key": "bus", "label": "bus use", "value": use * 100, "unit": "%", "digits": 0,
          "detail": f"{bus.commands_per_s_needed:.0f} of {bus.commands_per_s_available:.1f} commands/s"
                    + ("" if bus.fits else " (send resamples it)"), "fail": "bus" in failed},
@@ -140,8 +145,8 @@ class Session:
     """The parameters, the last good walk and the page's actions on them (thread-safe)."""
 
     def __init__(self, robot_ff, preset: str | None = None, config=None, overrides: dict | None = None,
-                 thresholds: Thresholds | None = None, out_dir=".", urdf: str | None = None, limit_margin: float = 0.035,
-                 torque_ratio: float = 0.8):
+                 thresholds: Thresholds | None = None, out_dir=".", urdf: str | None = None, limit_margin: float | None = None,
+                 torque_ratio: float | None = None):
         self.robot = robot_ff
         self.preset = preset or gp.DEFAULT_PRESET
         base = gp.load_preset(self.preset)
@@ -151,7 +156,9 @@ class Session:
         self.thresholds = thresholds or Thresholds()
         self.out_dir = Path(out_dir)
         self.urdf = urdf
-        self.limit_margin, self.torque_ratio = limit_margin, torque_ratio
+        d = Thresholds()  # the defaults are written once, there
+        self.limit_margin = d.min_limit_margin if limit_margin is None else limit_margin
+        self.torque_ratio = d.max_torque_ratio if torque_ratio is None else torque_ratio
         self._lock = threading.Lock()
         self._save_lock = threading.Lock()
         self._revision = 0
@@ -185,7 +192,7 @@ class Session:
         planned = planned or self.current
         return {"revision": planned.revision, "values": planned.params.as_dict(),
                 "readouts": readouts(planned, self.thresholds), "ok": planned.report.ok,
-                "failures": [f.message for f in planned.report.failures],
+                "failures": [f.message for f in planned.report.failures or ()],
                 "samples": len(planned.table), "duration": planned.table.duration,
                 "server_ms": planned.elapsed * 1000, "server_cpu_ms": planned.cpu * 1000}
 
@@ -208,12 +215,9 @@ class Session:
 
         if objective not in OBJECTIVES:
             raise InvalidInput(f"unknown objective {objective!r}; objectives: {', '.join(OBJECTIVES)}")
-        zmp_margin = default_zmp_margin(objective) if zmp_margin is None else zmp_margin
-        if not (isinstance(zmp_margin, (int, float)) and not isinstance(zmp_margin, bool)
-                and -1 <= zmp_margin <= 1 and math.isfinite(zmp_margin) and 0 <= zmp_margin <= 0.05):
-            shown = repr(zmp_margin) if len(repr(zmp_margin)) <= 40 else f"{repr(zmp_margin)[:12]}…"
-            raise InvalidInput(f"--zmp-margin {shown}: must be in [0, 0.05] m")
-        result = self.optimizer().solve(self.current.params, objective=objective, zmp_margin=float(zmp_margin))
+        zmp_margin = zmp_margin_request(default_zmp_margin(objective) if zmp_margin is None else zmp_margin,
+                                        "--zmp-margin")
+        result = self.optimizer().solve(self.current.params, objective=objective, zmp_margin=zmp_margin)
         if not result.success:  # pragma: no cover - solve raises unless keep_best
             raise OptimizationError(f"no {objective} walk found ({result.status})")
         planned = self.plan_params(result.params)
