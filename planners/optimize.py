@@ -37,6 +37,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InvalidInput, OptimizationError, OutOfReach, ParameterError
+from ..verdict.check import Thresholds
 from . import plan as planner
 from . import problem
 from .casadi_model import SampleModel, sample_model
@@ -105,7 +106,7 @@ class Optimizer:
     ``notify``: where the one-time compilation's lines go (default stderr)."""
 
     def __init__(self, robot_ff, limit_margin: float = 0.035, bounds: Bounds | None = None,
-                 max_torque_ratio: float = 0.8, servo=None, compile: bool = True, notify=None,
+                 max_torque_ratio: float = Thresholds.max_torque_ratio, servo=None, compile: bool = True, notify=None,
                  zmp_lag: float = ZMP_LAG, lag_margin: float | None = None,
                  ankle_share: float = problem.ANKLE_SHARE):
         from ..robot.robot_data import load

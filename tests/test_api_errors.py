@@ -205,7 +205,8 @@ def test_frames_evaluation_and_simulation_refuse_what_is_not_theirs(walk, calib,
             robonova.InvalidInput)
     refused(lambda: evaluate(robonova.load(free_flyer=True), None), "table must be a GaitTable, not NoneType",
             robonova.InvalidInput)
-    refused(lambda: evaluate(None, walk), "robot must be a Robot, not NoneType", robonova.InvalidInput)
+    refused(lambda: evaluate(None, walk), "robot must be a free-flyer Robot (robonova.load(free_flyer=True)), not NoneType",
+            robonova.InvalidInput)
     refused(lambda: simulate(None), "table must be a GaitTable", robonova.InvalidInput)
     refused(lambda: simulate(walk, params={"timestep": 0.001}), "params must be SimParams", robonova.InvalidInput)
     refused(lambda: SimParams(timestep="x"), "SimParams timestep must be a finite number, not 'x'", robonova.InvalidInput)

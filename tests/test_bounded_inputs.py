@@ -78,7 +78,7 @@ def test_a_gait_config_with_a_huge_integer_is_one_line(tmp_path, capsys, digits)
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1
     if digits < 19:  # within a float's reach: GaitParams's own range check
-        assert err == "robonova plan: error: parameter step_length = 999999999999999999 must be in [0, 0.12] m"
+        assert err == "robonova plan: error: parameter step_length = 999999999999999999 must be in [-0.12, 0.12] m"
         return
     assert err.startswith(f"robonova plan: error: {cfg}: ")
     if digits == 5000:

@@ -147,9 +147,9 @@ def test_check_fails_soles_that_collide(robot_ff):
     f = next(f for f in rep.failures if f.check == "feet")
     # landed: 56 - 20 - 48 mm; a little more while its mid-swing inward bump meets the sideways travel
     assert -0.013 < f.value <= -0.012 + 1e-9 and "collide" in f.message
-    assert rep.feet.min_clearance == f.value
+    assert rep.min_feet_clearance.value == f.value
     ok = judge(plan.plan_evaluated(DEFAULT, robot_ff)[1], Thresholds())
-    assert ok.ok and ok.feet.min_clearance == pytest.approx(0.002, abs=1e-9)  # the default walk's mid-swing gap
+    assert ok.ok and ok.min_feet_clearance.value == pytest.approx(0.002, abs=1e-9)  # the default walk's mid-swing gap
     assert not judge(ev, Thresholds(min_feet_clearance=0.0025)).ok
 
 

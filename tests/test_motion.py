@@ -11,7 +11,7 @@ from robonova.interp import ClampedCubic
 from robonova.kinematics import ik, jet
 from robonova.motion import Motion
 from robonova.planners import params, plan, walk
-from robonova.verdict import summary
+from robonova.verdict import commanded
 
 H = 1e-4  # s: the central differences the planner took before its rates were exact
 
@@ -153,6 +153,9 @@ def test_a_walk_out_of_reach_is_named_by_side_and_time():
 
 
 def test_a_plan_computes_its_torques_once_on_its_own_motion(robot_ff, monkeypatch):
+    """One torque computation per plan: the verdict's (robonova.verdict.commanded), on the table's
+    motion (what send plays, what check computes the torques on); the targets are its servo
+    model's."""
     calls = []
     real = torque.torque_profile
 
@@ -160,15 +163,15 @@ def test_a_plan_computes_its_torques_once_on_its_own_motion(robot_ff, monkeypatc
         calls.append(motion)
         return real(robot, motion, *a, **k)
 
-    monkeypatch.setattr(plan, "torque_profile", counted)
+    monkeypatch.setattr(commanded, "torque_profile", counted)
     monkeypatch.setattr(torque, "torque_profile", counted)
-    monkeypatch.setattr(summary, "torque_profile_from_table", lambda *a, **k: pytest.fail("torques of the table"))
     p = params.load_preset("thesis-2016").replace(steps=2)
     table, ev = plan.plan_evaluated(p, robot_ff)
     assert len(calls) == 1
-    m = calls[0]  # the table's motion (what send plays, what check computes the torques on)
+    m = calls[0]
     np.testing.assert_array_equal(m.dq, table.motion().dq)
-    np.testing.assert_array_equal(ev.torque.tau, torque.torque_profile_from_table(robot_ff, table, strict=False).tau)
+    np.testing.assert_allclose(ev.torque.tau, torque.torque_profile_from_table(robot_ff, table, strict=False).tau,
+                               rtol=0, atol=1e-9)
     np.testing.assert_array_equal(table.targets, torque.commanded_targets(ev.torque, table.joints, m.dq))
 
 

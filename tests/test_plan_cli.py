@@ -127,7 +127,7 @@ def test_plan_prints_the_peak_torque_ratio(in_tmp, capsys):
     assert f"{abs(tq['torque']):.3f} of {tq['available']:.3f} N·m" in line
     assert main(["plan", "--step-length", "0.07", "--body-height", "0.15", "-o", "f.csv"]) == 0
     line = next(ln for ln in capsys.readouterr().out.splitlines() if "peak torque ratio" in ln)
-    assert "faster than its servo can" in line and "1000000000" not in line and "e+09" not in line
+    assert "needs 9.03 rad/s" in line and "no torque left" in line and "1000000000" not in line and "e+09" not in line
 
 
 def test_plan_help_says_it_warns_and_exits_0(capsys):

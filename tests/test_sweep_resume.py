@@ -43,7 +43,7 @@ def test_rows_carry_their_status_and_read_back_as_the_same_result(finished):
     s = sw.SweepSpec(params.load_preset("default").replace(steps=0).as_dict(), (sw.parse_axis("body_height=0.17:0.197:3"),))
     lines = text.splitlines()
     assert [line.split(",")[2] for line in lines[1:]] == ["fail", "pass", "invalid"]
-    assert lines[3].endswith(',"parameter body_height = 0.197 must be < 0.1963 m: with hip_rise 0.0 m the torso would '
+    assert lines[3].endswith(',"parameter body_height = 0.197 must be < 0.1963 m: with hip_rise 0.0000 m the torso would '
                              'rise to 0.1970 m, above the 0.1963 m the straight support leg reaches"')
     computed = sorted(sw.run(s), key=lambda r: r.point)
     for r, line in zip(computed, lines[1:]):

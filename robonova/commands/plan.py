@@ -45,8 +45,8 @@ def print_summary(table, out, file=None) -> None:
 def torque_ratio_text(tq) -> str:
     """The peak torque ratio, its joint and time, said in words (docs/torque.md)."""
     where = f"{tq.joint} at t = {tq.t:.3f} s"
-    if not tq.available > 0 or not tq.value < 1e9:  # past the servo's no-load speed: it has no torque left
-        return f"{where} needs {abs(tq.torque):.3f} N·m while turning faster than its servo can (no torque left at that speed)"
+    if tq.value is None:  # past the speed where the servo has no torque left: no ratio exists
+        return f"none: {tq.text()} (no torque left at that speed)"
     return f"{tq.value:8.2f}     of what its servo has: {where} needs {abs(tq.torque):.3f} of {tq.available:.3f} N·m"
 
 
@@ -159,4 +159,4 @@ def judge_written(out, robot) -> None:
     from ..verdict.summary import evaluate
 
     written = gait_table.read(out, model_hash=robot.hash)
-    warn_failures(judge(evaluate(robot, written), Thresholds(), file=str(out)))
+    warn_failures(judge(evaluate(robot, written), Thresholds()))

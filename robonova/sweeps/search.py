@@ -27,7 +27,7 @@ class Setting:
     of the stall torque, and the lagged ZMP's margin (m; None: no lagged rows)."""
 
     zmp_margin: float = 0.015
-    torque_ratio: float = 0.8
+    torque_ratio: float = Thresholds.max_torque_ratio
     ankle_share: float = 0.9
     lag_margin: float | None = None
 
@@ -81,7 +81,7 @@ def evaluate(p0: GaitParams, robot_ff, setting: Setting, runs: int = 20, seed: i
     except RobonovaError as e:
         return Candidate(setting, error=str(e))
     table = r.table
-    report = judge(r.evaluation, Thresholds(max_torque_ratio=0.8))
+    report = judge(r.evaluation, Thresholds())
     s = r.verified
     nominal = simulate(table, urdf_text=robot_ff.urdf_text)
     cand = Candidate(setting, r.params, r.params.distance / r.params.duration, s.min_zmp_margin.value, s.peak_torque_ratio.ratio,

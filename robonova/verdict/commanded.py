@@ -125,7 +125,8 @@ def _support(phase) -> np.ndarray:
 def derive(robot: Robot, table, servo=None, target_tolerance: float = TARGET_TOLERANCE) -> CommandedMotion:
     """The motion ``table`` commands (see the module)."""
     if not isinstance(robot, Robot) or not robot.free_flyer:
-        raise InvalidInput("robot must be a free-flyer Robot: robonova.load(free_flyer=True)")
+        what = "a Robot without its free flyer" if isinstance(robot, Robot) else type(robot).__name__
+        raise InvalidInput(f"robot must be a free-flyer Robot (robonova.load(free_flyer=True)), not {what}")
     for name in ("t", "base", "joints", "targets"):
         if not hasattr(table, name):
             raise InvalidInput(f"table must be a GaitTable, not {type(table).__name__}")
