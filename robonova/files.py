@@ -106,8 +106,10 @@ def to_json(obj, **kwargs) -> str:
 MAX_JSON_DEPTH = 64
 #: the most characters one JSON number may have (a 400-digit number is not a figure robonova reads)
 MAX_JSON_NUMBER = 40
-_STRINGS = re.compile(r'"(?:[^"\\]|\\.)*"')
-_BRACKETS = re.compile(r"[\[\]{}]")
+#: a JSON string, an unterminated one (to the end: the parser stops there too), or a bracket. One
+#: pass, linear: a string that fails to close is taken whole, never rescanned from each later quote
+#: (``"\\"\\"\\"…`` made the earlier strings-then-brackets scan quadratic, a 64 KB body a minute)
+_TOKENS = re.compile(r'"(?:[^"\\]|\\.)*"|"[\s\S]*|[\[\]{}]', re.DOTALL)
 
 
 def loads_json(text: str | bytes, what: str = "JSON", max_depth: int = MAX_JSON_DEPTH):
@@ -125,8 +127,11 @@ def loads_json(text: str | bytes, what: str = "JSON", max_depth: int = MAX_JSON_
     if not isinstance(text, str):
         raise _json_error(what, f"expected JSON text, not {type(text).__name__}")
     depth = deepest = 0
-    for m in _BRACKETS.finditer(_STRINGS.sub("", text)):
-        depth += 1 if m.group() in "[{" else -1
+    for m in _TOKENS.finditer(text):
+        c = m.group()
+        if c[0] == '"':
+            continue
+        depth += 1 if c in "[{" else -1
         if depth > deepest:
             deepest = depth
             if deepest > max_depth:

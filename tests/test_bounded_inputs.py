@@ -105,3 +105,26 @@ def test_gait_params_refuse_an_integer_too_large_for_a_float():
 
     with pytest.raises(ParameterError, match="^parameter step_length = 1000.* must be a finite number"):
         params.load_preset("default").replace(step_length=10**400)
+
+
+def test_json_scan_of_an_unclosed_string_of_escaped_quotes_ends():
+    # '"\"\"\"…' (a hostile tuner body, a damaged sidecar) made the depth scan rescan from every
+    # quote: quadratic, hours for the tuner's 1 MB body. The alarm is a hang guard (about 0.5 s
+    # here; the quadratic scan took a minute at 64 KB), not a speed figure.
+    import signal
+
+    def hung(*_):
+        raise AssertionError("loads_json's depth scan did not end within 60 s")
+
+    old = signal.signal(signal.SIGALRM, hung)
+    signal.alarm(60)
+    try:
+        for text in ('"' + '\\"' * 500_000, '"' + '\\"' * 500_000 + "\\"):
+            with pytest.raises(InvalidInput, match="Unterminated string"):
+                files.loads_json(text, "x.json")
+    finally:
+        signal.alarm(0)
+        signal.signal(signal.SIGALRM, old)
+    # the brackets after an unclosed quote are inside it for the parser too: never counted
+    with pytest.raises(InvalidInput, match="Unterminated string"):
+        files.loads_json('["' + "[" * 100_000, "x.json")
