@@ -173,3 +173,32 @@ def test_a_missing_sidecar_beside_another_sweeps_rows_is_refused_too(tmp_path, c
     code, _, err = cli(capsys, [*ARGV, "-o", out])
     assert code == 2 and "holds 2 finished rows but its sidecar" in err
     assert out.read_text(encoding="utf-8") == whole
+
+
+@pytest.mark.parametrize("damage", ["zeros after a power loss", "a bad byte in a row"])
+def test_a_damaged_csv_beside_its_sidecar_keeps_its_whole_rows(finished, capsys, damage):
+    # the sidecar says which sweep made the rows: a CSV with NUL bytes where its last appended
+    # block should be (a power cut before the rows reached the disk) or one byte that is not UTF-8
+    # keeps every whole row, and only the damaged one is computed again (it was rewritten with only
+    # its header: every finished row discarded)
+    out, whole = finished
+    lines = whole.encode("utf-8").splitlines(keepends=True)
+    side = out.with_suffix(".json")
+    side.write_text(json.dumps({**json.loads(side.read_text()), "complete": False}), encoding="utf-8")
+    if damage == "zeros after a power loss":
+        out.write_bytes(b"".join(lines[:3]) + b"\0" * 4096)
+    else:
+        out.write_bytes(b"".join(lines[:2]) + lines[2].replace(b"pass", b"p\xffss") + lines[3])
+    code, _, err = cli(capsys, [*ARGV, "-o", out])
+    assert code == 0 and "3 points, 2 already in" in err  # point 2, or 1, computed again
+    assert out.read_text(encoding="utf-8") == whole
+
+
+def test_a_csv_beside_its_sidecar_with_another_header_is_refused(finished, capsys):
+    # the sidecar is this sweep's, the CSV's rows are not: they are not discarded either
+    out, whole = finished
+    other = whole.replace("body_height", "foot_height", 1)
+    out.write_text(other, encoding="utf-8")
+    code, _, err = cli(capsys, [*ARGV, "-o", out])
+    assert code == 2 and len(err.strip().splitlines()) == 1 and "holds 3 finished rows" in err
+    assert out.read_text(encoding="utf-8") == other

@@ -17,7 +17,7 @@ import os
 from pathlib import Path
 
 from ..errors import InvalidInput, RobonovaError, TableError
-from ..files import loads_json, read_text, write_text
+from ..files import loads_json, read_bytes, read_text, write_text
 from .row import SweepResult
 from .sweep import SweepSpec, csv_row, header
 
@@ -99,15 +99,31 @@ class ResultsFile:
 
     def _lines(self) -> list[str]:
         """The finished lines of the CSV (each ends with a newline: a last line cut short by a
-        kill, even inside a quoted cell, is not one); [] if it is not this sweep's."""
-        try:
-            text = read_text(self.path, error=lambda p, r: TableError(p, r))
-        except TableError:
+        kill, even inside a quoted cell, is not one). The sidecar says they are this sweep's: a
+        line that is not UTF-8 text (a bad byte, the NUL bytes a power cut leaves where the last
+        rows should be) is left out, its point computed again, the others kept; a CSV whose rows
+        cannot be read, or under another header, is refused (``InvalidInput``, the files
+        untouched), never started over."""
+        data = read_bytes(self.path, error=lambda p, r: self._refuse(f"it cannot be read ({r})", count=False))
+        lines = []
+        for raw in data.split(b"\n")[:-1]:  # the piece after the last newline is not finished
+            try:
+                line = raw.decode("utf-8")
+            except UnicodeDecodeError:
+                continue
+            if "\x00" not in line:
+                lines.append(line)
+        if not data.split(b"\n")[0].strip(b"\0"):  # nothing, or only zeros: no rows to keep
             return []
-        lines = text.split("\n")[:-1]  # the piece after the last newline is not finished
         if not lines or lines[0] != _line(header(self.spec))[:-1]:
-            return []
+            raise self._refuse("it does not start with this sweep's header")
         return lines[1:]
+
+    def _refuse(self, why: str, count: bool = True) -> InvalidInput:
+        held = self._finished_rows() if count else 0
+        rows = f"holds {held} finished row{'s' if held > 1 else ''} but " if held else ""
+        return InvalidInput(f"-o {self.path}: {rows}{why} (its sidecar {sidecar(self.path).name} is this sweep's), "
+                            f"so which rows are finished is unknown: restore it, or move {self.path.name} away to start over")
 
     def _finished_rows(self) -> int:
         """How many rows the CSV holds beyond its first line (without a sidecar they may be any
