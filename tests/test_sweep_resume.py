@@ -202,3 +202,17 @@ def test_a_csv_beside_its_sidecar_with_another_header_is_refused(finished, capsy
     code, _, err = cli(capsys, [*ARGV, "-o", out])
     assert code == 2 and len(err.strip().splitlines()) == 1 and "holds 3 finished rows" in err
     assert out.read_text(encoding="utf-8") == other
+
+
+def test_the_sidecar_of_a_long_sweep_is_read_back(tmp_path):
+    # one axis of 60 000 values (--max-points raised): its sidecar lists them, 1.5 MB; the resume
+    # read it under a 1 MiB bound and refused the sweep's own rows as beside a "damaged" sidecar
+    s = spec(60_000)
+    f = ResultsFile(tmp_path / "sweep.csv", s).open()
+    f.add(sw.error_row(s, 7, "not computed"))
+    f.add(SweepResult(8, s.point(8), Status.INVALID, "out of range"))
+    f.close()
+    assert (tmp_path / "sweep.json").stat().st_size > 2**20
+    again = ResultsFile(tmp_path / "sweep.csv", s).open()
+    again.close()
+    assert again.resumed == 2 and again.done() == {8}

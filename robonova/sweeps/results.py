@@ -88,7 +88,10 @@ class ResultsFile:
         if not side.exists():
             return {}, "is missing"
         try:
-            meta = loads_json(read_text(side, limit=2**20, error=lambda p, r: TableError(p, r)), str(side))
+            # bounded by what this sweep writes there (its axes' values are listed: a long axis
+            # makes it megabytes), not a fixed 1 MiB that refused a long sweep's own sidecar
+            limit = max(2**20, 2 * len(self._sidecar_text(False)))
+            meta = loads_json(read_text(side, limit=limit, error=lambda p, r: TableError(p, r)), str(side))
         except RobonovaError as e:
             return {}, f"is damaged ({e})"
         if not isinstance(meta, dict) or meta.get("schema") != SCHEMA or meta.get("version") not in READS:
@@ -154,13 +157,16 @@ class ResultsFile:
         write_text(self.path, text)
 
     def _write_sidecar(self, complete: bool) -> None:
+        write_text(sidecar(self.path), self._sidecar_text(complete))
+
+    def _sidecar_text(self, complete: bool) -> str:
         spec = self.spec
         meta = {"schema": SCHEMA, "version": VERSION, "fingerprint": spec.fingerprint(), "points": spec.size,
                 "written": len(self.rows), "complete": complete, "base": spec.base,
                 "axes": {a.name: list(a.values) for a in spec.axes}, "thresholds": spec.thresholds.as_dict(),
                 "optimize": spec.optimize, "simulate_runs": spec.simulate_runs, "seed": spec.seed,
                 "columns": header(spec), "pid": os.getpid()}
-        write_text(sidecar(self.path), json.dumps(meta, indent=2, allow_nan=False) + "\n")
+        return json.dumps(meta, indent=2, allow_nan=False) + "\n"
 
 
 def _cells(line: str) -> list[str] | None:
