@@ -76,3 +76,17 @@ def test_a_tls_or_ucx_scheduler_that_cannot_be_used_is_one_line(capsys, address,
     assert code == 2 and len(err.strip().splitlines()) == 1 and "Exception ignored" not in err
     assert err.startswith(f"robonova sweep: error: --scheduler {address}: cannot reach a Dask scheduler there (")
     assert why in err
+
+
+def test_the_probe_works_from_a_running_event_loop(silent, monkeypatch):
+    # a notebook calls executors.dask inside its running loop: asyncio.run refuses to run there,
+    # and every scheduler, a working one too, was "cannot reach a Dask scheduler there
+    # (asyncio.run() cannot be called from a running event loop)"
+    import asyncio
+
+    async def inside():
+        with pytest.raises(executors.ExecutorError) as e:
+            executors.dask(silent, timeout=0.5)
+        return str(e.value)
+
+    assert asyncio.run(inside()) == f"--scheduler {silent}: no Dask scheduler answered there within 0.5 s"

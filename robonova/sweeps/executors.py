@@ -130,8 +130,19 @@ def _probe(address: str, timeout: float) -> None:
         finally:
             comm.abort()
 
+    def probe():
+        return asyncio.run(asyncio.wait_for(ask(), timeout))
+
     try:
-        answer = asyncio.run(asyncio.wait_for(ask(), timeout))
+        try:
+            asyncio.get_running_loop()
+        except RuntimeError:  # no loop here (the CLI): run it on this thread
+            answer = probe()
+        else:  # called from a running loop (a notebook): asyncio.run refuses it there, a thread of its own
+            import concurrent.futures
+
+            with concurrent.futures.ThreadPoolExecutor(1) as pool:
+                answer = pool.submit(probe).result()
     except (asyncio.TimeoutError, TimeoutError):
         raise ExecutorError(f"--scheduler {address}: no Dask scheduler answered there within {timeout:g} s") from None
     except Exception as e:  # noqa: BLE001 - TLS without its settings, a UCX without ucx-py, a refused port
