@@ -132,7 +132,11 @@ def write(table: GaitTable, path) -> tuple[Path, Path]:
             "sample_period": table.sample_period, **table.meta, "csv_sha256": _sha256(text)}
     if table.summary is not None:
         meta["summary"] = table.summary.to_json()
-    side = json.dumps(meta, indent=2, sort_keys=False, default=_json_default, allow_nan=False) + "\n"
+    try:
+        side = json.dumps(meta, indent=2, sort_keys=False, default=_json_default, allow_nan=False) + "\n"
+        loads_json(side, "table.meta")  # what read reads back: bounded depth, numbers of 40 characters
+    except (TypeError, ValueError, RecursionError) as e:  # NaN, an object JSON has no form for, a cycle
+        raise InvalidInput(f"table.meta must be JSON read can read back: {getattr(e, 'reason', e)}") from None
     write_pair((path, text), (sidecar(path), side))
     return path, sidecar(path)
 

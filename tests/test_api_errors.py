@@ -166,6 +166,11 @@ def _nan_time(table):
     (lambda w: _replaced(w, zmp=w.zmp[:3]), "table.zmp must have shape (41, 2)"),
     (lambda w: _replaced(w, targets=np.full_like(w.joints, np.inf)), "table.targets must be finite numbers: inf"),
     (lambda w: _replaced(w, phase=w.phase[:-1]), "table.phase must have 41 entries"),
+    # the sidecar: read refuses a number of more than 40 characters or NaN there (files.loads_json)
+    (lambda w: _replaced(w, meta={**w.meta, "seed": 10**50}), "table.meta must be JSON read can read back: "
+                                                             "a number of 51 characters"),
+    (lambda w: _replaced(w, meta={**w.meta, "x": math.nan}), "table.meta must be JSON read can read back: "
+                                                            "Out of range float"),
 ])
 def test_table_write_writes_only_tables_read_reads(walk, tmp_path, edit, needle):
     refused(lambda: gait_table.write(edit(walk), tmp_path / "walk.csv"), needle, robonova.InvalidInput)
