@@ -194,14 +194,28 @@ def test_a_damaged_csv_beside_its_sidecar_keeps_its_whole_rows(finished, capsys,
     assert out.read_text(encoding="utf-8") == whole
 
 
-def test_a_csv_beside_its_sidecar_with_another_header_is_refused(finished, capsys):
-    # the sidecar is this sweep's, the CSV's rows are not: they are not discarded either
+@pytest.mark.parametrize("damage", ["another header", "no header"])
+def test_a_csv_beside_its_sidecar_with_a_damaged_header_keeps_its_rows(finished, capsys, damage):
+    # the sidecar is this sweep's and each row is its point's: the rows are kept, the header
+    # written again (the CSV was rewritten with only its header)
     out, whole = finished
-    other = whole.replace("body_height", "foot_height", 1)
-    out.write_text(other, encoding="utf-8")
+    head, rest = whole.split("\n", 1)
+    out.write_text((head.replace("body_height", "foot_height") + "\n" if damage == "another header" else "") + rest,
+                   encoding="utf-8")
     code, _, err = cli(capsys, [*ARGV, "-o", out])
-    assert code == 2 and len(err.strip().splitlines()) == 1 and "holds 3 finished rows" in err
-    assert out.read_text(encoding="utf-8") == other
+    assert code == 0 and "3 points, 3 already in" in err
+    assert out.read_text(encoding="utf-8") == whole
+
+
+def test_a_csv_beside_its_sidecar_that_cannot_be_read_is_refused(finished, capsys, monkeypatch):
+    from robonova import files
+
+    out, whole = finished
+    monkeypatch.setattr(files, "MAX_READ", 100)  # the CSV over read_bytes' bound
+    monkeypatch.setattr(files.read_bytes, "__defaults__", (100, None))
+    code, _, err = cli(capsys, [*ARGV, "-o", out])
+    assert code == 2 and len(err.strip().splitlines()) == 1 and "it cannot be read (" in err
+    assert "larger than" in err and out.read_text(encoding="utf-8") == whole
 
 
 def test_the_sidecar_of_a_long_sweep_is_read_back(tmp_path):

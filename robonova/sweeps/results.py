@@ -101,11 +101,12 @@ class ResultsFile:
         return meta, None
 
     def _lines(self) -> list[str]:
-        """The finished lines of the CSV (each ends with a newline: a last line cut short by a
-        kill, even inside a quoted cell, is not one). The sidecar says they are this sweep's: a
-        line that is not UTF-8 text (a bad byte, the NUL bytes a power cut leaves where the last
-        rows should be) is left out, its point computed again, the others kept; a CSV whose rows
-        cannot be read, or under another header, is refused (``InvalidInput``, the files
+        """The finished lines of the CSV after its header (each ends with a newline: a last line
+        cut short by a kill, even inside a quoted cell, is not one). The sidecar says they are
+        this sweep's, and each row is checked against its point (``_read_rows``): a line that is
+        not UTF-8 text (a bad byte, the NUL bytes a power cut leaves where the last rows should
+        be) is left out and its point computed again, a damaged header is written again, the
+        other rows kept. A CSV that cannot be read is refused (``InvalidInput``, the files
         untouched), never started over."""
         data = read_bytes(self.path, error=lambda p, r: self._refuse(f"it cannot be read ({r})", count=False))
         lines = []
@@ -116,11 +117,7 @@ class ResultsFile:
                 continue
             if "\x00" not in line:
                 lines.append(line)
-        if not data.split(b"\n")[0].strip(b"\0"):  # nothing, or only zeros: no rows to keep
-            return []
-        if not lines or lines[0] != _line(header(self.spec))[:-1]:
-            raise self._refuse("it does not start with this sweep's header")
-        return lines[1:]
+        return lines[1:] if lines and lines[0] == _line(header(self.spec))[:-1] else lines
 
     def _refuse(self, why: str, count: bool = True) -> InvalidInput:
         held = self._finished_rows() if count else 0
