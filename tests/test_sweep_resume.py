@@ -230,3 +230,23 @@ def test_the_sidecar_of_a_long_sweep_is_read_back(tmp_path):
     again = ResultsFile(tmp_path / "sweep.csv", s).open()
     again.close()
     assert again.resumed == 2 and again.done() == {8}
+
+
+def test_a_recomputed_failed_point_is_one_row_of_an_interrupted_resume(tmp_path):
+    # the resume rewrote its failed row, then appended the recomputed one: a sweep interrupted
+    # after that (Ctrl-C, a kill) left two rows of one point, "failed" and its result
+    s = spec()
+    f = ResultsFile(tmp_path / "sweep.csv", s).open()
+    f.add(sw.error_row(s, 0, "KilledWorker"))
+    for i in (1, 2):
+        f.add(SweepResult(i, s.point(i), Status.INVALID, "out of range"))
+    f.close()
+    again = ResultsFile(tmp_path / "sweep.csv", s).open()
+    assert again.done() == {1, 2}
+    again.add(SweepResult(0, s.point(0), Status.INVALID, "computed again"))
+    again._f.close()  # killed here: close() never runs
+    lines = (tmp_path / "sweep.csv").read_text(encoding="utf-8").splitlines()
+    assert [line.split(",")[0] for line in lines[1:]] == ["1", "2", "0"] and lines[-1].endswith(",computed again")
+    last = ResultsFile(tmp_path / "sweep.csv", s).open()
+    last.close()
+    assert last.done() == {0, 1, 2} and last.rows[0].reason == "computed again"

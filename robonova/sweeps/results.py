@@ -58,7 +58,7 @@ class ResultsFile:
         if not self.rows:
             write_text(self.path, _line(header(self.spec)))
         else:  # rewrite what was read (a row cut by a kill is dropped), then append
-            self._rewrite(complete=False)
+            self._rewrite(complete=False, final_only=True)
         self._write_sidecar(complete=False)
         self._f = open(self.path, "a", newline="", encoding="utf-8")  # noqa: SIM115 - closed in close()
         return self
@@ -149,8 +149,12 @@ class ResultsFile:
             out[r.point] = r
         return out
 
-    def _rewrite(self, complete: bool) -> None:
-        text = _line(header(self.spec)) + "".join(_line(csv_row(self.spec, self.rows[k])) for k in sorted(self.rows))
+    def _rewrite(self, complete: bool, final_only: bool = False) -> None:
+        """The CSV written again from ``rows``; ``final_only``: without the ``failed`` rows (a
+        resume computes them again and appends their new rows: one row per point, even if it is
+        interrupted before ``close``)."""
+        keep = [k for k in sorted(self.rows) if not final_only or self.rows[k].status.final]
+        text = _line(header(self.spec)) + "".join(_line(csv_row(self.spec, self.rows[k])) for k in keep)
         write_text(self.path, text)
 
     def _write_sidecar(self, complete: bool) -> None:
