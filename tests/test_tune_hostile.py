@@ -82,3 +82,23 @@ def test_a_save_into_a_full_folder_is_a_507_and_leaves_no_file(server, out_dir, 
     assert status == 507 and reply["error"].startswith(f"not saved: {named}")
     assert reply["error"].endswith(": No space left on device") and "state" in reply
     assert sorted(p.name for p in out_dir.iterdir()) == before  # no partial save, no temporary file
+
+
+def test_a_save_into_a_folder_it_cannot_write_in_is_a_400_not_the_tokens_403(server, out_dir, monkeypatch):
+    # docs/tuner.md: 403 is a missing token or a foreign Host; a folder the save cannot write in
+    # is the user's to fix (check_writable's refusal, or EACCES/EROFS met while writing)
+    assert call(server, "/api/plan", b'{"values": {}}')[0] == 200
+    before = sorted(p.name for p in out_dir.iterdir())
+
+    def read_only(fd):
+        raise OSError(errno.EROFS, "Read-only file system")
+
+    monkeypatch.setattr(files.os, "fsync", read_only)
+    status, reply = call(server, "/api/save", b'{"name": "ro"}')
+    monkeypatch.undo()
+    assert status == 400 and reply["error"] == f"not saved: {out_dir / 'ro.csv'}: Read-only file system"
+    assert sorted(p.name for p in out_dir.iterdir()) == before
+    monkeypatch.setattr(files.os, "access", lambda path, mode: False)
+    status, reply = call(server, "/api/save", b'{"name": "ro"}')
+    monkeypatch.undo()
+    assert status == 400 and "cannot write in" in reply["error"]

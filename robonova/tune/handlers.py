@@ -234,7 +234,9 @@ class Save(Api):
         except OSError as e:  # a full or read-only --out-dir: the save left nothing (Session.save)
             where = f"{e.filename}: " if e.filename else ""
             full = e.errno in (errno.ENOSPC, errno.EDQUOT)
-            self.fail(507 if full else 403 if e.errno in (errno.EACCES, errno.EPERM, errno.EROFS) else 500,
+            # a folder it cannot write in is a user's input error, 400 as check_writable's own refusal
+            # (403 is the token's and the Host's refusal)
+            self.fail(507 if full else 400 if e.errno in (errno.EACCES, errno.EPERM, errno.EROFS) else 500,
                       f"not saved: {where}{e.strerror or e}", state=self.tune.session.state())
         except Exception as e:
             if not self.refused(e):
