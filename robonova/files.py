@@ -238,6 +238,13 @@ def refuse_special(path, what: str = "") -> None:
     raise InvalidInput(f"{what + ' ' if what else ''}{path}: is {kind}, not a regular file: robonova writes only files")
 
 
+def _through(path: Path) -> Path:
+    """``path``, or the file a symbolic link there points to: a write goes through the link to
+    its file (which ``refuse_special`` found regular, or missing) and leaves the link a link,
+    not replaced by a regular file."""
+    return Path(os.path.realpath(path)) if os.path.islink(path) else path
+
+
 def _named(e: OSError, path) -> OSError:
     """``e`` with the file it concerns (a write's ENOSPC names none)."""
     if e.filename is None and e.errno is not None:
@@ -306,6 +313,8 @@ def atomic_open(path, mode: str = "w", **kwargs) -> Iterator[IO[Any]]:
     """Open a temporary file beside ``path``; on success it replaces ``path``, on any error
     (or a signal turned into an exception) nothing of it remains."""
     path = Path(path)
+    refuse_special(path)
+    path = _through(path)
     try:
         temp = _Temp(path, "b" in mode)
     except OSError as e:
@@ -346,6 +355,7 @@ def write_pair(first: tuple[Path, str], second: tuple[Path, str]) -> None:
     p1, p2 = Path(p1), Path(p2)
     refuse_special(p1)
     refuse_special(p2)
+    p1, p2 = _through(p1), _through(p2)
     temps = []
     try:
         for p, text in ((p1, t1), (p2, t2)):

@@ -138,3 +138,21 @@ def test_models_loaded_in_threads_at_once_leave_stderr_as_it_was():
         t.join()
     after = os.fstat(2)
     assert (after.st_dev, after.st_ino) == (before.st_dev, before.st_ino)
+
+
+def test_a_link_to_a_regular_file_is_written_through_and_stays_a_link(tmp_path, capsys):
+    # the file it points to gets the output; the link was replaced by a regular file, the file it
+    # pointed to left as it was
+    real = tmp_path / "real"
+    real.mkdir()
+    (real / "walk.csv").write_text("old\n", encoding="utf-8")
+    link = tmp_path / "walk.csv"
+    link.symlink_to(real / "walk.csv")
+    assert main(["plan", "--steps", "0", "-o", str(link)]) == 0
+    assert link.is_symlink() and (real / "walk.csv").read_text(encoding="utf-8").startswith("t,phase,")
+    assert main(["check", str(link)]) == 0  # the pair still matches: the sidecar beside the link
+    dangling = tmp_path / "fig.png"
+    dangling.symlink_to(real / "fig.png")  # to a file not yet there: made there
+    assert main(["plot", str(tmp_path / "walk.csv"), "-o", str(dangling)]) == 0
+    assert dangling.is_symlink() and (real / "fig.png").read_bytes()[:4] == b"\x89PNG"
+    assert sorted(p.name for p in real.iterdir()) == ["fig.png", "walk.csv"]  # no temporary file left
