@@ -128,3 +128,14 @@ def test_json_scan_of_an_unclosed_string_of_escaped_quotes_ends():
     # the brackets after an unclosed quote are inside it for the parser too: never counted
     with pytest.raises(InvalidInput, match="Unterminated string"):
         files.loads_json('["' + "[" * 100_000, "x.json")
+
+
+def test_every_float_our_writers_produce_reads_back():
+    # json.dumps writes a float's shortest repr: at most 24 characters ("-2.2250738585072014e-308"),
+    # well inside the 40-character bound; a seed is at most 19 digits (--seed < 2**63)
+    import json
+
+    for v in (-2.2250738585072014e-308, -1.2345678901234567e-05, 1.2345678901234567e-05, -1.7976931348623157e308,
+              5e-324, 0.1 + 0.2, 2**63 - 1, -(2**63)):
+        text = json.dumps({"v": v})
+        assert files.loads_json(text) == {"v": v}, text
