@@ -250,3 +250,13 @@ def test_a_recomputed_failed_point_is_one_row_of_an_interrupted_resume(tmp_path)
     last = ResultsFile(tmp_path / "sweep.csv", s).open()
     last.close()
     assert last.done() == {0, 1, 2} and last.rows[0].reason == "computed again"
+
+
+def test_a_row_with_an_index_of_thousands_of_digits_is_computed_again(tmp_path, capsys):
+    # int() of 4300 digits or more is a ValueError: it was a traceback of the resume
+    out = tmp_path / "sweep.csv"
+    ResultsFile(out, spec(2)).open().close()
+    out.write_text(out.read_text(encoding="utf-8") + "9" * 5000 + ",0.01,invalid,,,,,,,,,,x\n", encoding="utf-8")
+    code, _, err = cli(capsys, ["sweep", "--steps", "0", "--param", "step_length=0.01:0.03:2", "-o", out])
+    assert code == 0 and "Traceback" not in err and "already in" not in err
+    assert "9" * 100 not in out.read_text(encoding="utf-8")

@@ -140,7 +140,10 @@ class ResultsFile:
         out = {}
         for line in self._lines():
             row = _cells(line)
-            if row is None or not row or not row[0].isascii() or not row[0].isdigit() or int(row[0]) >= spec.size:
+            # a grid index has at most 10 digits (--max-points <= 10**9): a longer one is damage,
+            # and int() of 4300 digits or more is a ValueError of its own
+            if (row is None or not row or not row[0].isascii() or not row[0].isdigit() or len(row[0]) > 12
+                    or int(row[0]) >= spec.size):
                 continue
             try:
                 r = SweepResult.from_csv(row, axes, spec.point(int(row[0])))
