@@ -106,8 +106,10 @@ def to_json(obj, **kwargs) -> str:
 MAX_JSON_DEPTH = 64
 #: the most characters one JSON number may have (a 400-digit number is not a figure robonova reads)
 MAX_JSON_NUMBER = 40
-_STRINGS = re.compile(r'"(?:[^"\\]|\\.)*"')
-_BRACKETS = re.compile(r"[\[\]{}]")
+#: a JSON string, an unterminated one (to the end: the parser stops there too), or a bracket. One
+#: pass, linear: a string that fails to close is taken whole, never rescanned from each later quote
+#: (``"\\"\\"\\"…`` made the earlier strings-then-brackets scan quadratic, a 64 KB body a minute)
+_TOKENS = re.compile(r'"(?:[^"\\]|\\.)*"|"[\s\S]*|[\[\]{}]', re.DOTALL)
 
 
 def loads_json(text: str | bytes, what: str = "JSON", max_depth: int = MAX_JSON_DEPTH):
@@ -125,8 +127,11 @@ def loads_json(text: str | bytes, what: str = "JSON", max_depth: int = MAX_JSON_
     if not isinstance(text, str):
         raise _json_error(what, f"expected JSON text, not {type(text).__name__}")
     depth = deepest = 0
-    for m in _BRACKETS.finditer(_STRINGS.sub("", text)):
-        depth += 1 if m.group() in "[{" else -1
+    for m in _TOKENS.finditer(text):
+        c = m.group()
+        if c[0] == '"':
+            continue
+        depth += 1 if c in "[{" else -1
         if depth > deepest:
             deepest = depth
             if deepest > max_depth:
@@ -233,6 +238,13 @@ def refuse_special(path, what: str = "") -> None:
     raise InvalidInput(f"{what + ' ' if what else ''}{path}: is {kind}, not a regular file: robonova writes only files")
 
 
+def _through(path: Path) -> Path:
+    """``path``, or the file a symbolic link there points to: a write goes through the link to
+    its file (which ``refuse_special`` found regular, or missing) and leaves the link a link,
+    not replaced by a regular file."""
+    return Path(os.path.realpath(path)) if os.path.islink(path) else path
+
+
 def _named(e: OSError, path) -> OSError:
     """``e`` with the file it concerns (a write's ENOSPC names none)."""
     if e.filename is None and e.errno is not None:
@@ -301,6 +313,8 @@ def atomic_open(path, mode: str = "w", **kwargs) -> Iterator[IO[Any]]:
     """Open a temporary file beside ``path``; on success it replaces ``path``, on any error
     (or a signal turned into an exception) nothing of it remains."""
     path = Path(path)
+    refuse_special(path)
+    path = _through(path)
     try:
         temp = _Temp(path, "b" in mode)
     except OSError as e:
@@ -341,6 +355,7 @@ def write_pair(first: tuple[Path, str], second: tuple[Path, str]) -> None:
     p1, p2 = Path(p1), Path(p2)
     refuse_special(p1)
     refuse_special(p2)
+    p1, p2 = _through(p1), _through(p2)
     temps = []
     try:
         for p, text in ((p1, t1), (p2, t2)):

@@ -173,3 +173,90 @@ def test_a_missing_sidecar_beside_another_sweeps_rows_is_refused_too(tmp_path, c
     code, _, err = cli(capsys, [*ARGV, "-o", out])
     assert code == 2 and "holds 2 finished rows but its sidecar" in err
     assert out.read_text(encoding="utf-8") == whole
+
+
+@pytest.mark.parametrize("damage", ["zeros after a power loss", "a bad byte in a row"])
+def test_a_damaged_csv_beside_its_sidecar_keeps_its_whole_rows(finished, capsys, damage):
+    # the sidecar says which sweep made the rows: a CSV with NUL bytes where its last appended
+    # block should be (a power cut before the rows reached the disk) or one byte that is not UTF-8
+    # keeps every whole row, and only the damaged one is computed again (it was rewritten with only
+    # its header: every finished row discarded)
+    out, whole = finished
+    lines = whole.encode("utf-8").splitlines(keepends=True)
+    side = out.with_suffix(".json")
+    side.write_text(json.dumps({**json.loads(side.read_text()), "complete": False}), encoding="utf-8")
+    if damage == "zeros after a power loss":
+        out.write_bytes(b"".join(lines[:3]) + b"\0" * 4096)
+    else:
+        out.write_bytes(b"".join(lines[:2]) + lines[2].replace(b"pass", b"p\xffss") + lines[3])
+    code, _, err = cli(capsys, [*ARGV, "-o", out])
+    assert code == 0 and "3 points, 2 already in" in err  # point 2, or 1, computed again
+    assert out.read_text(encoding="utf-8") == whole
+
+
+@pytest.mark.parametrize("damage", ["another header", "no header"])
+def test_a_csv_beside_its_sidecar_with_a_damaged_header_keeps_its_rows(finished, capsys, damage):
+    # the sidecar is this sweep's and each row is its point's: the rows are kept, the header
+    # written again (the CSV was rewritten with only its header)
+    out, whole = finished
+    head, rest = whole.split("\n", 1)
+    out.write_text((head.replace("body_height", "foot_height") + "\n" if damage == "another header" else "") + rest,
+                   encoding="utf-8")
+    code, _, err = cli(capsys, [*ARGV, "-o", out])
+    assert code == 0 and "3 points, 3 already in" in err
+    assert out.read_text(encoding="utf-8") == whole
+
+
+def test_a_csv_beside_its_sidecar_that_cannot_be_read_is_refused(finished, capsys, monkeypatch):
+    from robonova import files
+
+    out, whole = finished
+    monkeypatch.setattr(files, "MAX_READ", 100)  # the CSV over read_bytes' bound
+    monkeypatch.setattr(files.read_bytes, "__defaults__", (100, None))
+    code, _, err = cli(capsys, [*ARGV, "-o", out])
+    assert code == 2 and len(err.strip().splitlines()) == 1 and "it cannot be read (" in err
+    assert "larger than" in err and out.read_text(encoding="utf-8") == whole
+
+
+def test_the_sidecar_of_a_long_sweep_is_read_back(tmp_path):
+    # one axis of 60 000 values (--max-points raised): its sidecar lists them, 1.5 MB; the resume
+    # read it under a 1 MiB bound and refused the sweep's own rows as beside a "damaged" sidecar
+    s = spec(60_000)
+    f = ResultsFile(tmp_path / "sweep.csv", s).open()
+    f.add(sw.error_row(s, 7, "not computed"))
+    f.add(SweepResult(8, s.point(8), Status.INVALID, "out of range"))
+    f.close()
+    assert (tmp_path / "sweep.json").stat().st_size > 2**20
+    again = ResultsFile(tmp_path / "sweep.csv", s).open()
+    again.close()
+    assert again.resumed == 2 and again.done() == {8}
+
+
+def test_a_recomputed_failed_point_is_one_row_of_an_interrupted_resume(tmp_path):
+    # the resume rewrote its failed row, then appended the recomputed one: a sweep interrupted
+    # after that (Ctrl-C, a kill) left two rows of one point, "failed" and its result
+    s = spec()
+    f = ResultsFile(tmp_path / "sweep.csv", s).open()
+    f.add(sw.error_row(s, 0, "KilledWorker"))
+    for i in (1, 2):
+        f.add(SweepResult(i, s.point(i), Status.INVALID, "out of range"))
+    f.close()
+    again = ResultsFile(tmp_path / "sweep.csv", s).open()
+    assert again.done() == {1, 2}
+    again.add(SweepResult(0, s.point(0), Status.INVALID, "computed again"))
+    again._f.close()  # killed here: close() never runs
+    lines = (tmp_path / "sweep.csv").read_text(encoding="utf-8").splitlines()
+    assert [line.split(",")[0] for line in lines[1:]] == ["1", "2", "0"] and lines[-1].endswith(",computed again")
+    last = ResultsFile(tmp_path / "sweep.csv", s).open()
+    last.close()
+    assert last.done() == {0, 1, 2} and last.rows[0].reason == "computed again"
+
+
+def test_a_row_with_an_index_of_thousands_of_digits_is_computed_again(tmp_path, capsys):
+    # int() of 4300 digits or more is a ValueError: it was a traceback of the resume
+    out = tmp_path / "sweep.csv"
+    ResultsFile(out, spec(2)).open().close()
+    out.write_text(out.read_text(encoding="utf-8") + "9" * 5000 + ",0.01,invalid,,,,,,,,,,x\n", encoding="utf-8")
+    code, _, err = cli(capsys, ["sweep", "--steps", "0", "--param", "step_length=0.01:0.03:2", "-o", out])
+    assert code == 0 and "Traceback" not in err and "already in" not in err
+    assert "9" * 100 not in out.read_text(encoding="utf-8")

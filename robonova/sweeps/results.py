@@ -17,7 +17,7 @@ import os
 from pathlib import Path
 
 from ..errors import InvalidInput, RobonovaError, TableError
-from ..files import loads_json, read_text, write_text
+from ..files import loads_json, read_bytes, read_text, write_text
 from .row import SweepResult
 from .sweep import SweepSpec, csv_row, header
 
@@ -58,7 +58,7 @@ class ResultsFile:
         if not self.rows:
             write_text(self.path, _line(header(self.spec)))
         else:  # rewrite what was read (a row cut by a kill is dropped), then append
-            self._rewrite(complete=False)
+            self._rewrite(complete=False, final_only=True)
         self._write_sidecar(complete=False)
         self._f = open(self.path, "a", newline="", encoding="utf-8")  # noqa: SIM115 - closed in close()
         return self
@@ -88,7 +88,10 @@ class ResultsFile:
         if not side.exists():
             return {}, "is missing"
         try:
-            meta = loads_json(read_text(side, limit=2**20, error=lambda p, r: TableError(p, r)), str(side))
+            # bounded by what this sweep writes there (its axes' values are listed: a long axis
+            # makes it megabytes), not a fixed 1 MiB that refused a long sweep's own sidecar
+            limit = max(2**20, 2 * len(self._sidecar_text(False)))
+            meta = loads_json(read_text(side, limit=limit, error=lambda p, r: TableError(p, r)), str(side))
         except RobonovaError as e:
             return {}, f"is damaged ({e})"
         if not isinstance(meta, dict) or meta.get("schema") != SCHEMA or meta.get("version") not in READS:
@@ -98,16 +101,29 @@ class ResultsFile:
         return meta, None
 
     def _lines(self) -> list[str]:
-        """The finished lines of the CSV (each ends with a newline: a last line cut short by a
-        kill, even inside a quoted cell, is not one); [] if it is not this sweep's."""
-        try:
-            text = read_text(self.path, error=lambda p, r: TableError(p, r))
-        except TableError:
-            return []
-        lines = text.split("\n")[:-1]  # the piece after the last newline is not finished
-        if not lines or lines[0] != _line(header(self.spec))[:-1]:
-            return []
-        return lines[1:]
+        """The finished lines of the CSV after its header (each ends with a newline: a last line
+        cut short by a kill, even inside a quoted cell, is not one). The sidecar says they are
+        this sweep's, and each row is checked against its point (``_read_rows``): a line that is
+        not UTF-8 text (a bad byte, the NUL bytes a power cut leaves where the last rows should
+        be) is left out and its point computed again, a damaged header is written again, the
+        other rows kept. A CSV that cannot be read is refused (``InvalidInput``, the files
+        untouched), never started over."""
+        data = read_bytes(self.path, error=lambda p, r: self._refuse(f"it cannot be read ({r})", count=False))
+        lines = []
+        for raw in data.split(b"\n")[:-1]:  # the piece after the last newline is not finished
+            try:
+                line = raw.decode("utf-8")
+            except UnicodeDecodeError:
+                continue
+            if "\x00" not in line:
+                lines.append(line)
+        return lines[1:] if lines and lines[0] == _line(header(self.spec))[:-1] else lines
+
+    def _refuse(self, why: str, count: bool = True) -> InvalidInput:
+        held = self._finished_rows() if count else 0
+        rows = f"holds {held} finished row{'s' if held > 1 else ''} but " if held else ""
+        return InvalidInput(f"-o {self.path}: {rows}{why} (its sidecar {sidecar(self.path).name} is this sweep's), "
+                            f"so which rows are finished is unknown: restore it, or move {self.path.name} away to start over")
 
     def _finished_rows(self) -> int:
         """How many rows the CSV holds beyond its first line (without a sidecar they may be any
@@ -124,7 +140,10 @@ class ResultsFile:
         out = {}
         for line in self._lines():
             row = _cells(line)
-            if row is None or not row or not row[0].isascii() or not row[0].isdigit() or int(row[0]) >= spec.size:
+            # a grid index has at most 10 digits (--max-points <= 10**9): a longer one is damage,
+            # and int() of 4300 digits or more is a ValueError of its own
+            if (row is None or not row or not row[0].isascii() or not row[0].isdigit() or len(row[0]) > 12
+                    or int(row[0]) >= spec.size):
                 continue
             try:
                 r = SweepResult.from_csv(row, axes, spec.point(int(row[0])))
@@ -133,18 +152,25 @@ class ResultsFile:
             out[r.point] = r
         return out
 
-    def _rewrite(self, complete: bool) -> None:
-        text = _line(header(self.spec)) + "".join(_line(csv_row(self.spec, self.rows[k])) for k in sorted(self.rows))
+    def _rewrite(self, complete: bool, final_only: bool = False) -> None:
+        """The CSV written again from ``rows``; ``final_only``: without the ``failed`` rows (a
+        resume computes them again and appends their new rows: one row per point, even if it is
+        interrupted before ``close``)."""
+        keep = [k for k in sorted(self.rows) if not final_only or self.rows[k].status.final]
+        text = _line(header(self.spec)) + "".join(_line(csv_row(self.spec, self.rows[k])) for k in keep)
         write_text(self.path, text)
 
     def _write_sidecar(self, complete: bool) -> None:
+        write_text(sidecar(self.path), self._sidecar_text(complete))
+
+    def _sidecar_text(self, complete: bool) -> str:
         spec = self.spec
         meta = {"schema": SCHEMA, "version": VERSION, "fingerprint": spec.fingerprint(), "points": spec.size,
                 "written": len(self.rows), "complete": complete, "base": spec.base,
                 "axes": {a.name: list(a.values) for a in spec.axes}, "thresholds": spec.thresholds.as_dict(),
                 "optimize": spec.optimize, "simulate_runs": spec.simulate_runs, "seed": spec.seed,
                 "columns": header(spec), "pid": os.getpid()}
-        write_text(sidecar(self.path), json.dumps(meta, indent=2, allow_nan=False) + "\n")
+        return json.dumps(meta, indent=2, allow_nan=False) + "\n"
 
 
 def _cells(line: str) -> list[str] | None:
