@@ -153,7 +153,7 @@ def _simulate(args, table, robot, calib, params, criteria, executor) -> int:
     if args.html:
         from ..preview.simulated import write
 
-        write(args.html, trace, table, load(args.urdf, free_flyer=True))
+        write(args.html, trace, table, load(args.urdf, free_flyer=True), result=result)
         print(f"wrote {args.html}", file=sys.stderr)
     mode = "ideal" if args.ideal else "sent"
     if args.json:

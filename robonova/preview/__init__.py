@@ -21,7 +21,8 @@ __all__ = ["DEFAULT_VIEW", "OVERLAYS", "ROBOT_NODE", "VIEWS", "Preview", "SceneR
 def html(table: GaitTable | None, path, robot_ff, pose=None, overlays=OVERLAYS, speed=1.0, loop=True,
          view: str = DEFAULT_VIEW) -> Path:
     """Write one self-contained HTML page (no network, no server) of a table or a pose, opening
-    on ``view``; its menu (or ``page.html#view=top``) switches views."""
+    on ``view``; its menu (or ``page.html#view=top``) switches views; a table's page has
+    play/pause and a time slider (``playback.py``)."""
     import base64
 
     from ..files import write_text
@@ -35,6 +36,11 @@ def html(table: GaitTable | None, path, robot_ff, pose=None, overlays=OVERLAYS, 
         p.show_pose(pose)
     animations = {k: base64.b64encode(v).decode() for k, v in p.animations.items()} or None
     controls, script = page_script(view, p.view_commands(), animations)
+    if table is not None:  # play/pause and the time slider (playback.py)
+        from . import playback
+
+        controls += playback.controls()
+        script += playback.script(t0=float(table.t[0]), speed=speed)
     write_text(path, rec.html(title=f"robonova: {Path(path).stem}", controls=controls, script=script))
     return Path(path)
 

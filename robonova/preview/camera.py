@@ -111,6 +111,28 @@ def camera(view: str, box: Box, torso_x: float | None = None) -> Camera:
     raise PreviewError(f"unknown view {view!r}; views: {', '.join(VIEWS)}")
 
 
+def overview(box: Box, aspect: float = 1.3) -> Camera:
+    """The tuner's view: three-quarter from the front right (as the corner view), looking at the
+    middle of the walk on ``box`` at the torso's height, as near as it can be while every corner
+    of the walk's room (``box`` with a margin, from the ground to the robot's height) stays in a
+    window of ``aspect`` (narrower than ``ASPECT``: the tuner's 3-D box) with 5 % to spare."""
+    c = box.center
+    look = np.array([c[0], c[1], LOOK_HEIGHT * 0.8])
+    back = np.array([0.55, -0.75, 0.35])
+    back /= np.linalg.norm(back)
+    right = np.cross([0.0, 0.0, 1.0], back)
+    right /= np.linalg.norm(right)
+    up = np.cross(back, right)
+    (x0, y0), (x1, y1) = np.asarray(box.lo) - 0.06, np.asarray(box.hi) + 0.06
+    room = np.array([[x, y, z] for x in (x0, x1) for y in (y0, y1) for z in (0.0, ROBOT_HEIGHT)]) - look
+    tv = 0.95 * math.tan(math.radians(FOV) / 2)
+    th = tv * aspect
+    # a corner at depth (d - p·back) must have |p·right| <= th (d - p·back) and |p·up| <= tv (d - p·back)
+    depth = room @ back
+    d = float(np.max(np.concatenate([np.abs(room @ right) / th, np.abs(room @ up) / tv]) + np.tile(depth, 2)))
+    return Camera(look + d * back, look, FOV)
+
+
 def y_up(v) -> list[float]:
     """World (z up) -> meshcat's camera frame (y up)."""
     return [float(v[0]), float(v[2]), float(-v[1])]
@@ -158,9 +180,11 @@ function robonovaSetView(v) {{
   if (!(v in robonovaViews)) return;
   const follow = v === "follow";
   if (robonovaAnimations.follow && follow !== (robonovaView === "follow")) {{
-    const t = viewer.animator.time;  // the follow view's tracks come and go with their animation
+    const playing = viewer.animator.playing;  // the follow view's tracks come and go with their animation
+    const t = viewer.animator.actions.reduce((m, x) => Math.max(m, x.time), 0);
     robonovaSend(follow ? robonovaAnimations.follow : robonovaAnimations.fixed);
     viewer.animator.seek(t);
+    if (!playing) viewer.animator.pause();  // a paused walk stays paused, where it was
   }}
   robonovaViews[v].forEach(robonovaSend);
   robonovaView = v;

@@ -87,8 +87,12 @@ class Scene:
             hulls, current = p.add_overlays(table)  # the preview's, as its animation draws them
         finally:
             self.recorder.log = None
+        box = p.ground_box(table)
         return {
             "overlays": [_b64(c) for c in log],
+            # the camera framed on this walk (the page applies it when the walk outgrows the view)
+            "view": self.view_commands(box),
+            "frame": [list(map(float, box.lo)), list(map(float, box.hi))],
             "sample_period": table.sample_period,
             "samples": len(table),
             "paths": self.paths,
@@ -98,6 +102,17 @@ class Scene:
             "support": None if current is None else [int(k) for k in current],
             "polygons": len(hulls),
         }
+
+
+    def view_commands(self, box) -> list[str]:
+        """The commands that put the camera on ``camera.overview(box)`` (base64 msgpack)."""
+        import meshcat
+
+        from ..preview import camera
+
+        rec = SceneRecorder()
+        camera.apply(meshcat.Visualizer(window=rec), camera.overview(box), self.preview.tf)
+        return [_b64(c) for c in rec.commands()]
 
 
 def _is_overlay(packed: bytes) -> bool:

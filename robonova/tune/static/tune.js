@@ -25,6 +25,23 @@ async function api(path, body) {
   return { ok: r.ok, status: r.status, data };
 }
 
+// the header: the walk on screen, then the outcome of the last action (or what is running)
+let walkLine = "loading…", outcome = null;
+
+function setStatus() {
+  const st = $("status");
+  const text = outcome ? `${walkLine} · ${outcome.text}` : walkLine;
+  st.textContent = text;
+  st.title = text;
+  st.className = "status" + (outcome && outcome.kind ? " " + outcome.kind : "");
+  tune.status = text;
+}
+
+function setOutcome(text, kind) {
+  outcome = text ? { text, kind } : null;
+  setStatus();
+}
+
 function setMessage(text, error) {
   const m = $("message");
   m.textContent = text || "";
@@ -48,10 +65,12 @@ function buildSliders() {
     const box = document.createElement("div");
     box.className = "param";
     box.id = "param-" + p.name;
-    const unit = p.unit && p.unit !== "side" ? ` [${p.unit}]` : "";
-    const bounds = p.lo !== null ? ` ${p.lo}…${p.hi}${p.unit === "m" || p.unit === "s" ? " " + p.unit : ""}` : "";
-    box.innerHTML = `<label title="${p.meaning}"><span class="name">${p.name}${p.symbol ? " (" + p.symbol + ")" : ""}</span>` +
-      `<span class="unit">${unit}${bounds}</span></label><div class="row"></div>`;
+    // the label shows the slider's own range; the box beside it takes any value the planner accepts
+    const unit = p.unit && p.unit !== "side" ? p.unit : "";
+    const span = p.slider ? `${p.slider[0]}…${p.slider[1]} ${unit}` : unit;
+    const hard = p.lo !== null ? `; the box takes ${p.lo}…${p.hi} ${unit}` : "";
+    box.innerHTML = `<label title="${p.meaning}${hard}"><span class="name">${p.name}${p.symbol ? " (" + p.symbol + ")" : ""}</span>` +
+      `<span class="unit">${span}</span></label><div class="row"></div>`;
     const row = box.querySelector(".row");
     const f = { kind: p.kind, box, step: p.step, optional: p.optional };
     if (p.kind === "side") {
@@ -144,6 +163,7 @@ async function plan() {
   inFlight = false;
   if (again) { plan(); }
   if (ok) {
+    if (data.revision !== tune.revision) setOutcome(null);  // a new walk: the last action's outcome was the old one's
     show(data);
     markBad("");
     setMessage(data.ok ? "" : "this walk fails a check (red)", false);
@@ -178,14 +198,22 @@ function show(state) {
     li.textContent = f;
     ul.appendChild(li);
   }
-  $("status").textContent = `walk ${state.revision}: ${state.samples} samples, ${state.duration.toFixed(2)} s` +
+  walkLine = `walk ${state.revision}: ${state.samples} samples, ${state.duration.toFixed(2)} s` +
     (state.ok ? ", passes check" : ", FAILS check");
+  setStatus();
+  showVerdict();
   loadWalk();
 }
 
 // --- the scene ----------------------------------------------------------------------------
 
 const viewer = new MeshCat.Viewer($("scene"));
+// meshcat makes its canvas as tall as the window (window.innerHeight), and resizes it with the
+// window only: here it is as large as its box, which also changes with what is below it
+const paneSize = viewer.set_3d_pane_size.bind(viewer);
+viewer.set_3d_pane_size = (w, h) => paneSize(w === undefined ? $("scene").clientWidth : w,
+  h === undefined ? $("scene").clientHeight : h);
+new ResizeObserver(() => viewer.set_3d_pane_size()).observe($("scene-box"));
 const splitPath = (p) => p.split("/").filter((x) => x.length > 0);
 let walk = null, walkLoading = false, t0 = performance.now(), lastFrame = -1;
 
@@ -202,6 +230,18 @@ function digest(parts) {  // FNV-1a over the walk's commands and placements: "di
   return h.toString(16);
 }
 
+// the camera follows the walk's ground only when it outgrows the view framed last (or shrinks to
+// less than half of it): a slider's small change leaves the camera, and the user's orbit, alone
+let framed = null;
+
+function outgrown(frame) {
+  if (!framed) return true;
+  const size = (f) => Math.max(f[1][0] - f[0][0], f[1][1] - f[0][1]);
+  const inside = frame[0][0] >= framed[0][0] - 0.01 && frame[0][1] >= framed[0][1] - 0.01 &&
+    frame[1][0] <= framed[1][0] + 0.01 && frame[1][1] <= framed[1][1] + 0.01;
+  return !inside || size(frame) < 0.5 * size(framed);
+}
+
 async function loadWalk() {
   if (walkLoading || tune.sceneRevision === tune.revision) return;
   walkLoading = true;
@@ -209,6 +249,11 @@ async function loadWalk() {
   walkLoading = false;
   if (!ok) return;
   for (const c of data.overlays) viewer.handle_command_bytearray(b64bytes(c));
+  if (outgrown(data.frame)) {
+    for (const c of data.view) viewer.handle_command_bytearray(b64bytes(c));
+    framed = data.frame;
+    tune.framed = framed;
+  }
   const bytes = b64bytes(data.placements);
   walk = {
     ...data,
@@ -257,66 +302,110 @@ function frame(now) {
 
 // --- the buttons --------------------------------------------------------------------------
 
+let running = false;
+
 function busy(on, what) {
+  running = on;
   for (const id of ["opt-margin", "opt-speed", "simulate", "save"]) $(id).disabled = on;
-  $("status").textContent = on ? what + "…" : $("status").textContent;
+  if (on) setOutcome(what + "…", "busy");
+}
+
+// Simulate's verdict: its own box, kept until the next Simulate (marked when the walk changed since)
+function showVerdict() {
+  const d = tune.simulated, box = $("verdict");
+  if (!d) { box.hidden = true; return; }
+  const stale = d.revision !== tune.revision;
+  const head = d.walked ? "WALKED" : "DID NOT WALK";
+  box.hidden = false;
+  box.className = "verdict " + (stale ? "stale" : d.walked ? "walked" : "fell");
+  box.innerHTML = "";
+  box.append(`Simulated walk ${d.revision}: ${head}` + (stale ? ` (walk ${tune.revision} is on screen: Simulate again)` : ""));
+  const detail = document.createElement("span");
+  detail.className = "detail";
+  detail.textContent = `as robonova send streams it: feet ${d.feet_flat ? "flat" : "NOT flat"}; ` +
+    `${(d.distance * 100).toFixed(1)} of ${(d.planned_distance * 100).toFixed(1)} cm, peak tilt ${d.peak_tilt_deg.toFixed(1)}°` +
+    (d.fell ? `; fell at t = ${d.fall_time.toFixed(2)} s: ${d.fall_cause}` : "") +
+    (d.reasons.length ? " — " + d.reasons.join("; ") : "");
+  box.appendChild(detail);
 }
 
 async function optimise(objective) {
   busy(true, "optimising (" + objective + ")");
   setMessage("optimising: " + objective, false);
-  const { ok, data } = await api("/api/optimize", { objective });
-  busy(false);
-  if (!ok) { setMessage("error: " + data.error, true); return; }
+  let r;
+  try { r = await api("/api/optimize", { objective }); } finally { busy(false); }
+  const { ok, data } = r;
+  if (!ok) {
+    setOutcome(`optimise (${objective}) failed: ${data.error}`, "bad");
+    setMessage("optimise failed: " + data.error + " (the sliders are as they were)", true);
+    return;
+  }
   setValues(data.values);
   show(data);
   const o = data.optimizer;
   $("result").textContent = `optimised (${o.objective}): ${o.status} in ${o.iterations} iterations, ` +
     `${o.solve_time.toFixed(2)} s; verified ZMP margin ${(o.verified_zmp_margin * 1000).toFixed(1)} mm\n` +
     `active: ${o.active.join(", ") || "none"}`;
+  setOutcome(`optimised (${o.objective}): ZMP margin ${(o.verified_zmp_margin * 1000).toFixed(1)} mm`, "good");
   setMessage("the sliders moved to the optimum", false);
 }
 
 async function simulate() {
   busy(true, "simulating");
   setMessage("simulating (MuJoCo)…", false);
-  const { ok, data } = await api("/api/simulate", {});
-  busy(false);
-  if (!ok) { setMessage("error: " + data.error, true); return; }
-  const verdict = data.walked ? "WALKED" : "DID NOT WALK";
-  $("result").textContent = `simulated walk ${data.revision} (as robonova send streams it): ${verdict}, feet ` +
-    `${data.feet_flat ? "flat" : "NOT flat"}; ${(data.distance * 100).toFixed(1)} of ` +
-    `${(data.planned_distance * 100).toFixed(1)} cm, peak tilt ${data.peak_tilt_deg.toFixed(1)}°` +
-    (data.fell ? `; fell at t = ${data.fall_time.toFixed(2)} s: ${data.fall_cause}` : "") +
-    (data.reasons.length ? "\n" + data.reasons.join("; ") : "");
-  setMessage("", false);
+  let r;
+  try { r = await api("/api/simulate", {}); } finally { busy(false); }
+  const { ok, data } = r;
+  if (!ok) {
+    setOutcome("simulate failed: " + data.error, "bad");
+    setMessage("simulate failed: " + data.error, true);
+    return;
+  }
   tune.simulated = data;
+  showVerdict();
+  setOutcome(`simulated: ${data.walked ? "WALKED" : "DID NOT WALK"}`, data.walked ? "good" : "bad");
+  setMessage("", false);
 }
 
 async function save() {
-  const { ok, data } = await api("/api/save", { name: $("save-name").value });
-  if (!ok) { setMessage("error: " + data.error, true); return; }
+  busy(true, "saving");
+  let r;
+  try { r = await api("/api/save", { name: $("save-name").value }); } finally { busy(false); }
+  const { ok, data } = r;
+  if (!ok) {
+    setOutcome("save failed: " + data.error, "bad");
+    setMessage("save failed: " + data.error, true);
+    return;
+  }
   $("result").textContent = "wrote " + data.wrote.join(", ");
-  setMessage("saved", false);
+  setOutcome("saved " + data.wrote.map((w) => w.split("/").pop()).join(", "), "good");
+  setMessage("", false);
   tune.saved = data;
 }
 
 async function send() {
   const { ok, data } = await api("/api/send", {});
-  if (!ok) { setMessage("error: " + data.error, true); return; }
+  if (!ok) {
+    setOutcome("send refused: " + data.error, "bad");
+    setMessage("send refused: " + data.error, true);
+    return;
+  }
   $("result").textContent = "sending: " + data.message;
+  setOutcome("sending…", "busy");
   pollSend();
 }
 
 async function stop() {
   const { data } = await api("/api/stop", {});
   $("result").textContent = data.error || ("send " + data.state + ": " + data.message);
+  setOutcome(data.error ? "stop: " + data.error : "send " + data.state, data.error ? "bad" : "");
 }
 
 async function pollSend() {
   const { data } = await api("/api/send");
   $("result").textContent = "send " + data.state + ": " + data.message;
-  if (data.state === "sending") setTimeout(pollSend, 250);
+  if (data.state === "sending") { setTimeout(pollSend, 250); return; }
+  setOutcome("send " + data.state, data.state === "done" ? "good" : data.state === "failed" ? "bad" : "");
 }
 
 // --- start --------------------------------------------------------------------------------
@@ -332,6 +421,7 @@ async function start() {
   if (!config.serial) {
     $("send").disabled = true; $("stop").disabled = true;
     $("send-group").title = "Send needs robonova tune --serial PORT";
+    $("send-hint").hidden = false;
   }
   $("opt-margin").onclick = () => optimise("margin");
   $("opt-speed").onclick = () => optimise("speed");
