@@ -46,7 +46,8 @@ def plot_gait(table: GaitTable, path, robot, title: str | None = None) -> Path:
             ax.plot(t, table.joint(f"{p}_{j}"), label=j)
         ax.set_ylabel(f"{side} leg [rad]")
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=7, ncol=5, loc="upper right")
+        # beside the axes, not over them: the knee's and the ankle's peaks stay visible
+        ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.005, 1.0), borderaxespad=0.0)
     ax.set_xlabel("t [s]")
     ax = fig.add_subplot(gs[2, 1:])
     for phase, outline in support_outlines(robot, table):
@@ -60,7 +61,7 @@ def plot_gait(table: GaitTable, path, robot, title: str | None = None) -> Path:
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=7, loc="upper left")
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.005, 1.0), borderaxespad=0.0)
     zm = None if table.summary is None else table.summary.min_zmp_margin.value
     ax.set_title("ground plane" + (f": min ZMP margin {zm * 1000:.1f} mm" if zm is not None else ""))
     fig.suptitle(title or "gait table")

@@ -1,4 +1,11 @@
-"""The figure of a send record: desired vs measured positions per servo."""
+"""The figure of a send record: desired vs measured positions per servo.
+
+``send --record`` reads the servos back in turn, ``--read-per-frame`` of them a frame (one by
+default, in the bus time the frame leaves: docs/servo-protocol.md), so each joint has one
+measured point every (moving servos / reads per frame) frames: about one a second at 20
+frames/s. Every measured point is drawn (a marker each, joined by a thin line), and the title
+says how often each joint was read.
+"""
 
 from __future__ import annotations
 
@@ -14,21 +21,32 @@ def plot_record(path, out):
     plt = pyplot()
     n = len(joints)
     cols = 2 if n > 1 else 1
-    fig, axes = plt.subplots((n + cols - 1) // cols, cols, figsize=(11, 1.9 * ((n + 1) // cols) + 1),
-                             squeeze=False, constrained_layout=True)
+    nrows = (n + cols - 1) // cols
+    fig, axes = plt.subplots(nrows, cols, figsize=(11, 1.9 * nrows + 1.2), squeeze=False, sharex=True,
+                             constrained_layout=True)
+    intervals, counts = [], []
     for ax, j in zip(axes.ravel(), joints):
         mine = [r for r in rows if r["joint"] == j]
         t = np.array([float(r["t"]) for r in mine])
-        ax.plot(t, [float(r["desired_rad"]) for r in mine], label="desired")
+        ax.plot(t, [float(r["desired_rad"]) for r in mine], label="desired", lw=1.2)
         read = [r for r in mine if r["measured_rad"] != ""]
-        ax.plot([float(r["t"]) for r in read], [float(r["measured_rad"]) for r in read], "o", ms=3,
-                label="measured")
-        ax.set_title(f"{j} (servo {mine[0]['servo_id']})", fontsize=9)
-        ax.set_ylabel("rad")
+        tm = np.array([float(r["t"]) for r in read])
+        ax.plot(tm, [float(r["measured_rad"]) for r in read], "o-", ms=3, lw=0.6, label="measured")
+        counts.append(len(read))
+        if len(tm) > 1:
+            intervals.append(float(np.median(np.diff(tm))))
+        ax.set_title(f"{j} (servo {mine[0]['servo_id']}): {len(read)} measured", fontsize=9)
+        ax.set_ylabel("angle [rad]")
         ax.grid(alpha=0.3)
-    for ax in axes.ravel()[n:]:
-        ax.set_visible(False)
+    for k, ax in enumerate(axes.ravel()):
+        if k >= n:
+            ax.set_visible(False)
+        elif k + cols >= n:  # the lowest axes of each column
+            ax.set_xlabel("t [s] (the table's time)")
+            ax.xaxis.set_tick_params(labelbottom=True)
     axes.ravel()[0].legend(fontsize=8)
-    fig.suptitle("desired vs measured (robonova send --record)")
+    every = f", one every {np.median(intervals):.2f} s per joint" if intervals else ""
+    fig.suptitle(f"desired vs measured (robonova send --record): {sum(counts)} readings{every}\n"
+                 "(the servos are read back in turn, --read-per-frame N of them a frame)", fontsize=10)
     save(fig, out)
     plt.close(fig)

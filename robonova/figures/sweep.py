@@ -42,7 +42,7 @@ def plot_sweep(path, out, margin: str = "zmp"):
         ax.axhline(0, color="k", lw=0.8)
         if walked:
             ax.set_ylim(-0.05, 1.05)
-        ax.set_xlabel(params[0])
+        ax.set_xlabel(axis_label(params[0]))
         ax.set_ylabel(label)
     else:
         xs = sorted({float(r[params[0]]) for r in rows})
@@ -51,18 +51,19 @@ def plot_sweep(path, out, margin: str = "zmp"):
         for r, v in zip(rows, value):
             i, j = ys.index(float(r[params[1]])), xs.index(float(r[params[0]]))
             Z[i, j] = v if np.isnan(Z[i, j]) else min(Z[i, j], v)  # worst over further axes
-        lim = np.nanmax(np.abs(Z)) if np.isfinite(Z).any() else 1.0
-        lo, hi = (0.0, 1.0) if walked else (-lim, lim)
-        im = ax.pcolormesh(_edges(xs), _edges(ys), np.ma.masked_invalid(Z), cmap="RdYlGn", vmin=lo, vmax=hi,
-                           shading="flat")
+        cmap, norm = colour_scale(Z, walked)
+        im = ax.pcolormesh(_edges(xs), _edges(ys), np.ma.masked_invalid(Z), cmap=cmap, norm=norm, shading="flat")
         grey = "not simulated" if walked else "not planned"
-        fig.colorbar(im, ax=ax, label=f"{'worst ' if walked else 'min '}{label} (grey: {grey})")
+        side = "" if walked or not np.isfinite(Z).any() else (
+            " (every point below 0)" if np.nanmax(Z) <= 0 else " (every point above 0)" if np.nanmin(Z) >= 0 else "")
+        fig.colorbar(im, ax=ax, label=f"{'worst ' if walked else 'min '}{label}{side} (grey: {grey})")
         ax.set_facecolor("0.8")
         for x, y, z in zip(xs_cells(xs, ys), ys_cells(xs, ys), Z.ravel()):
+            colour = "black" if np.isnan(z) else text_colour(im.cmap(im.norm(z)))
             ax.text(x, y, "x" if np.isnan(z) else f"{z:.0%}" if walked else f"{z:.3g}",
-                    ha="center", va="center", fontsize=7)
-        ax.set_xlabel(params[0])
-        ax.set_ylabel(params[1])
+                    ha="center", va="center", fontsize=7, color=colour)
+        ax.set_xlabel(axis_label(params[0]))
+        ax.set_ylabel(axis_label(params[1]))
     if walked:
         n = _simulate_runs(path)
         ax.set_title(f"sweep: share of the {f'{n} ' if n else ''}robustness runs per point that walked")
@@ -71,6 +72,48 @@ def plot_sweep(path, out, margin: str = "zmp"):
     save(fig, out)
     plt.close(fig)
     return out
+
+
+def axis_label(name: str) -> str:
+    """A swept parameter's axis label with its unit: ``step_length [m]``."""
+    from ..planners import params as gp
+
+    info = gp.INFO.get(name)
+    unit = getattr(info, "unit", "") if info is not None else ""
+    return f"{name} [{unit}]" if unit and unit != "side" else name
+
+
+def colour_scale(Z, walked: bool):
+    """The map's (colormap, norm): a share that walked from 0 (red) to 1 (green). A margin: red
+    below 0, green above, yellow at 0, each side scaled to its own values; a sweep whose every
+    margin is on one side of 0 gets that side's colours only, from its smallest value to its
+    largest (all red but one shade would hide which of its points fail least; deep red is the
+    worst)."""
+    from matplotlib import colormaps
+    from matplotlib.colors import ListedColormap, Normalize, TwoSlopeNorm
+
+    cmap = colormaps["RdYlGn"]
+    if walked:
+        return cmap, Normalize(0.0, 1.0)
+    finite = Z[np.isfinite(Z)]
+    lo, hi = (float(finite.min()), float(finite.max())) if finite.size else (-1.0, 1.0)
+    if lo < 0 < hi:
+        return cmap, TwoSlopeNorm(vcenter=0.0, vmin=lo, vmax=hi)
+    if hi == lo:  # one value: its side's middle shade
+        lo, hi = lo - max(abs(lo) * 0.01, 1e-9), hi + max(abs(hi) * 0.01, 1e-9)
+    part = (0.0, 0.42) if hi <= 0 else (0.58, 1.0)
+    return ListedColormap(cmap(np.linspace(*part, 256)), name="RdYlGn-part"), Normalize(lo, hi)
+
+
+def text_colour(rgba) -> str:
+    """White on a dark cell, black on a light one (the cell's relative luminance, WCAG)."""
+    def linear(c):
+        return c / 12.92 if c <= 0.04045 else ((c + 0.055) / 1.055) ** 2.4
+
+    r, g, b = (linear(float(c)) for c in rgba[:3])
+    luminance = 0.2126 * r + 0.7152 * g + 0.0722 * b
+    # black and white contrast equally at L = 0.179
+    return "white" if luminance < 0.179 else "black"
 
 
 def _simulate_runs(path) -> int | None:
