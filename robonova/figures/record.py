@@ -3,8 +3,9 @@
 ``send --record`` reads the servos back in turn, ``--read-per-frame`` of them a frame (one by
 default, in the bus time the frame leaves: docs/servo-protocol.md), so each joint has one
 measured point every (moving servos / reads per frame) frames: about one a second at 20
-frames/s. Every measured point is drawn (a marker each, joined by a thin line), and the title
-says how often each joint was read.
+frames/s with ten moving servos and one read every other frame. Every measured point is drawn
+(a marker each, not joined: nothing was measured between them), and the title says how often
+each joint was read; ``--read-per-frame N`` reads more (and may slow the walk's rate).
 """
 
 from __future__ import annotations
@@ -31,7 +32,8 @@ def plot_record(path, out):
         ax.plot(t, [float(r["desired_rad"]) for r in mine], label="desired", lw=1.2)
         read = [r for r in mine if r["measured_rad"] != ""]
         tm = np.array([float(r["t"]) for r in read])
-        ax.plot(tm, [float(r["measured_rad"]) for r in read], "o-", ms=3, lw=0.6, label="measured")
+        # markers only: a line between readings a second apart would draw motion nobody measured
+        ax.plot(tm, [float(r["measured_rad"]) for r in read], "o", ms=4, label="measured")
         counts.append(len(read))
         if len(tm) > 1:
             intervals.append(float(np.median(np.diff(tm))))
