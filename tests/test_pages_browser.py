@@ -245,6 +245,7 @@ def test_the_preview_page_plays_pauses_and_scrubs(browser, pages, tmp_path, size
 @pytest.mark.parametrize("size", SIZES, ids=lambda s: f"{s[0]}x{s[1]}")
 def test_the_simulation_page_shows_the_plan_beside_legend_verdict_and_time(browser, pages, tmp_path, size):
     page = _open(browser, pages["sim"], size)
+    assert page.input_value("#robonova-view") == "front"
     w, h = _canvas(page, "#meshcat-pane")
     assert w >= 0.95 * size[0] and h >= 0.95 * size[1]
     verdict = page.locator("#robonova-verdict").inner_text()
@@ -260,7 +261,7 @@ def test_the_simulation_page_shows_the_plan_beside_legend_verdict_and_time(brows
     assert page.evaluate("robonovaTest.apart('/meshcat/robonova/visuals', '/meshcat/planned/visuals')")
     _feet_inside(page, "/meshcat/robonova", BOX)
     _feet_inside(page, "/meshcat/planned", BOX)
-    _shot(page, tmp_path, f"sim-corner-{size[0]}x{size[1]}")
+    _shot(page, tmp_path, f"sim-front-{size[0]}x{size[1]}")
     # the view menu and #view= as on the preview pages
     page.select_option("#robonova-view", "side")
     assert page.input_value("#robonova-view") == "side"

@@ -94,7 +94,7 @@ def make(out: Path) -> list[Path]:
                                         args=["--no-sandbox", "--enable-unsafe-swiftshader", "--use-angle=swiftshader"])
             try:
                 _page(browser, (work / "first-preview.html").as_uri(), work / "preview.png", 2.6)
-                _page(browser, (work / "first-sim.html").as_uri() + "#view=front", work / "simulate.png", 2.6)
+                _page(browser, (work / "first-sim.html").as_uri(), work / "simulate.png", 2.6)
                 _tuner(browser, work, work / "tune.png")
             finally:
                 browser.close()

@@ -67,13 +67,15 @@ def panel(result=None) -> str:
             ("#d32f2f", "simulated centre of pressure"), ("#6a1b9a", "planned ZMP (beside the plan)"),
             ("#2e7d32", "planned footprints"), ("#e65100", "left sole's planned path"), ("#1565c0", "right sole's planned path")]
     legend = "".join(f"<div>{swatch.format(c)}{h.escape(t)}</div>" for c, t in rows)
-    return f'<div id="robonova-panel" style="{PANEL_STYLE}">{verdict}<div id="robonova-legend">{legend}</div></div>'
+    return (f'<div id="robonova-panel" style="{PANEL_STYLE}">{verdict}<details open><summary style="cursor: pointer">'
+            f'legend</summary><div id="robonova-legend">{legend}</div></details></div>')
 
 
 def write(path, trace, table, robot_ff, title: str | None = None, from_time: float = -0.2,
-          loop: bool = True, result=None, view: str = "corner") -> Path:
+          loop: bool = True, result=None, view: str = "front") -> Path:
     """Write the page: the run (from table time ``from_time`` to its end) beside the plan,
-    opening on ``view``; ``result`` (the run's ``RunResult``): the verdict shown."""
+    opening on ``view`` (from ahead: the two robots side by side); ``result`` (the run's
+    ``RunResult``): the verdict shown."""
     import base64
 
     from ..files import write_text
