@@ -105,6 +105,9 @@ def server(robot_ff, tmp_path_factory):
 
 
 def _tuner_layout(page, width, height):
+    # the canvas follows its box on the next rendering step (a ResizeObserver): wait for it
+    page.wait_for_function("Math.abs(document.querySelector('#scene canvas').getBoundingClientRect().height - "
+                           "document.getElementById('scene').clientHeight) < 2", timeout=30000)
     w, h = _canvas(page, "#scene-box")
     assert w >= 0.55 * width and h >= 0.5 * (height - HEADER), (w, h)  # the CSS keeps 52 % of the page under the header
     _feet_inside(page, "/meshcat/robonova", "#scene-box")
@@ -223,8 +226,9 @@ def _playback(page):
     assert page.evaluate("robonovaPlayback.time()") == pytest.approx(1.5, abs=0.01)
     assert "t = 1.50 of" in page.locator("#robonova-clock").inner_text()
     page.click("#robonova-play")
-    page.wait_for_timeout(600)
-    assert page.evaluate("robonovaPlayback.playing()") and page.evaluate("robonovaPlayback.time()") > 1.55
+    assert page.evaluate("robonovaPlayback.playing()")
+    # (the animation advances with rendered frames: a loaded machine renders few)
+    page.wait_for_function("robonovaPlayback.time() > 1.55", timeout=30000)
     page.evaluate("robonovaPlayback.pause(); robonovaPlayback.seek(1.0)")
 
 
