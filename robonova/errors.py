@@ -199,3 +199,13 @@ class BadEcho(BusError):
 
 class PreviewError(RobonovaError):
     """The viewer could not be started or written."""
+
+
+class MissingDependency(RobonovaError, ImportError):
+    """A package robonova imports where it is first needed (``robonova.optional``) is not installed."""
+
+    exit_code = 2
+
+    def __init__(self, module: str, install: str):
+        self.module, self.install = module, install
+        super().__init__(f"{module} is missing: pip install {install}")

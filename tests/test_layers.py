@@ -14,9 +14,10 @@ SOURCES = {ROOT / "robonova": "robonova", ROOT / "planners": "robonova.planners"
 
 #: the layers, lowest first: a module may import its own layer's and lower layers' modules
 LAYERS = [
-    ("base", ["robonova._checkout", "robonova.errors", "robonova.joints", "robonova.files", "robonova.datafile",
+    ("base", ["robonova._checkout", "robonova.errors", "robonova.optional", "robonova.joints", "robonova.files",
+              "robonova.datafile",
               "robonova.interp", "robonova.parallel", "robonova.motion"]),
-    ("model", ["robonova.robot", "robonova.models"]),
+    ("robot", ["robonova.robot", "robonova.models"]),
     ("kinematics", ["robonova.kinematics"]),
     ("dynamics", ["robonova.dynamics"]),
     ("verdict", ["robonova.verdict"]),

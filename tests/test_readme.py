@@ -83,6 +83,7 @@ INSTEAD = [
      "35 points x 20 simulated walks take about an hour: 4 points x 1 walk prove the command"),
     (r"(?<=\s)examples/", "{root}/examples/", "the examples are files of the checkout; the test runs in an empty folder"),
     (r"/dev/ttyAMA0", "{port}", "no robot in CI: `robonova emulate`'s pseudo-terminal stands in for the servo bus"),
+    (r"/dev/pts/3", "{port}", "the emulator's pseudo-terminal gets the path the system gives it, not the README's example"),
     (r"tcp://scheduler\.lab:8786", "{scheduler}", "no lab cluster in CI: a Dask LocalCluster (one worker) stands in"),
 ]
 
