@@ -296,3 +296,39 @@ def test_preview_footprints_follow_the_plan(robot_ff):
     np.testing.assert_allclose(sorted(prints["right"][:, 1]), [-lc, -lc + 0.04, -lc + 0.08], atol=1e-6)
     box = pv.ground_box(table)
     assert box.lo[1] <= -lc - 0.024 + 1e-9 and box.hi[1] >= lc + 0.08 + 0.024 - 1e-9
+
+
+def test_exact_rates_of_a_footstep_plan_equal_central_differences():
+    """``joint_motion`` with a footstep plan of side steps, a backward step and steps of their
+    own timing (0.8, 1.2, 1.4 s; double support 0.3-1.0 s; the torso's shift as smooth steps)
+    against central differences of ``walk.evaluate``'s positions through the IK (h = 1e-4 s),
+    as tests/test_motion.py does for the straight walk: away from the knots within 1e-5 rad/s,
+    1e-4 rad/s², 1e-6 m/s, 1e-5 m/s² (the differences' truncation, h² x'''/6 and h² x''''/12:
+    1.4e-7 m/s and 3.3e-6 m/s² on the 0.3 s smooth shift, 100 times less at h = 1e-5 s); on every
+    sample, the knots and the step boundaries too, within 5e-3 rad/s, 0.05 rad/s², 1e-4 m/s and
+    2e-4 m/s² (where an acceleration steps the differences are off themselves)."""
+    S = fs.Step
+    p = DEFAULT.replace(weight_shift_time=0.3)
+    steps = _plan(S(0.03), S(0.03, 0.0, step_time=1.2, double_support_time=0.8), S(0.0),
+                  S(0.0, 0.04, step_time=0.8, double_support_time=0.3), S(0.0, 0.0, step_time=1.4, double_support_time=1.0),
+                  S(-0.02, 0.0), S(0.0, -0.03), first="right")
+    fs.validate(steps, p)
+    steps = steps.closed()
+    end, h = walk.duration(p, steps), 1e-4
+
+    def differences(t):
+        tasks = [walk.evaluate(p, np.clip(t + d, 0.0, end), footsteps=steps) for d in (-h, 0.0, h)]
+        q = [plan.joints_from_task(x) for x in tasks]
+        b = [x.base for x in tasks]
+        return ((q[2] - q[0]) / (2 * h), (q[2] - 2 * q[1] + q[0]) / h**2,
+                (b[2] - b[0]) / (2 * h), (b[2] - 2 * b[1] + b[0]) / h**2)
+
+    for t, tol in ((np.arange(0.0123, end - 0.05, 0.0731), (1e-5, 1e-4, 1e-6, 1e-5)),
+                   (walk.sample_times(p, steps), (5e-3, 0.05, 1e-4, 2e-4))):
+        m = plan.joint_motion(p, t, footsteps=steps)
+        for exact, diff, atol in zip((m.dq, m.ddq, m.dbase, m.ddbase), differences(t), tol):
+            np.testing.assert_allclose(exact, diff, atol=atol)
+    assert np.abs(m.ddq).max() > 10 and np.abs(m.dbase[:, 1]).max() > 0.01  # it moves, sideways too
+    # the sideways rate of the torso over the 4 cm side step is the side step's, not a straight step's
+    i = (m.t > 3.2) & (m.t < 4.0)
+    assert np.abs(m.dbase[i, 1]).max() > 0.03
