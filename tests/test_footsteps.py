@@ -332,3 +332,23 @@ def test_exact_rates_of_a_footstep_plan_equal_central_differences():
     # the sideways rate of the torso over the 4 cm side step is the side step's, not a straight step's
     i = (m.t > 3.2) & (m.t < 4.0)
     assert np.abs(m.dbase[i, 1]).max() > 0.03
+
+
+def test_a_plan_that_stays_put_is_not_walked_by_a_robot_that_walks_off():
+    """A walk whose base column plans no travel (stepping in place, or a turn in place) is judged
+    against that: a robot that walks 6 cm forward has not walked it. The x criterion used to be
+    waived below 1 cm of planned displacement (20 % of nothing), y held to the 3 cm drift bound:
+    x is now held to the same 3 cm."""
+    from dataclasses import replace
+
+    from robonova.sim import SimParams, simulate
+
+    table = plan.plan(DEFAULT.replace(steps=1))
+    travel = table.base[-1] - table.base[0]
+    assert travel[0] == pytest.approx(0.06, abs=1e-12)
+    s = ((table.t - table.t[0]) / (table.t[-1] - table.t[0]))[:, None]
+    put = replace(table, base=table.base - s * np.array([travel[0], 0.0, 0.0]))  # the same joints, no planned travel
+    r = simulate(put, SimParams(settle_time=0.3, hold_time=0.2), ideal=True)
+    assert not r.fell and r.distance > 0.04  # the joints walk it forward
+    assert r.planned_distance == 0.0
+    assert not r.walked and any("in x" in m for m in r.reasons), r.reasons

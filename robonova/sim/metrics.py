@@ -7,10 +7,11 @@
   sample (table time, s; negative while settling), ``fall_cause`` says which and where to.
 - **walked**: did not fall; the torso's x and y travel from the table's first row to the end
   of the run are each within 1 - ``min_distance_ratio`` (20 %) of the length of the table's
-  planned base displacement from the planned x and y travel (waived when the table moves the
-  base less than 1 cm: a walk forward, backward or sideways is judged against its own plan);
-  at the end the torso's yaw is within ``max_yaw`` (10°) and its lateral position within
-  ``max_drift`` (3 cm, or the 20 % if larger) of the plan.
+  planned base displacement from the planned x and y travel (a table that moves the base less
+  than ``min_planned_distance``, 1 cm: within ``max_drift``, 3 cm; a walk forward, backward,
+  sideways or in place is judged against its own plan); at the end the torso's yaw is within
+  ``max_yaw`` (10°) and its lateral position within ``max_drift`` (3 cm, or the 20 % if
+  larger: a sideways plan shorter than 15 cm is held to 3 cm in y) of the plan.
 - **loaded**: a sole whose contact normal forces sum to more than ``load_fraction`` (5 %)
   of the robot's weight (≈ 0.8 N).
 - **feet flat**: from the table's first row on, the CoP of all contact forces
@@ -51,7 +52,7 @@ class Criteria:
     max_tilt: float = np.radians(30.0)  # rad
     min_height_ratio: float = 0.7
     min_distance_ratio: float = 0.8
-    min_planned_distance: float = 0.01  # m: below it the distance criterion is waived
+    min_planned_distance: float = 0.01  # m: below it x, as y, is held to max_drift (not 20 % of the length)
     max_yaw: float = np.radians(10.0)  # rad
     max_drift: float = 0.03  # m
     flat_margin: float = 0.002  # m
@@ -185,12 +186,15 @@ def evaluate(trace: Trace, table, rectangles: dict, mass: float, criteria: Crite
     yaw = float(np.arctan2(R[-1, 1, 0], R[-1, 0, 0]))
     drift = side_travel - planned_side
     length = float(np.hypot(planned, planned_side))
-    tolerance = (1 - c.min_distance_ratio) * length
-    if length >= c.min_planned_distance and abs(distance - planned) > tolerance:
+    # 20 % of the planned displacement's length; a plan that moves less than min_planned_distance
+    # (stepping or turning in place) holds x, as y, to max_drift (20 % of nothing is no bound)
+    moves = length >= c.min_planned_distance
+    tolerance = (1 - c.min_distance_ratio) * length if moves else c.max_drift
+    if abs(distance - planned) > tolerance:
         reasons.append(f"covered {distance * 100:.1f} of {planned * 100:.1f} cm in x (tolerance ±{tolerance * 100:.1f} cm)")
     if abs(yaw) > c.max_yaw:
         reasons.append(f"yaw {np.degrees(yaw):+.1f}° at the end")
-    if abs(drift) > max(c.max_drift, tolerance if length >= c.min_planned_distance else 0.0):
+    if abs(drift) > max(c.max_drift, tolerance):
         reasons.append(f"lateral drift {drift * 100:+.1f} cm at the end (covered {side_travel * 100:.1f} of "
                        f"{planned_side * 100:.1f} cm in y)")
     walked = not reasons
