@@ -97,7 +97,12 @@ def plan_evaluated(p: GaitParams, robot_ff: Robot | None = None,
     if footsteps is not None:
         fs.validate(footsteps, p)
     steps = fs.from_params(p) if footsteps is None else footsteps.closed()
-    motion = joint_motion(p, walk.sample_times(p, steps), footsteps=steps)
+    try:
+        motion = joint_motion(p, walk.sample_times(p, steps), footsteps=steps)
+    except OutOfReach as e:
+        if footsteps is None or e.t is None:
+            raise
+        raise _step_out_of_reach(e, p, steps, len(footsteps.steps)) from None
     meta = {"planner": "parametric", "preset": preset, "parameters": p.as_dict(),
             "urdf_sha256": robot_ff.hash}
     if footsteps is not None:
@@ -110,6 +115,19 @@ def plan_evaluated(p: GaitParams, robot_ff: Robot | None = None,
     distance = float(np.hypot(*steps.displacement(p)))
     count = p.steps if footsteps is None else len(steps.steps)
     return with_targets(table, ev, played).with_summary(summarize(ev, table.duration, distance, count)), ev
+
+
+def _step_out_of_reach(e: OutOfReach, p: GaitParams, steps, given: int) -> OutOfReach:
+    """``e`` naming the footstep plan's step it happened in (its dx, dy), with a hint for a plan:
+    the parameters' step_length plays no part in it."""
+    segs = walk.segments(p, steps)
+    # on a step boundary the pose is the step's that ends there (where it landed)
+    k = max([0] + [i for i, s in enumerate(segs) if s.t0 < e.t - 1e-9])
+    s = steps.steps[k]
+    which = f"step {k + 1}" if k < given else "the closing step (added: the feet side by side)"
+    what = str(e).split("; ")[0]  # the side, the time, the excess and the sole; not the parameters' hint
+    return OutOfReach(f"{which} of the footstep plan (dx = {s.dx:g} m, dy = {s.dy:g} m): {what}; plan a smaller dx or dy "
+                      "there or before it (or lower body_height)", side=e.side, t=e.t, excess=e.excess)
 
 
 def with_targets(table: GaitTable, ev: Evaluation, motion: Motion | None = None) -> GaitTable:

@@ -352,3 +352,19 @@ def test_a_plan_that_stays_put_is_not_walked_by_a_robot_that_walks_off():
     assert not r.fell and r.distance > 0.04  # the joints walk it forward
     assert r.planned_distance == 0.0
     assert not r.walked and any("in x" in m for m in r.reasons), r.reasons
+
+
+def test_a_footstep_out_of_reach_is_named_by_its_step(robot_ff):
+    """A plan's step the legs cannot reach is named (its number, dx and dy), in one line, with a
+    hint for a plan rather than the parameters' step_length."""
+    from robonova.errors import OutOfReach
+
+    for steps, which in ((_plan((0.01, 0.0), (0.12, 0.0)), "step 2 of the footstep plan (dx = 0.12 m, dy = 0 m)"),
+                         (_plan((0.01, 0.0), (0.1, 0.08)), "the closing step")):
+        with pytest.raises(OutOfReach) as e:
+            plan.plan_evaluated(DEFAULT, robot_ff, footsteps=steps)
+        msg = str(e.value)
+        assert msg.startswith(which) and "out of reach at t = " in msg, msg
+        assert "step_length" not in msg and "\n" not in msg and e.value.side in ("left", "right")
+    with pytest.raises(OutOfReach, match="step_length"):  # the parametrized walk keeps its hint
+        plan.plan_evaluated(DEFAULT.replace(step_length=0.11, body_height=0.175), robot_ff)
