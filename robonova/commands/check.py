@@ -40,6 +40,9 @@ def _print_report(r: dict, th, file) -> None:
     tq = r["torque"]
     print(f"  peak torque {tq['peak_ratio']:.2f} of what the servo has ({tq['joint']} at t = {tq['t']:.3f} s: "
           f"{abs(tq['torque']):.3f} of {tq['available']:.3f} N·m; stall {tq['stall']:.3f} N·m)", file=file)
+    if r.get("feet"):
+        print(f"  feet clearance {r['feet']['min_clearance'] * 1000:+.1f} mm at t = {r['feet']['t']:.3f} s "
+              "(the soles' smallest gap; negative: they overlap or cross)", file=file)
     for f in r["failures"]:
         print(f"  FAIL {f['check']}: {f['message']}", file=file)
 

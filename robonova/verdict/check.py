@@ -227,7 +227,7 @@ def judge(ev: Evaluation, th: Thresholds, file: str = "") -> Report:
         i = int(np.argmin(ev.feet_clearance))
         feet = FeetReport(float(ev.feet_clearance[i]), float(ev.t[i]), th.min_feet_clearance)
         if feet.min_clearance < th.min_feet_clearance:
-            what = "collide (overlap" if feet.min_clearance < 0 else "nearly touch (gap"
+            what = "collide or cross (overlap" if feet.min_clearance < 0 else "nearly touch (gap"
             fail("feet", "feet", ev.t[i], feet.min_clearance, th.min_feet_clearance,
                  f"the soles {what} {abs(feet.min_clearance) * 1000:.1f} mm) at t = {ev.t[i]:.3f} s "
                  f"(threshold {th.min_feet_clearance * 1000:.1f} mm apart): widen hip_half_width or "
