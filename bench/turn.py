@@ -1,15 +1,15 @@
 """Can the Robonova-I turn without hip yaw? The yaw its arms' swing achieves in MuJoCo.
 
 The legs have no hip yaw (docs/gait.md, "Turning"): the torso and both soles keep one yaw, and
-the robot can turn only if its soles rotate on the floor. The strongest yaw moment the robot
-can make with its soles planted is the arms': both shoulders pitching in opposite directions
-(one arm forward, the other back) change the angular momentum about the vertical axis. This
+the robot can turn only if its soles rotate on the floor. The largest free motion the robot has
+is its arms': both shoulders pitching, at equal angles or at opposite ones (one arm forward, the
+other back), change the angular momentum about the vertical axis. This
 script steps in place (the default walk with step_length 0) and swings the arms fast one way
 during each single support (when one sole alone resists the yaw) and slowly back during the
 double support (when both do, with the feet's lever arm), a ratchet, at full shoulder range;
 it plays each table with its rows themselves (``ideal``: no bus limits, the best case) at
-friction 0.5, 0.75 and 1.0 and prints the torso's yaw at the end and per step, with the yaw
-moment the arms make beside the torsional friction a loaded sole resists with.
+friction 0.5, 0.75 and 1.0 and prints the torso's yaw at the end and per single support, whether
+it fell, and the feet's slip.
 
     python bench/turn.py            # about a minute: 2 patterns x 3 frictions
 """

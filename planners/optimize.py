@@ -36,7 +36,7 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import InvalidInput, OptimizationError
+from ..errors import InvalidInput, OptimizationError, ParameterError
 from ..verdict.summary import Evaluation
 from . import plan as planner
 from . import problem
@@ -239,6 +239,12 @@ class Optimizer:
         _finite("zmp_margin", zmp_margin, -0.05, 0.05)
         if not isinstance(p0, GaitParams):
             raise InvalidInput(f"p0 must be GaitParams, not {type(p0).__name__}")
+        if p0.side_step != 0 or p0.step_length < 0:
+            # the model (walk.relative) walks straight ahead: a backward start would be clipped into
+            # its forward bounds, a side step verified on a table the model never saw
+            raise ParameterError("p0", f"step_length = {p0.step_length} m, side_step = {p0.side_step} m",
+                                 "a walk straight ahead (step_length >= 0, side_step = 0): the optimiser's model "
+                                 "walks straight ahead")
         prob = self._build(p0, objective)
         guess = self._last.get(id(prob)) if warm else None
         start = {n: getattr(p0, n) for n in prob["names"]}

@@ -368,3 +368,15 @@ def test_a_footstep_out_of_reach_is_named_by_its_step(robot_ff):
         assert "step_length" not in msg and "\n" not in msg and e.value.side in ("left", "right")
     with pytest.raises(OutOfReach, match="step_length"):  # the parametrized walk keeps its hint
         plan.plan_evaluated(DEFAULT.replace(step_length=0.11, body_height=0.175), robot_ff)
+
+
+def test_the_optimiser_refuses_walks_it_does_not_model(robot_ff):
+    """``Optimizer.solve`` (not only the CLI) refuses a backward or sideways start: its model
+    walks straight ahead (a backward start was clipped into its forward bounds, a side step
+    verified on a table the model never saw)."""
+    from robonova.planners.optimize import Optimizer
+
+    opt = Optimizer(robot_ff)
+    for p in (params.load_preset("backward"), params.load_preset("side-left")):
+        with pytest.raises(ParameterError, match="straight ahead"):
+            opt.solve(p)
