@@ -113,7 +113,7 @@ def plan_evaluated(p: GaitParams, robot_ff: Robot | None = None,
     played = table.motion()
     ev = evaluate(robot_ff, table, torque=torque_profile(robot_ff, played, strict=False))
     distance = float(np.hypot(*steps.displacement(p)))
-    count = p.steps if footsteps is None else len(steps.steps)
+    count = max(0, len(steps.steps) - 2)  # full steps: all but the first and the closing (p.steps for the parametrized walk)
     return with_targets(table, ev, played).with_summary(summarize(ev, table.duration, distance, count)), ev
 
 

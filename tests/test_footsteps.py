@@ -380,3 +380,14 @@ def test_the_optimiser_refuses_walks_it_does_not_model(robot_ff):
     for p in (params.load_preset("backward"), params.load_preset("side-left")):
         with pytest.raises(ParameterError, match="straight ahead"):
             opt.solve(p)
+
+
+def test_a_footstep_plans_summary_counts_steps_as_the_parametrized_walk(robot_ff):
+    """The summary's ``steps`` are full steps (all but the first and the closing one) for a
+    footstep plan too: the parametrized walk given as its footstep plan has the same summary."""
+    p = DEFAULT.replace(steps=2)
+    a = plan.plan(p, robot_ff).summary
+    b = plan.plan(p, robot_ff, footsteps=fs.from_params(p)).summary
+    assert a.steps == b.steps == 2 and b.distance == pytest.approx(a.distance, abs=1e-12)
+    three = plan.plan(p, robot_ff, footsteps=_plan((0.02, 0.0), (0.02, 0.0), (0.0, 0.0))).summary
+    assert three.steps == 1
