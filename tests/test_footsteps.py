@@ -296,3 +296,98 @@ def test_preview_footprints_follow_the_plan(robot_ff):
     np.testing.assert_allclose(sorted(prints["right"][:, 1]), [-lc, -lc + 0.04, -lc + 0.08], atol=1e-6)
     box = pv.ground_box(table)
     assert box.lo[1] <= -lc - 0.024 + 1e-9 and box.hi[1] >= lc + 0.08 + 0.024 - 1e-9
+
+
+def test_exact_rates_of_a_footstep_plan_equal_central_differences():
+    """``joint_motion`` with a footstep plan of side steps, a backward step and steps of their
+    own timing (0.8, 1.2, 1.4 s; double support 0.3-1.0 s; the torso's shift as smooth steps)
+    against central differences of ``walk.evaluate``'s positions through the IK (h = 1e-4 s),
+    as tests/test_motion.py does for the straight walk: away from the knots within 1e-5 rad/s,
+    1e-4 rad/s², 1e-6 m/s, 1e-5 m/s² (the differences' truncation, h² x'''/6 and h² x''''/12:
+    1.4e-7 m/s and 3.3e-6 m/s² on the 0.3 s smooth shift, 100 times less at h = 1e-5 s); on every
+    sample, the knots and the step boundaries too, within 5e-3 rad/s, 0.05 rad/s², 1e-4 m/s and
+    2e-4 m/s² (where an acceleration steps the differences are off themselves)."""
+    S = fs.Step
+    p = DEFAULT.replace(weight_shift_time=0.3)
+    steps = _plan(S(0.03), S(0.03, 0.0, step_time=1.2, double_support_time=0.8), S(0.0),
+                  S(0.0, 0.04, step_time=0.8, double_support_time=0.3), S(0.0, 0.0, step_time=1.4, double_support_time=1.0),
+                  S(-0.02, 0.0), S(0.0, -0.03), first="right")
+    fs.validate(steps, p)
+    steps = steps.closed()
+    end, h = walk.duration(p, steps), 1e-4
+
+    def differences(t):
+        tasks = [walk.evaluate(p, np.clip(t + d, 0.0, end), footsteps=steps) for d in (-h, 0.0, h)]
+        q = [plan.joints_from_task(x) for x in tasks]
+        b = [x.base for x in tasks]
+        return ((q[2] - q[0]) / (2 * h), (q[2] - 2 * q[1] + q[0]) / h**2,
+                (b[2] - b[0]) / (2 * h), (b[2] - 2 * b[1] + b[0]) / h**2)
+
+    for t, tol in ((np.arange(0.0123, end - 0.05, 0.0731), (1e-5, 1e-4, 1e-6, 1e-5)),
+                   (walk.sample_times(p, steps), (5e-3, 0.05, 1e-4, 2e-4))):
+        m = plan.joint_motion(p, t, footsteps=steps)
+        for exact, diff, atol in zip((m.dq, m.ddq, m.dbase, m.ddbase), differences(t), tol):
+            np.testing.assert_allclose(exact, diff, atol=atol)
+    assert np.abs(m.ddq).max() > 10 and np.abs(m.dbase[:, 1]).max() > 0.01  # it moves, sideways too
+    # the sideways rate of the torso over the 4 cm side step is the side step's, not a straight step's
+    i = (m.t > 3.2) & (m.t < 4.0)
+    assert np.abs(m.dbase[i, 1]).max() > 0.03
+
+
+def test_a_plan_that_stays_put_is_not_walked_by_a_robot_that_walks_off():
+    """A walk whose base column plans no travel (stepping in place, or a turn in place) is judged
+    against that: a robot that walks 6 cm forward has not walked it. The x criterion used to be
+    waived below 1 cm of planned displacement (20 % of nothing), y held to the 3 cm drift bound:
+    x is now held to the same 3 cm."""
+    from dataclasses import replace
+
+    from robonova.sim import SimParams, simulate
+
+    table = plan.plan(DEFAULT.replace(steps=1))
+    travel = table.base[-1] - table.base[0]
+    assert travel[0] == pytest.approx(0.06, abs=1e-12)
+    s = ((table.t - table.t[0]) / (table.t[-1] - table.t[0]))[:, None]
+    put = replace(table, base=table.base - s * np.array([travel[0], 0.0, 0.0]))  # the same joints, no planned travel
+    r = simulate(put, SimParams(settle_time=0.3, hold_time=0.2), ideal=True)
+    assert not r.fell and r.distance > 0.04  # the joints walk it forward
+    assert r.planned_distance == 0.0
+    assert not r.walked and any("in x" in m for m in r.reasons), r.reasons
+
+
+def test_a_footstep_out_of_reach_is_named_by_its_step(robot_ff):
+    """A plan's step the legs cannot reach is named (its number, dx and dy), in one line, with a
+    hint for a plan rather than the parameters' step_length."""
+    from robonova.errors import OutOfReach
+
+    for steps, which in ((_plan((0.01, 0.0), (0.12, 0.0)), "step 2 of the footstep plan (dx = 0.12 m, dy = 0 m)"),
+                         (_plan((0.01, 0.0), (0.1, 0.08)), "the closing step")):
+        with pytest.raises(OutOfReach) as e:
+            plan.plan_evaluated(DEFAULT, robot_ff, footsteps=steps)
+        msg = str(e.value)
+        assert msg.startswith(which) and "out of reach at t = " in msg, msg
+        assert "step_length" not in msg and "\n" not in msg and e.value.side in ("left", "right")
+    with pytest.raises(OutOfReach, match="step_length"):  # the parametrized walk keeps its hint
+        plan.plan_evaluated(DEFAULT.replace(step_length=0.11, body_height=0.175), robot_ff)
+
+
+def test_the_optimiser_refuses_walks_it_does_not_model(robot_ff):
+    """``Optimizer.solve`` (not only the CLI) refuses a backward or sideways start: its model
+    walks straight ahead (a backward start was clipped into its forward bounds, a side step
+    verified on a table the model never saw)."""
+    from robonova.planners.optimize import Optimizer
+
+    opt = Optimizer(robot_ff)
+    for p in (params.load_preset("backward"), params.load_preset("side-left")):
+        with pytest.raises(ParameterError, match="straight ahead"):
+            opt.solve(p)
+
+
+def test_a_footstep_plans_summary_counts_steps_as_the_parametrized_walk(robot_ff):
+    """The summary's ``steps`` are full steps (all but the first and the closing one) for a
+    footstep plan too: the parametrized walk given as its footstep plan has the same summary."""
+    p = DEFAULT.replace(steps=2)
+    a = plan.plan(p, robot_ff).summary
+    b = plan.plan(p, robot_ff, footsteps=fs.from_params(p)).summary
+    assert a.steps == b.steps == 2 and b.distance == pytest.approx(a.distance, abs=1e-12)
+    three = plan.plan(p, robot_ff, footsteps=_plan((0.02, 0.0), (0.02, 0.0), (0.0, 0.0))).summary
+    assert three.steps == 1

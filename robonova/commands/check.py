@@ -46,6 +46,10 @@ def _print_report(r: dict, th, file) -> None:
     else:
         print(f"  peak torque {tq['value']:.2f} of what the servo has ({tq['joint']} at t = {tq['t']:.3f} s: "
               f"{abs(tq['torque']):.3f} of {tq['available']:.3f} N·m; stall {tq['stall']:.3f} N·m)", file=file)
+    fc = r.get("min_feet_clearance")
+    if fc:
+        print(f"  feet clearance {fc['value'] * 1000:+.1f} mm at t = {fc['t']:.3f} s "
+              "(the soles' smallest gap; negative: they overlap or cross)", file=file)
     for f in r["failures"]:
         print(f"  FAIL {f['check']}: {f['message']}", file=file)
 

@@ -155,7 +155,7 @@ def judge(ev: Evaluation, th: Thresholds, duration: float | None = None, distanc
         i = int(np.argmin(ev.feet_clearance))
         feet = Extreme(float(ev.feet_clearance[i]), float(ev.t[i]))
         if feet.value is not None and feet.value < th.min_feet_clearance:
-            what = "collide (overlap" if feet.value < 0 else "nearly touch (gap"
+            what = "collide or cross (overlap" if feet.value < 0 else "nearly touch (gap"
             fail("feet", "feet", ev.t[i], feet.value, th.min_feet_clearance,
                  f"the soles {what} {abs(feet.value) * 1000:.1f} mm) at t = {ev.t[i]:.3f} s "
                  f"(threshold {th.min_feet_clearance * 1000:.1f} mm apart): widen hip_half_width or "
