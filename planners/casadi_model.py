@@ -66,10 +66,7 @@ def sample_model(robot_ff, rest=None, servo=None) -> SampleModel:
 
     from .casadi_torque import leg_torques
 
-    if servo is None:
-        from ..robot.robot_data import load
-
-        servo = load().servo
+    servo = servo or robot_ff.servo  # the robot's data
     rest = np.zeros(18) if rest is None else np.asarray(rest, dtype=float)
     x, xd, xdd = ca.SX.sym("x", 6), ca.SX.sym("xd", 6), ca.SX.sym("xdd", 6)
     base, base_dd, contact = ca.SX.sym("base", 3), ca.SX.sym("base_dd", 3), ca.SX.sym("contact", 2)

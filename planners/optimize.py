@@ -42,7 +42,7 @@ from . import plan as planner
 from . import problem
 from .casadi_model import SampleModel, sample_model
 from .params import GaitParams
-from .problem import SEND_PERIOD, TIMING
+from .problem import TIMING, send_period
 from .reach import reach_margins
 
 GROUPS = ("zmp", "limits", "speed", "reach", "torque")  # the constraint groups of the graph, in its order
@@ -129,15 +129,13 @@ class Optimizer:
 
     def __init__(self, robot_ff, limit_margin: float = 0.035, bounds: Bounds | None = None,
                  max_torque_ratio: float = 0.8, servo=None, compile: bool = True, notify=None):
-        from ..robot.robot_data import load
-
         _finite("limit_margin", limit_margin, 0.0, 0.5)
         _finite("max_torque_ratio", max_torque_ratio, 0.0, 100.0)
         self.robot = robot_ff
         self.limit_margin = limit_margin
         self.bounds = bounds or Bounds()
         self.max_torque_ratio = max_torque_ratio
-        self.servo = servo or load().servo
+        self.servo = servo or robot_ff.servo  # the robot's data
         self.compile = compile
         self.notify = notify
         self.model: SampleModel = sample_model(robot_ff, servo=self.servo)
@@ -362,7 +360,7 @@ class Optimizer:
         whole fraction of the step that it does (10 leg servos a sample): send then streams the
         table at its own rate, without resampling it."""
         tp = found.get("step_time", p0.step_time)
-        shortest = SEND_PERIOD  # the ten leg servos move every sample, at send's share of the bus
+        shortest = send_period(self.robot.bus)  # the ten leg servos move every sample, at send's share of the bus
         n = round(tp / p0.sample_period)
         if abs(n * p0.sample_period - tp) < 1e-9 and p0.sample_period >= shortest:
             return p0.sample_period

@@ -89,7 +89,7 @@ def plan_evaluated(p: GaitParams, robot_ff: Robot | None = None,
     t = walk.sample_times(p)
     task, q, dq, ddq, db, ddb = joint_motion(p, t)
     meta = {"planner": "parametric", "preset": preset, "parameters": p.as_dict(),
-            "urdf_sha256": robot_ff.hash}
+            "urdf_sha256": robot_ff.hash, "robot_data_sha256": robot_ff.robot_data.sha256}
     table = build_table(robot_ff, t, task, q, dq, ddq, db, ddb, meta)
     ev = evaluate(robot_ff, table)
     return with_targets(table, ev).with_summary(summarize(ev, table.duration, p.distance, p.steps)), ev

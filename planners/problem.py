@@ -34,11 +34,18 @@ SPEED_SHARE = 0.95  # of the servo's top speed
 #: 6 mm/rad, above `robonova check`'s 5 mm/rad (docs/model.md, "Singularities"), and the IK's
 #: derivatives stay finite (a straight knee is where they blow up)
 KNEE_MIN = 0.3
-#: a stance ankle's servo: its torque plus a frame's step of its target (kp |qd| SEND_PERIOD) under
+#: a stance ankle's servo: its torque plus a frame's step of its target (kp |qd| send_period) under
 #: this share of the stall torque
 ANKLE_SHARE = 0.9
-#: the period send streams the ten leg servos at (its share of the bus, robot.toml [bus])
-SEND_PERIOD = 10 / (robot_data.load().bus.send_share * robot_data.load().bus.commands_per_s)
+
+
+def send_period(bus=None) -> float:
+    """The period send streams the ten leg servos at (its share of the bus: the robot data's
+    ``[bus]``, the robot's ``robot.bus``; None: the shipped figures)."""
+    bus = bus or robot_data.load().bus
+    return 10 / (bus.send_share * bus.commands_per_s)
+
+
 KS_RHO = 2000.0  # per rad (or rad/s): conservative by at most log(64) / 2000 = 0.002
 TIMING = ("step_length", "step_time")
 _LEGS = LEG["left"] + LEG["right"]  # the order of the instant model's q outputs
@@ -134,7 +141,7 @@ def support_functions(rect: dict) -> dict:
     return out
 
 
-def slack_function(lower, upper, limit_margin: float, speed: float, servo):
+def slack_function(lower, upper, limit_margin: float, speed: float, servo, period: float | None = None):
     """``joint_slacks``(q, qd, c6, tau, contact, ratio) -> the rows of one instant, each >= 0
     where it holds: joint limits (20), speed (20), the knee bent (2), torque under the ratio of
     what the servo has at that speed (20, x 0.25), the stance ankles (16: torque plus a frame's
@@ -146,7 +153,7 @@ def slack_function(lower, upper, limit_margin: float, speed: float, servo):
     c6, contact, ratio = ca.SX.sym("c6", 2), ca.SX.sym("contact", 2), ca.SX.sym("ratio")
     rows = [q - (np.asarray(lower) + limit_margin), (np.asarray(upper) - limit_margin) - q, speed - qd, speed + qd,
             np.cos(KNEE_MIN) - c6, torque_margins(tau, qd, servo, ratio) * 0.25]
-    cap, step = ANKLE_SHARE * servo.stall_torque(), servo.position_gain * SEND_PERIOD
+    cap, step = ANKLE_SHARE * servo.stall_torque(), servo.position_gain * (send_period() if period is None else period)
     for k, side in enumerate(("left", "right")):
         for name in ("ankle_pitch", "ankle_roll"):
             j = LEG[side].index(f"{side[0]}_{name}") + 5 * k
@@ -179,7 +186,8 @@ def build(robot, model_F, servo, rect, limit_margin: float, p0, names, compile: 
     task, fixed_names = task_function(p0, names)
     lo = np.array([robot.lower[robot.joint_names.index(j)] for j in _LEGS])
     hi = np.array([robot.upper[robot.joint_names.index(j)] for j in _LEGS])
-    slacks = slack_function(lo, hi, limit_margin, SPEED_SHARE * float(robot.velocity_limit.min()), servo)
+    slacks = slack_function(lo, hi, limit_margin, SPEED_SHARE * float(robot.velocity_limit.min()), servo,
+                            send_period(robot.bus))
     rows = slacks.size1_out(0) - 1
     worst = worst_function(n)
     sup = support_functions(rect)

@@ -190,7 +190,36 @@ def parse_ids(text: str) -> list[int]:
     return sorted(set(ids))
 
 
-def open_bus(args):
+def open_bus(args, baud: int | None = None):
     from ..servo.bus import ServoBus
 
-    return ServoBus.open(args.port, echo=not args.no_echo, timeout=args.timeout)
+    return ServoBus.open(args.port, echo=not args.no_echo, timeout=args.timeout, baud=baud)
+
+
+def add_robot_data_argument(p) -> None:
+    p.add_argument("--robot-data", metavar="FILE",
+                   help="robot data over the shipped robot.toml: a partial file replacing the keys it gives, e.g. "
+                        "the servo figures `robonova identify` measured (docs/identify.md)")
+
+
+def load_robot(args, free_flyer: bool = True):
+    """The robot of ``--urdf`` carrying the robot data of ``--robot-data`` (both optional)."""
+    from ..robot import load
+
+    return load(getattr(args, "urdf", None), free_flyer=free_flyer, robot_data=getattr(args, "robot_data", None))
+
+
+def note_robot_data(table, robot, command: str, path=None, file=None) -> str | None:
+    """One line on stderr when ``table`` was planned with other robot data than ``robot``
+    carries (its sidecar's ``robot_data_sha256``); the line, or None."""
+    import sys
+
+    planned = table.meta.get("robot_data_sha256")
+    mine = robot.robot_data.sha256
+    if not isinstance(planned, str) or planned == mine:
+        return None
+    which = "the shipped robot data" if robot.robot_data.shipped else f"robot data {robot.robot_data.source}"
+    line = (f"robonova {command}: note: {path or 'the table'} was planned with other robot data "
+            f"(sha256 {planned[:12]}…) than {which} (sha256 {mine[:12]}…); its servo targets assume the other figures")
+    print(line, file=file or sys.stderr)
+    return line

@@ -5,7 +5,7 @@ from __future__ import annotations
 import sys
 
 from ..errors import RobonovaError
-from .args import add_threshold_arguments, thresholds
+from .args import add_robot_data_argument, add_threshold_arguments, load_robot, note_robot_data, thresholds
 
 
 def register(sub) -> None:
@@ -14,6 +14,7 @@ def register(sub) -> None:
     p.add_argument("tables", nargs="+", help="gait tables (walk.csv with walk.json beside it)")
     p.add_argument("--json", action="store_true", help="print the reports as JSON (schema robonova-check v2)")
     p.add_argument("--urdf", help="the URDF the tables were planned with")
+    add_robot_data_argument(p)
     add_threshold_arguments(p)
     p.set_defaults(func=check)
 
@@ -46,16 +47,16 @@ def _print_report(r: dict, th, file) -> None:
 
 def check(args) -> int:
     from .. import table as gait_table
-    from ..robot import load
     from ..verdict.check import SCHEMA, SCHEMA_VERSION, judge
     from ..verdict.summary import evaluate
 
-    robot = load(args.urdf, free_flyer=True)
+    robot = load_robot(args)
     th = thresholds(args)
     reports, unusable = [], False
     for path in args.tables:
         try:
             table = gait_table.read(path, model_hash=robot.hash)
+            note_robot_data(table, robot, "check", path)
             reports.append(judge(evaluate(robot, table), th, file=str(path)).to_json())
         except RobonovaError as e:
             unusable = True

@@ -6,13 +6,14 @@ import sys
 from pathlib import Path
 
 from ..errors import ParameterError
-from .args import add_gait_arguments, add_optimize_arguments, gait_params
+from .args import add_gait_arguments, add_optimize_arguments, add_robot_data_argument, gait_params, load_robot
 
 
 def register(sub) -> None:
     p = sub.add_parser("plan", help="plan a walk -> gait table (CSV) + metadata (JSON)")
     p.add_argument("-o", "--output", default="walk.csv", help="the gait table to write (default: walk.csv)")
     p.add_argument("--urdf", help="plan for a URDF other than the shipped one")
+    add_robot_data_argument(p)
     add_gait_arguments(p)
     add_optimize_arguments(p)
     p.set_defaults(func=plan)
@@ -65,16 +66,15 @@ def plan(args) -> int:
     from .. import files
     from .. import table as gait_table
     from ..planners import plan as planner
-    from ..robot import load
 
     out = Path(args.output)
     if out.suffix.lower() != ".csv":
         raise ParameterError("--output", str(out), "a .csv file (its .json metadata is written beside it)")
     for f in (out, gait_table.sidecar(out)):
         files.check_writable(f, "-o")
-        files.refuse_overwrite(f, [args.config, args.urdf], "-o")
+        files.refuse_overwrite(f, [args.config, args.urdf, args.robot_data], "-o")
     p, preset = gait_params(args)
-    robot = load(args.urdf, free_flyer=True)
+    robot = load_robot(args)
     if getattr(args, "optimize", False):
         table = run_optimize(args, p, robot, preset)
     else:

@@ -7,7 +7,7 @@ import sys
 import numpy as np
 
 from ..errors import InvalidInput
-from .args import add_bus_arguments, number, open_bus
+from .args import add_bus_arguments, add_robot_data_argument, load_robot, note_robot_data, number, open_bus
 
 
 def register(sub) -> None:
@@ -43,6 +43,7 @@ def register(sub) -> None:
                    help="send a table that fails its balance checks (the ZMP outside the support polygon's margin, "
                         "or a joint needing more torque than the check allows): the robot may tip")
     p.add_argument("--urdf", help="the URDF the table was planned with")
+    add_robot_data_argument(p)
     p.set_defaults(func=send)
 
 
@@ -50,7 +51,7 @@ def send(args) -> int:
     from .. import files
     from .. import table as gait_table
     from ..errors import RobonovaError
-    from ..robot import calibration, load
+    from ..robot import calibration
     from ..servo import gate, protocol, sender
     from ..servo.record import write_record
     from ..verdict.check import Thresholds
@@ -60,17 +61,18 @@ def send(args) -> int:
     if args.record:
         files.check_writable(args.record, "--record")
         files.refuse_overwrite(args.record, [args.table, gait_table.sidecar(args.table), args.urdf,
-                                             args.calibration], "--record")
+                                             args.calibration, args.robot_data], "--record")
     calib = calibration.load(args.calibration)
-    robot = load(args.urdf, free_flyer=True)
+    robot = load_robot(args)
     table = gait_table.read(args.table, model_hash=robot.hash)
+    note_robot_data(table, robot, "send", args.table)
     plan = gate.prepare(table, calib, robot, rate=args.rate, read=bool(args.record),
                         reads_per_frame=args.read_per_frame, tolerance=np.radians(args.resample_tolerance),
                         balance=not args.unbalanced_ok, min_zmp_margin=Thresholds().min_zmp_margin,
                         max_torque_ratio=Thresholds().max_torque_ratio)
     info = (f"{len(plan.t)} frames at {plan.rate:.2f} frames/s ({int(plan.moving.sum())} moving servos"
             f"{_reads(plan)}): bus use {plan.bus_use:.0%} "
-            f"of {protocol.COMMANDS_PER_S:.1f} commands/s, at most {plan.max_rate:.2f} frames/s; "
+            f"of {plan.commands_per_s:.1f} commands/s, at most {plan.max_rate:.2f} frames/s; "
             f"resampling error {np.degrees(plan.resample_error):.3f}°")
     if args.dry_run:
         print(f"# {info}")
@@ -80,7 +82,7 @@ def send(args) -> int:
                 print(f"{t:8.3f} {sid:3d}  {protocol.hexs(data)}")
         return 0
     print(info, file=sys.stderr)
-    with open_bus(args) as bus:
+    with open_bus(args, robot.bus.baud) as bus:
         try:
             result = sender.send(bus, plan, calib, record=bool(args.record), ramp=not args.no_ramp,
                                  speed=args.speed_byte, max_late=args.max_late)

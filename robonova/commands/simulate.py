@@ -38,7 +38,7 @@ import sys
 from dataclasses import asdict
 
 from ..errors import InvalidInput
-from .args import add_jobs_argument, jobs, number
+from .args import add_jobs_argument, add_robot_data_argument, jobs, load_robot, note_robot_data, number
 
 SCHEMA = "robonova-simulate"
 SCHEMA_VERSION = 2  # 2: failed runs (null results, errors)
@@ -68,6 +68,7 @@ def register(sub) -> None:
     p.add_argument("--html", metavar="FILE", help="write the nominal run beside the plan as one offline HTML page")
     p.add_argument("--urdf", help="the URDF the table was planned with (and the simulated robot)")
     p.add_argument("--calibration", default="default", help="servo map: a shipped name or a TOML file (default: default)")
+    add_robot_data_argument(p)
     p.set_defaults(func=simulate)
 
 
@@ -110,7 +111,7 @@ def _run_line(i, r) -> str:
 def simulate(args) -> int:
     from .. import files
     from .. import table as gait_table
-    from ..robot import calibration, load
+    from ..robot import calibration
     from ..sim import Criteria, SimParams
     from ..sim.model import build
     from ..sweeps import executors
@@ -122,13 +123,14 @@ def simulate(args) -> int:
         raise InvalidInput("--scheduler computes robustness runs: give --runs N")
     if args.html:
         files.check_writable(args.html, "--html")
-        files.refuse_overwrite(args.html, [args.table, gait_table.sidecar(args.table), args.urdf, args.calibration],
-                               "--html")
-    robot = load(args.urdf)
+        files.refuse_overwrite(args.html, [args.table, gait_table.sidecar(args.table), args.urdf, args.calibration,
+                                          args.robot_data], "--html")
+    robot = load_robot(args, free_flyer=False)
     table = gait_table.read(args.table, model_hash=robot.hash)
+    note_robot_data(table, robot, "simulate", args.table)
     calib = calibration.load(args.calibration)
     params = SimParams() if args.timestep is None else SimParams(timestep=args.timestep)
-    build(robot.urdf_text, params)  # refuse a bad URDF once, before any run
+    build(robot.urdf_text, params, robot_data=robot.robot_data)  # refuse a bad URDF once, before any run
     criteria = Criteria()
     executor = executors.make(args.scheduler, n_jobs) if args.runs else None  # refused before any run
     for note in getattr(executor, "notes", ()):
@@ -141,19 +143,18 @@ def simulate(args) -> int:
 
 
 def _simulate(args, table, robot, calib, params, criteria, executor) -> int:
-    from ..robot import load
     from ..sim import simulate as sim
 
     result, trace = sim(table, params, calib=calib, ideal=args.ideal, urdf_text=robot.urdf_text,
-                        criteria=criteria, return_trace=True)
+                        criteria=criteria, return_trace=True, robot_data=robot.robot_data)
     robust = None
     if args.runs:
-        robust = _robust(args, table, params, calib, robot.urdf_text, criteria, executor)
+        robust = _robust(args, table, params, calib, robot.urdf_text, criteria, executor, robot.robot_data)
     ok = result.walked and (robust is None or robust.share_walked >= args.min_walked)
     if args.html:
         from ..preview.simulated import write
 
-        write(args.html, trace, table, load(args.urdf, free_flyer=True))
+        write(args.html, trace, table, load_robot(args))
         print(f"wrote {args.html}", file=sys.stderr)
     mode = "ideal" if args.ideal else "sent"
     if args.json:
@@ -183,7 +184,7 @@ def _simulate(args, table, robot, calib, params, criteria, executor) -> int:
     return 0 if ok else 1
 
 
-def _robust(args, table, params, calib, urdf_text, criteria, executor):
+def _robust(args, table, params, calib, urdf_text, criteria, executor, robot_data=None):
     """The ``--runs``, on the executor of ``--jobs`` or ``--scheduler``, with progress on stderr."""
     from ..parallel import Progress
     from ..sim.robust import run_many
@@ -196,4 +197,5 @@ def _robust(args, table, params, calib, urdf_text, criteria, executor):
         progress.add("failed" if r is None else "walked" if r.walked else "did not walk")
 
     return run_many(table, args.runs, args.seed, base=params, calib=calib, ideal=args.ideal,
-                    urdf_text=urdf_text, criteria=criteria, executor=executor, on_run=on_run)
+                    urdf_text=urdf_text, criteria=criteria, executor=executor, on_run=on_run,
+                    robot_data=robot_data)

@@ -7,7 +7,16 @@ import sys
 
 from ..errors import InvalidInput
 from ..parallel import Progress
-from .args import add_gait_arguments, add_jobs_argument, add_threshold_arguments, gait_params, jobs, number, thresholds
+from .args import (
+    add_gait_arguments,
+    add_jobs_argument,
+    add_robot_data_argument,
+    add_threshold_arguments,
+    gait_params,
+    jobs,
+    number,
+    thresholds,
+)
 
 
 def register(sub) -> None:
@@ -35,8 +44,16 @@ def register(sub) -> None:
     p.add_argument("--json", action="store_true", help="print {'results': [...]} as JSON")
     p.add_argument("-o", "--output", help="write the results as CSV (for `robonova plot sweep.csv`), as they come")
     p.add_argument("--urdf", help="plan for a URDF other than the shipped one")
+    add_robot_data_argument(p)
     add_threshold_arguments(p)
     p.set_defaults(func=sweep)
+
+
+def _robot_data(args):
+    """--robot-data's figures (None without it: the shipped ones, and the fingerprint of old sweeps)."""
+    from ..robot import robot_data
+
+    return robot_data.load(args.robot_data) if args.robot_data else None
 
 
 def sweep(args) -> int:
@@ -58,7 +75,7 @@ def sweep(args) -> int:
     from ..planners.optimize import ZMP_MARGIN
 
     spec = SweepSpec(base.as_dict(), axes, th, {"zmp_margin": ZMP_MARGIN} if args.optimize else None,
-                     args.simulate_runs, args.seed, urdf_text)
+                     args.simulate_runs, args.seed, urdf_text, _robot_data(args))
     sw.check_size(spec, args.max_points, n_jobs)
     if args.output:
         if not str(args.output).lower().endswith(".csv"):
@@ -67,7 +84,7 @@ def sweep(args) -> int:
 
         for f in (args.output, sidecar(args.output)):
             files.check_writable(f, "-o")
-            files.refuse_overwrite(f, [args.config, args.urdf], "-o")
+            files.refuse_overwrite(f, [args.config, args.urdf, args.robot_data], "-o")
     executor = executors.make(args.scheduler, n_jobs)  # before -o is touched: a refused cluster leaves it be
     for note in getattr(executor, "notes", ()):
         print(f"sweep: note: {note}", file=sys.stderr)

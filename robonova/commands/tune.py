@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import sys
 
-from .args import add_gait_arguments, add_threshold_arguments, gait_params, number
+from .args import add_gait_arguments, add_robot_data_argument, add_threshold_arguments, gait_params, number
 
 
 def register(sub) -> None:
@@ -23,6 +23,7 @@ def register(sub) -> None:
     p.add_argument("--no-echo", action="store_true", help="with --serial: the adapter does not echo what it sends")
     p.add_argument("--serve-for", type=number(0.0, 1e6, unit="s"), metavar="S", help="stop serving after S seconds")
     p.add_argument("--urdf", help="plan for a URDF other than the shipped one")
+    add_robot_data_argument(p)
     add_gait_arguments(p)
     add_threshold_arguments(p)
     p.set_defaults(func=tune)
@@ -33,17 +34,17 @@ def tune(args) -> int:
 
     from ..errors import ConfigError
     from ..planners import params as gp
-    from ..robot import calibration, load
+    from ..robot import calibration
     from ..tune import Session, Tune, TuneServer, is_loopback, parse_listen
     from ..tune.sending import Sending
-    from .args import thresholds
+    from .args import load_robot, thresholds
 
     host, port = parse_listen(args.listen)
     if not Path(args.out_dir).is_dir():
         raise ConfigError(f"--out-dir {args.out_dir}: not a folder")
     p, preset = gait_params(args)
     overrides = {n: getattr(p, n) for n in gp.NAMES}
-    robot = load(args.urdf, free_flyer=True)
+    robot = load_robot(args)
     calibration.load(args.calibration)  # refuse a bad servo map before serving
     session = Session(robot, preset=preset, config=args.config, overrides=overrides, thresholds=thresholds(args),
                       out_dir=args.out_dir, urdf=args.urdf)

@@ -29,6 +29,7 @@ in every case. ratio = |tau| / available (inf if available <= 0).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -65,6 +66,7 @@ class TorqueProfile:
     infeasible: np.ndarray
     violation: np.ndarray
     joint_names: tuple = JOINT_NAMES
+    servo: Any = None  # the servo model the torques were judged against (robot_data.Servo)
 
     def peaks(self) -> dict:
         """Per joint: peak |tau| and when; peak ratio, when, the torque and available then."""
@@ -118,7 +120,7 @@ def torque_profile(robot: Robot, t, base, dbase, ddbase, q, dq, ddq, phase, l_so
 
     if not robot.free_flyer:
         raise ModelError("torques need the free-flyer model: robonova.load(free_flyer=True)")
-    servo = _servo(servo)
+    servo = servo or robot.servo  # the robot's data (docs/model.md, "Robot data")
     t = np.asarray(t, dtype=float).ravel()
     n = len(t)
     base, dbase, ddbase, l_sole, r_sole = (_array(k, v, (n, 3)) for k, v in
@@ -184,7 +186,7 @@ def torque_profile(robot: Robot, t, base, dbase, ddbase, q, dq, ddq, phase, l_so
                for s in SIDES}
     at_sole = {s: transport(w[s], centre[s] - sole[s]) for s in SIDES}
     return TorqueProfile(t, phase, tau, avail, ratio, servo.stall_torque(), at_sole, cop,
-                         violation > 1e-6, violation)
+                         violation > 1e-6, violation, servo=servo)
 
 
 def table_motion(table):
@@ -218,7 +220,7 @@ def commanded_targets(profile: TorqueProfile, q, dq, servo=None, friction: bool 
     target = q + (tau + b qd + f s(qd)) / k. The drive saturates where |k (target - q)|
     exceeds the stall torque: there ``profile.ratio`` is above 1 and no target helps.
     """
-    servo = _servo(servo)
+    servo = _servo(servo or profile.servo)
     q, dq = np.asarray(q, dtype=float), np.asarray(dq, dtype=float)
     if q.shape != profile.tau.shape or dq.shape != profile.tau.shape:
         raise InvalidInput(f"q and dq must have the profile's shape {profile.tau.shape}, got {q.shape}, {dq.shape}")

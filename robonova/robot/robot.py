@@ -46,10 +46,16 @@ class Robot:
     urdf_text: str
     free_flyer: bool
     joint_names: tuple[str, ...] = JOINT_NAMES
+    #: the robot data (robot.toml, or a user's file over it): the servo and bus figures every
+    #: layer above takes from the robot (None: the shipped figures)
+    robot_data: Any = None
     _qidx: np.ndarray = field(init=False, repr=False)
     _vidx: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self):
+        from . import robot_data
+
+        self.robot_data = robot_data.load(self.robot_data)
         m = self.model
         missing = [j for j in self.joint_names if not m.existJointName(j)]
         if missing:
@@ -64,6 +70,22 @@ class Robot:
     def hash(self) -> str:
         """sha256 of the URDF text (recorded in gait tables)."""
         return hashlib.sha256(self.urdf_text.encode()).hexdigest()
+
+    @property
+    def servo(self):
+        """The servo model of the robot data (``robot_data.Servo``)."""
+        return self.robot_data.servo
+
+    @property
+    def bus(self):
+        """The bus line of the robot data (``robot_data.Bus``)."""
+        return self.robot_data.bus
+
+    def with_data(self, robot_data) -> Robot:
+        """The same model with other robot data (a path or a ``RobotData``; None: shipped)."""
+        from dataclasses import replace
+
+        return replace(self, robot_data=robot_data)
 
     @property
     def lower(self) -> np.ndarray:
@@ -270,18 +292,20 @@ def _read_sole_rectangles(urdf_text: str, where: str) -> dict[str, np.ndarray]:
     return out
 
 
-def load(urdf_path=None, free_flyer: bool = False) -> Robot:
-    """The Robonova-I model from ``urdf_path`` (default: the shipped URDF)."""
+def load(urdf_path=None, free_flyer: bool = False, robot_data=None) -> Robot:
+    """The Robonova-I model from ``urdf_path`` (default: the shipped URDF), carrying the robot
+    data ``robot_data`` (a partial robot.toml over the shipped one, or a ``RobotData``;
+    default: the shipped figures)."""
     from ..files import as_path, read_text
 
     if isinstance(free_flyer, str) or not isinstance(free_flyer, bool):
         raise InvalidInput(f"free_flyer must be True or False, not {free_flyer!r}")
     path = as_path(URDF_PATH if urdf_path is None else urdf_path, "urdf_path")
     text = read_text(path, limit=16 * 2**20, error=lambda p, reason: ModelError(f"{p}: {reason}"))
-    return from_text(text, free_flyer, path)
+    return from_text(text, free_flyer, path, robot_data)
 
 
-def from_text(text: str, free_flyer: bool = False, path=None) -> Robot:
+def from_text(text: str, free_flyer: bool = False, path=None, robot_data=None) -> Robot:
     """The model of a URDF given as text (``path``: where it came from, for messages and the
     preview's geometry; default: the shipped file if the text is its)."""
     pin = _pin()
@@ -293,4 +317,4 @@ def from_text(text: str, free_flyer: bool = False, path=None) -> Robot:
             model = pin.buildModelFromXML(text)
     except (RuntimeError, ValueError) as e:
         raise ModelError(f"{where}: Pinocchio cannot read it ({e})") from e
-    return Robot(model, model.createData(), where, text, free_flyer)
+    return Robot(model, model.createData(), where, text, free_flyer, robot_data=robot_data)

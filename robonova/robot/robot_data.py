@@ -1,7 +1,15 @@
-"""``robot.toml``: servo ratings, foot plate, mechanical joint ranges, visual shapes."""
+"""``robot.toml``: servo ratings, foot plate, mechanical joint ranges, visual shapes.
+
+``load(path)`` reads the shipped file, then a user's file over it: a user's file is a partial
+override (as ``--masses`` is for masses.toml) and replaces only the keys it gives, table by
+table (``robonova identify`` writes one with the ``[servo]`` keys it measured). Nothing reads
+it at import: the ``Robot`` carries its ``RobotData`` and passes it down (docs/model.md).
+"""
 
 from __future__ import annotations
 
+import hashlib
+import json
 from dataclasses import dataclass
 from functools import lru_cache
 from math import radians
@@ -38,6 +46,7 @@ class Servo:
     position_gain_range: tuple[float, float]
     rotor_inertia: float  # kg·m²
     friction_loss: float  # N·m
+    latency: float = 0.0  # s: a command's dead time (bus, firmware) before the servo acts on it
 
     def _at(self, ends, voltage=None) -> float:
         v = self.voltage if voltage is None else float(voltage)
@@ -122,24 +131,58 @@ class RobotData:
     limb_width: float
     shapes: dict  # link name -> Box
     source: str
+    sha256: str = ""  # of the data as merged (the shipped file and the user's), recorded in tables
+    identified: dict | None = None  # ``[identified]``: robonova identify's per-joint fits (not used by a command)
 
     def __hash__(self):
-        return hash(self.source)
+        return hash(self.sha256 or self.source)
+
+    def __eq__(self, other):
+        return isinstance(other, RobotData) and (self.sha256, self.source) == (other.sha256, other.source)
+
+    @property
+    def shipped(self) -> bool:
+        """True when these are the shipped figures (no user file, or one that changes nothing)."""
+        return self.sha256 == load().sha256
 
 
 def load(path=None) -> RobotData:
-    return _load(str(path or DEFAULT_PATH))
+    """The shipped robot data, with the keys of ``path`` (a partial robot.toml) over it. A
+    ``RobotData`` is returned as it is."""
+    if isinstance(path, RobotData):
+        return path
+    return _load(None if path is None else str(path))
+
+
+TABLES = ("servo", "bus", "foot", "mechanical_deg", "shapes", "identified")
+
+
+def _merged(path: str | None) -> dict:
+    raw = datafile.load(DEFAULT_PATH)
+    if path is None or str(path) == str(DEFAULT_PATH):
+        return raw
+    mine = datafile.load(path)
+    datafile.check_keys(path, mine, TABLES)
+    for key, value in mine.items():
+        if not isinstance(value, dict):
+            raise ConfigError(f"{path}: {key} must be a table ([{key}]), not {value!r}")
+        raw[key] = {**raw.get(key, {}), **value}
+    return raw
 
 
 @lru_cache(maxsize=8)
-def _load(path: str) -> RobotData:
-    raw = datafile.load(path)
-    datafile.check_keys(path, raw, {"servo", "bus", "foot", "mechanical_deg", "shapes"})
+def _load(user: str | None) -> RobotData:
+    raw = _merged(user)
+    path = user or str(DEFAULT_PATH)  # errors name the user's file: its keys are the ones in question
+    digest = hashlib.sha256(json.dumps(raw, sort_keys=True, default=str).encode()).hexdigest()
+    datafile.check_keys(path, raw, TABLES)
     s = datafile.table(path, raw, "servo")
     datafile.check_keys(path, s, Servo.__dataclass_fields__, "servo")
     values: dict[str, Any] = {}
     for k, f in Servo.__dataclass_fields__.items():
-        if "tuple" in str(f.type):
+        if k == "latency":
+            values[k] = datafile.number(path, s, k, "servo") if k in s else 0.0
+        elif "tuple" in str(f.type):
             values[k] = datafile.vector(path, s, k, 2, "servo")
         else:
             values[k] = datafile.number(path, s, k, "servo")
@@ -184,7 +227,8 @@ def _load(path: str) -> RobotData:
                   datafile.vector(path, sh[name], "center", 3, f"shapes.{name}"))
         for name in sh
     }
-    return RobotData(servo, bus, foot, mech, limb_width, shapes, path)
+    ident = datafile.table(path, raw, "identified")
+    return RobotData(servo, bus, foot, mech, limb_width, shapes, path, digest, dict(ident) or None)
 
 
 def _check_servo(path, s: Servo) -> None:
@@ -200,6 +244,8 @@ def _check_servo(path, s: Servo) -> None:
     if not g_lo <= s.position_gain <= g_hi:
         raise ConfigError(f"{path}: servo.position_gain = {s.position_gain} N·m/rad is outside "
                           f"position_gain_range {s.position_gain_range}")
+    if not 0 <= s.latency <= 1.0:
+        raise ConfigError(f"{path}: servo.latency must be 0 .. 1 s, not {s.latency}")
     for name in ("gear_ratio", "rotor_inertia", "friction_loss", "us_per_deg"):
         if getattr(s, name) < 0 or (name in ("gear_ratio", "us_per_deg") and getattr(s, name) == 0):
             raise ConfigError(f"{path}: servo.{name} must be > 0, not {getattr(s, name)}")

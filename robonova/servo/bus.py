@@ -21,13 +21,14 @@ MAX_GARBAGE = 64
 LINE_DOWN = "the line went down (the port closed, or the adapter was unplugged)"
 
 
-def open_serial(port: str, timeout: float = 0.02):
-    """A pyserial port at 19200 8N2 (``port`` may be a pyserial URL such as ``loop://``)."""
+def open_serial(port: str, timeout: float = 0.02, baud: int | None = None):
+    """A pyserial port at 19200 8N2 (``port`` may be a pyserial URL such as ``loop://``;
+    ``baud``: the robot data's ``[bus] baud``, default the shipped one)."""
     import serial
 
     try:
-        return serial.serial_for_url(port, baudrate=P.BAUD, bytesize=serial.EIGHTBITS, parity=serial.PARITY_NONE,
-                                     stopbits=serial.STOPBITS_TWO, timeout=timeout, exclusive=True)
+        return serial.serial_for_url(port, baudrate=baud or P.shipped_bus().baud, bytesize=serial.EIGHTBITS,
+                                     parity=serial.PARITY_NONE, stopbits=serial.STOPBITS_TWO, timeout=timeout, exclusive=True)
     except serial.SerialException as e:
         text = str(e)
         if "No such file" in text or "FileNotFoundError" in text:
@@ -55,8 +56,8 @@ class ServoBus:
         self.bytes_sent = 0
 
     @classmethod
-    def open(cls, port: str, echo: bool = True, timeout: float = 0.1) -> ServoBus:
-        return cls(open_serial(port), port, echo, timeout)
+    def open(cls, port: str, echo: bool = True, timeout: float = 0.1, baud: int | None = None) -> ServoBus:
+        return cls(open_serial(port, baud=baud), port, echo, timeout)
 
     def close(self) -> None:
         try:

@@ -12,6 +12,10 @@ baud 8N2 carries them. Faults for tests and rehearsals: ``mute`` ids that never 
 ``garbage_every`` frames a burst of noise before the echo, ``corrupt_every`` frames a
 damaged echo checksum, ``hangup_after`` frames silence (or a closed line with
 ``hangup="close"``).
+
+``physics`` (a ``physics.PhysicalServos``) makes the servos move like physical ones instead,
+each driving its link's load with the robot hung by the torso: read-backs then come from that
+motion (with noise and the read-back's resolution), not from the last command.
 """
 
 from __future__ import annotations
@@ -25,7 +29,7 @@ import time
 import tty
 from dataclasses import dataclass, field
 
-from .protocol import BY_CODE, BYTES_PER_S, FRAME_LEN, HEADER, MAX_ID, checksum
+from .protocol import BY_CODE, FRAME_LEN, HEADER, MAX_ID, checksum, shipped_bus
 
 SPIN = 0.001  # s: the last part of a byte-timing wait is spun, not slept
 
@@ -75,11 +79,13 @@ class Faults:
 
 class BusEmulator:
     def __init__(self, ids=range(18), pulses=None, real_timing: bool = False, faults: Faults | None = None,
-                 seed: int = 0, echo: bool = True):
+                 seed: int = 0, echo: bool = True, bus=None, physics=None):
         self.servos = {i: EmulatedServo(i) for i in ids}
         for i, p in (pulses or {}).items():
             self.servos[i].pulse = self.servos[i].target = int(p)
         self.real_timing = real_timing
+        self.physics = physics  # None: ideal servos turning toward their targets at top speed
+        self.bytes_per_s = shipped_bus().bytes_per_s if bus is None else bus.bytes_per_s
         self.echo = echo  # False: an adapter with separate RX/TX lines returns only the answers
         self.faults = faults or Faults()
         self.rng = random.Random(seed)
@@ -128,7 +134,7 @@ class BusEmulator:
 
     def _write(self, data: bytes) -> None:
         if self.real_timing:  # the line is busy len(data) byte times after it was last free
-            self._line_free = max(self._line_free, time.monotonic()) + len(data) / BYTES_PER_S
+            self._line_free = max(self._line_free, time.monotonic()) + len(data) / self.bytes_per_s
             # sleep to within a millisecond, then spin: a thread's wake-up is late by ~0.1-1 ms
             # here, and that, per command, is a tenth of the wire time of a frame
             delay = self._line_free - time.monotonic()
@@ -194,6 +200,13 @@ class BusEmulator:
             self._write(noise)
         self._write(bytes(echo))
 
+    def _physical(self, s: EmulatedServo) -> int:
+        """A read-back from the physical servos (``s.pulse`` keeps it, for the record)."""
+        assert self.physics is not None
+        if s.id in self.physics.col:
+            s.pulse = self.physics.read(s.id, time.monotonic())
+        return s.pulse
+
     def _answering(self, servo_id):
         s = self.servos.get(servo_id)
         return None if s is None or servo_id in self.faults.mute else s
@@ -214,6 +227,8 @@ class BusEmulator:
             s = self._answering(cmd)
             if s is not None:
                 s.command((p1 << 8) | p2, time.monotonic())
+                if self.physics is not None:
+                    self.physics.command(cmd, (p1 << 8) | p2, time.monotonic())
                 return 0x00, 0x00
             return None
         name = BY_CODE[cmd].name if cmd in BY_CODE else None
@@ -222,14 +237,18 @@ class BusEmulator:
             if s is None:
                 return None
             s.speed = p2
-            pulse = s.update(time.monotonic())
+            pulse = s.update(time.monotonic()) if self.physics is None else self._physical(s)
             return pulse >> 8, pulse & 0xFF
         if name == "move_all":
             for s in self.servos.values():
                 s.command((p1 << 8) | p2, time.monotonic())
+                if self.physics is not None:
+                    self.physics.command(s.id, (p1 << 8) | p2, time.monotonic())
             return self._broadcast_answer(lambda s: (0x00, 0x00))
         if name == "read_position":
             now = time.monotonic()
+            if self.physics is not None:
+                return self._broadcast_answer(lambda s: ((p := self._physical(s)) >> 8, p & 0xFF))
             return self._broadcast_answer(lambda s: (s.update(now) >> 8, s.pulse & 0xFF))
         if name == "read_id_version":
             return self._broadcast_answer(lambda s: (s.version, s.id))

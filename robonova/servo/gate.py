@@ -134,7 +134,8 @@ def prepare(table: GaitTable, calib: Calibration, robot, rate: float | None = No
     of the gate: what ``robonova send`` and ``robonova tune``'s Send both call."""
     from .sender import plan_frames
 
-    frames = plan_frames(table, calib, rate=rate, read=read, reads_per_frame=reads_per_frame)
+    frames = plan_frames(table, calib, rate=rate, read=read, reads_per_frame=reads_per_frame,
+                         data=getattr(robot, "robot_data", None))  # the robot's data: its bus, its pulse range
     check(frames, table, calib, robot, tolerance=tolerance, balance=balance, min_zmp_margin=min_zmp_margin,
           max_torque_ratio=max_torque_ratio)
     return frames

@@ -11,17 +11,30 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from ..errors import ProtocolError
-from ..robot import robot_data
-
-_BUS = robot_data.load().bus  # the line's figures live in the robot data ([bus] of robot.toml)
 
 HEADER = 0x80
 FRAME_LEN = 7
-BAUD = _BUS.baud
-BITS_PER_BYTE = _BUS.bits_per_byte  # start + 8 data + 2 stop
-BYTES_PER_S = _BUS.bytes_per_s
-COMMANDS_PER_S = BYTES_PER_S / FRAME_LEN  # 249.35
 MAX_ID = 0x7F
+
+#: the line's figures live in the robot data (``[bus]`` of robot.toml), which the ``Robot``
+#: carries and the sender takes as an argument; these module names give the *shipped* line's
+#: figures, read when first asked for (never at import): BAUD 19200, BITS_PER_BYTE 11,
+#: BYTES_PER_S 1745.45, COMMANDS_PER_S 249.35
+_SHIPPED = {"BAUD": "baud", "BITS_PER_BYTE": "bits_per_byte", "BYTES_PER_S": "bytes_per_s",
+            "COMMANDS_PER_S": "commands_per_s"}
+
+
+def shipped_bus():
+    """The shipped robot data's line (``robot_data.Bus``)."""
+    from ..robot import robot_data
+
+    return robot_data.load().bus
+
+
+def __getattr__(name: str):
+    if name in _SHIPPED:
+        return getattr(shipped_bus(), _SHIPPED[name])
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 @dataclass(frozen=True)

@@ -24,10 +24,8 @@ from ..joints import NAMES as JOINT_NAMES
 from ..robot import robot_data
 from ..robot.calibration import Calibration
 from ..table import GaitTable
-from .protocol import COMMANDS_PER_S, encode
+from .protocol import encode
 
-#: share of the bus a rate chosen for the user may fill (the rest: turnaround gaps, jitter)
-DEFAULT_BUS_SHARE = robot_data.load().bus.send_share
 RAMP_SPEED = 0.5  # rad/s, the ramp to the first row
 RAMP_MIN_TIME = 1.0  # s
 
@@ -45,6 +43,15 @@ class FramePlan:
     max_rate: float
     resample_error: float  # rad: the frames, joined by straight lines, vs the table at its samples
     read_every: int = 1  # frames from one reading frame to the next
+    commands_per_s: float = 0.0  # the line's capacity (the robot data's [bus]); 0: the shipped line's
+    bus_share: float = 0.0  # the share of it a rate chosen for the user may fill; 0: the shipped one
+
+    def __post_init__(self):
+        bus = robot_data.load().bus
+        if not self.commands_per_s:
+            object.__setattr__(self, "commands_per_s", bus.commands_per_s)
+        if not self.bus_share:
+            object.__setattr__(self, "bus_share", bus.send_share)
 
     def commands(self, k: int) -> list[tuple[int, int]]:
         """(id, pulse) of frame k: every servo in frame 0, then those whose pulse changed."""
@@ -60,19 +67,23 @@ class FramePlan:
 
     @property
     def bus_use(self) -> float:
-        return self.rate * self.commands_per_frame / COMMANDS_PER_S
+        return self.rate * self.commands_per_frame / self.commands_per_s
 
 
-def max_frame_rate(commands_per_frame: int) -> float:
-    return COMMANDS_PER_S / max(1, commands_per_frame)
+def max_frame_rate(commands_per_frame: int, commands_per_s: float | None = None) -> float:
+    return (commands_per_s or robot_data.load().bus.commands_per_s) / max(1, commands_per_frame)
 
 
 def plan_frames(table: GaitTable, calib: Calibration, rate: float | None = None, read: bool = False,
-                reads_per_frame: int | None = None) -> FramePlan:
+                reads_per_frame: int | None = None, data=None) -> FramePlan:
+    """``data``: the robot data (``RobotData`` or a path; the ``Robot``'s ``robot.data``) whose
+    ``[bus]`` sets the budget and whose ``[servo]`` the pulse range; None: the shipped figures."""
+    data = robot_data.load(data)
+    cps, share = data.bus.commands_per_s, data.bus.send_share
     joints = tuple(JOINT_NAMES)
     q_table = table.commanded  # the servo targets: the planned angles plus the servos' sag
-    calib.to_pulses(list(joints), q_table, times=table.t)  # refuse before anything is sent
-    pulses_table = calib.to_pulses(list(joints), q_table)
+    calib.to_pulses(list(joints), q_table, data.servo, times=table.t)  # refuse before anything is sent
+    pulses_table = calib.to_pulses(list(joints), q_table, data.servo)
     moving = np.ptp(pulses_table, axis=0) > 0
     n_moving = int(moving.sum())
     reads = (1 if reads_per_frame is None else int(reads_per_frame)) if read else 0
@@ -83,17 +94,17 @@ def plan_frames(table: GaitTable, calib: Calibration, rate: float | None = None,
     if read and reads_per_frame is None and rate is None:
         # read one servo every k-th frame, k the smallest that keeps the table's own rate within
         # the bus share: the walk is then sent as planned, not resampled for the sake of a record
-        spare = DEFAULT_BUS_SHARE * COMMANDS_PER_S / table_rate - n_moving
+        spare = share * cps / table_rate - n_moving
         if 0 < spare < 1:
             read_every = int(np.ceil(1 / spare))
     per_frame = n_moving + reads / read_every
-    max_rate = COMMANDS_PER_S / max(1.0, per_frame)
+    max_rate = cps / max(1.0, per_frame)
     if rate is None:
-        rate = min(table_rate, DEFAULT_BUS_SHARE * max_rate)
+        rate = min(table_rate, share * max_rate)
     elif not rate > 0:
         raise RobonovaError(f"--rate must be > 0 frames/s, not {rate}")
     elif rate > max_rate:
-        raise BudgetError(rate, max_rate, round(per_frame, 2), COMMANDS_PER_S)
+        raise BudgetError(rate, max_rate, round(per_frame, 2), cps)
     from ..table import MAX_SAMPLES
 
     if table.duration * rate > MAX_SAMPLES:  # bounded before the frames are allocated
@@ -107,11 +118,11 @@ def plan_frames(table: GaitTable, calib: Calibration, rate: float | None = None,
     q = ClampedCubic(table.t, q_table)(t) if len(table.t) > 3 else \
         np.column_stack([np.interp(t, table.t, q_table[:, j]) for j in range(len(joints))])
     q[np.isclose(t, table.t[-1])] = q_table[-1]
-    pulses = calib.to_pulses(list(joints), q, times=t)
+    pulses = calib.to_pulses(list(joints), q, data.servo, times=t)
     back = np.column_stack([np.interp(table.t, t, q[:, j]) for j in range(len(joints))])
     ids = np.array([calib[j].id for j in joints])
     return FramePlan(t, joints, ids, pulses, q, float(rate), moving, reads, max_rate,
-                     float(np.abs(back - q_table).max()), read_every)
+                     float(np.abs(back - q_table).max()), read_every, cps, share)
 
 
 def ramp_frames(start_pulses, joints, q_target, calib: Calibration, rate: float):
@@ -200,7 +211,7 @@ def read_all(bus, plan: FramePlan, speed: int = 0) -> np.ndarray:
 def ramp_rate(plan: FramePlan) -> float:
     """The ramp's frame rate: what the bus carries for every servo (never the walk's --rate,
     so a low rate cannot turn the ramp into a jump)."""
-    return DEFAULT_BUS_SHARE * max_frame_rate(len(plan.ids))
+    return plan.bus_share * max_frame_rate(len(plan.ids), plan.commands_per_s)
 
 
 def send(bus, plan: FramePlan, calib: Calibration, record: bool = False, ramp: bool = True, speed: int = 0,

@@ -16,12 +16,13 @@ from .model import SimParams
 
 def simulate(table, params: SimParams | None = None, calib=None, ideal: bool = False, targets=None,
              urdf_text: str | None = None, servo=None, criteria: Criteria | None = None,
-             return_trace: bool = False):
-    """Simulate ``table`` once: its ``RunResult`` (and the ``play.Trace`` with ``return_trace``)."""
+             return_trace: bool = False, robot_data=None):
+    """Simulate ``table`` once: its ``RunResult`` (and the ``play.Trace`` with ``return_trace``).
+    ``robot_data``: the servo and bus figures (a ``RobotData`` or a path; default the shipped)."""
     from . import metrics, play
     from .model import build
 
-    sm = build(urdf_text, params or SimParams(), servo)
+    sm = build(urdf_text, params or SimParams(), servo, robot_data)
     trace = play.run(table, calib, sm.params, targets=targets, ideal=ideal, sim_model=sm)
     result = metrics.evaluate(trace, table, metrics.sole_rectangles(sm), sm.mass, criteria)
     return (result, trace) if return_trace else result

@@ -60,7 +60,8 @@ class SimParams:
     position_gain   N·m/rad; None: the servo record's ``position_gain``.
     voltage         V; None: the servo record's supply ``voltage``. The stall torque
                     (actuator clamp) and the back-EMF damping follow it.
-    latency         s added to the arrival of every servo command (bus, servo firmware).
+    latency         s added to the arrival of every servo command (bus, servo firmware),
+                    on top of the servo record's own ``latency`` (robot.toml, identified).
     settle_time     s holding the first row before the table plays.
     hold_time       s holding the last row after it.
     """
@@ -116,6 +117,7 @@ class ServoFigures:
     armature: float  # kg·m²
     friction_loss: float  # N·m
     voltage: float  # V
+    latency: float = 0.0  # s: the servo record's dead time, added to every command's arrival
 
 
 def servo_figures(servo, params: SimParams) -> ServoFigures:
@@ -125,7 +127,7 @@ def servo_figures(servo, params: SimParams) -> ServoFigures:
         raise InvalidInput(f"voltage = {v} V is outside the servo's voltage_range {servo.voltage_range}")
     kp = servo.position_gain if params.position_gain is None else float(params.position_gain)
     return ServoFigures(kp, servo.stall_torque(v), servo.back_emf_damping(v), servo.armature,
-                        servo.friction_loss, v)
+                        servo.friction_loss, v, float(getattr(servo, "latency", 0.0)))
 
 
 @dataclass
@@ -142,6 +144,7 @@ class SimModel:
     sole_geom: dict  # side -> geom id
     floor: int  # geom id
     mass: float  # kg
+    robot_data: Any = None  # RobotData: the servo and bus figures (the line the commands arrive on)
 
     @property
     def force_limit(self) -> np.ndarray:
@@ -152,14 +155,18 @@ def _enum(mujoco, kind, name):
     return getattr(getattr(mujoco, kind), f"mj{'CONE' if kind == 'mjtCone' else 'INT'}_{name.upper()}")
 
 
-def build(urdf_text: str | None = None, params: SimParams | None = None, servo=None) -> SimModel:
-    """Compile the MuJoCo model of ``urdf_text`` (default: the shipped URDF)."""
+def build(urdf_text: str | None = None, params: SimParams | None = None, servo=None,
+          robot_data=None) -> SimModel:
+    """Compile the MuJoCo model of ``urdf_text`` (default: the shipped URDF). The servo and
+    bus figures are ``robot_data``'s (a ``RobotData`` or a path; default the shipped ones);
+    ``servo`` replaces its servo model."""
     import mujoco
 
-    from ..robot import robot_data
+    from ..robot import robot_data as _rd
 
     params = params or SimParams()
-    servo = servo or robot_data.load().servo
+    data = _rd.load(robot_data)
+    servo = servo or data.servo
     text = urdf_text if urdf_text is not None else _shipped_urdf()
     fig = servo_figures(servo, params)
     try:
@@ -229,7 +236,7 @@ def build(urdf_text: str | None = None, params: SimParams | None = None, servo=N
         sole_body={s: mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, b) for s, b in SOLE_BODIES.items()},
         sole_geom={s: mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, g) for s, g in SOLE_GEOMS.items()},
         floor=mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, FLOOR),
-        mass=float(model.body_subtreemass[0]),
+        mass=float(model.body_subtreemass[0]), robot_data=data,
     )
 
 

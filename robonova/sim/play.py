@@ -4,7 +4,7 @@
 (its frame rate, its frames, only the servos whose pulse changed), the pulses (whole µs)
 are turned back into radians by the calibration (``Calibration.from_pulses``), and the
 k-th command (k = 0, 1, ...) of a frame that starts at t_f arrives at
-``t_f + (k + 1) / COMMANDS_PER_S + latency``: the bus carries one 7-byte command each
+``t_f + (k + 1) / commands_per_s + latency`` (the robot data's line, 249.35 commands/s): the bus carries one 7-byte command each
 1/249.35 s, in the frame's order. Frame 0 is where ``send``'s ramp leaves the servos: it is
 held while the robot settles. ``ideal=True`` plays the rows themselves, linearly
 interpolated, without quantisation or slots.
@@ -25,7 +25,6 @@ import numpy as np
 
 from ..errors import InvalidInput
 from ..joints import NAMES as JOINT_NAMES
-from ..servo.protocol import COMMANDS_PER_S
 from .model import SOLE_GEOMS, SimModel, SimParams, build, place
 
 MAX_TILT_STOP = np.radians(30.0)  # a run stops shortly after the torso tilts this far
@@ -71,12 +70,14 @@ def commanded(table, targets=None) -> np.ndarray:
     return q
 
 
-def schedule(table, calib, targets=None, latency: float = 0.0, rate: float | None = None) -> Schedule:
-    """The command arrivals ``robonova send`` gives (see the module docstring)."""
+def schedule(table, calib, targets=None, latency: float = 0.0, rate: float | None = None,
+             robot_data=None) -> Schedule:
+    """The command arrivals ``robonova send`` gives (see the module docstring), on the line of
+    ``robot_data`` (default the shipped one)."""
     from ..servo.sender import plan_frames
 
     q = commanded(table, targets)
-    fp = plan_frames(replace(table, targets=q), calib, rate=rate)
+    fp = plan_frames(replace(table, targets=q), calib, rate=rate, data=robot_data)
     col = {int(i): j for j, i in enumerate(fp.ids)}
     name_index = np.array([JOINT_NAMES.index(n) for n in fp.joints])
     q_frames = calib.from_pulses(list(fp.joints), fp.pulses)  # whole µs back to rad
@@ -85,7 +86,7 @@ def schedule(table, calib, targets=None, latency: float = 0.0, rate: float | Non
         for n, (sid, _pulse) in enumerate(fp.commands(frame)):
             rows.append((frame, n, col[sid]))
     k, slot, j = (np.array(c, dtype=int) for c in zip(*rows)) if rows else (np.zeros(0, dtype=int),) * 3
-    times = fp.t[k] + (slot + 1) / COMMANDS_PER_S + latency
+    times = fp.t[k] + (slot + 1) / fp.commands_per_s + latency
     initial = np.empty(len(JOINT_NAMES))
     initial[name_index] = q_frames[0]
     return Schedule(times - table.t[0], name_index[j], q_frames[k, j], initial,
@@ -135,10 +136,11 @@ def run(table, calib=None, params: SimParams | None = None, targets=None, ideal:
     n_settle = round(params.settle_time / dt)
     n_play = int(np.ceil((table.duration + params.hold_time) / dt))
     t = (np.arange(n_settle + n_play) - n_settle) * dt  # table time before each step
+    latency = params.latency + sm.servo.latency  # the run's, on top of the servo record's own
     if ideal:
-        ctrl = ideal_targets(table, t, targets, params.latency)
+        ctrl = ideal_targets(table, t, targets, latency)
     else:
-        sch = schedule(table, calib or calibration.load(), targets, params.latency, rate)
+        sch = schedule(table, calib or calibration.load(), targets, latency, rate, sm.robot_data)
         ctrl = sch.targets_at(t)
     z0 = place(sm, d, table.joints[0], table.base[0, :2])
     K = len(t)

@@ -112,29 +112,32 @@ class RobustResult:
                 "errors": [{"run": i, "error": e} for i, e in self.errors]}
 
 
-def one_run(table, params: SimParams, calib, ideal, targets, urdf_text, servo, criteria) -> RunResult:
+def one_run(table, params: SimParams, calib, ideal, targets, urdf_text, servo, criteria,
+            robot_data=None) -> RunResult:
     """A single run (a top-level function: picklable for process pools)."""
     from . import simulate
 
     return simulate(table, params, calib=calib, ideal=ideal, targets=targets, urdf_text=urdf_text,
-                    servo=servo, criteria=criteria)
+                    servo=servo, criteria=criteria, robot_data=robot_data)
 
 
 def run_many(table, runs: int, seed: int, base: SimParams | None = None, ranges: Ranges | None = None,
              calib=None, ideal: bool = False, targets=None, urdf_text: str | None = None, servo=None,
              criteria: Criteria | None = None, jobs: int = 1, executor: Executor | None = None,
-             on_run=None) -> RobustResult:
+             on_run=None, robot_data=None) -> RobustResult:
     """``runs`` runs of ``table``; ``executor`` (or ``jobs`` > 1 processes) runs them in parallel
     with the same results. ``on_run(i, result, error)`` is called as each run finishes (``result``
     None and ``error`` a line when it failed)."""
-    from ..robot import calibration, robot_data
+    from ..robot import calibration
+    from ..robot import robot_data as _rd
 
-    servo = servo or robot_data.load().servo
+    data = _rd.load(robot_data)
+    servo = servo or data.servo
     calib = calib or calibration.load()
     if jobs < 1:
         raise InvalidInput(f"--jobs {jobs}: must be >= 1")
     plist = draws(base or SimParams(), runs, seed, servo, ranges)
-    calls = ((i, (table, p, calib, ideal, targets, urdf_text, servo, criteria)) for i, p in enumerate(plist))
+    calls = ((i, (table, p, calib, ideal, targets, urdf_text, servo, criteria, data)) for i, p in enumerate(plist))
     results: list[RunResult | None] = [None] * runs
     errors: dict[int, str] = {}
 

@@ -23,6 +23,7 @@ from collections.abc import Callable, Iterable
 from concurrent.futures import Executor
 from dataclasses import asdict, dataclass, field
 from functools import lru_cache
+from typing import Any
 
 import numpy as np
 
@@ -89,6 +90,7 @@ class SweepSpec:
     simulate_runs: int = 0
     seed: int = 0
     urdf_text: str | None = None  # the robot (None: the shipped URDF)
+    robot_data: Any = None  # robot_data.RobotData the robot carries (None: the shipped figures)
 
     def __post_init__(self):
         names = [a.name for a in self.axes]
@@ -113,6 +115,7 @@ class SweepSpec:
                 "thresholds": asdict(self.thresholds), "optimize": self.optimize,
                 "simulate_runs": self.simulate_runs, "seed": self.seed,
                 "urdf": hashlib.sha256((self.urdf_text or "").encode()).hexdigest(),
+                **({"robot_data": self.robot_data.sha256} if self.robot_data is not None else {}),
                 "columns": list(RESULT_COLUMNS)}
         return hashlib.sha256(json.dumps(data, sort_keys=True, default=str).encode()).hexdigest()
 
@@ -140,11 +143,12 @@ class _Context:
     optimiser whose CasADi graph is built once; each point is still solved cold, from its own
     parametric walk, so that results do not depend on which points a process got."""
 
-    def __init__(self, urdf_text: str | None, optimize: bool):
+    def __init__(self, urdf_text: str | None, optimize: bool, robot_data=None):
         from ..robot import load
         from ..robot.robot import from_text
 
-        self.robot = load(free_flyer=True) if urdf_text is None else from_text(urdf_text, free_flyer=True)
+        self.robot = load(free_flyer=True, robot_data=robot_data) if urdf_text is None else \
+            from_text(urdf_text, free_flyer=True, robot_data=robot_data)
         self.optimizer = None
         if optimize:
             from ..planners.optimize import Optimizer
@@ -152,16 +156,16 @@ class _Context:
             self.optimizer = Optimizer(self.robot)
 
 
-def _context(urdf_text: str | None, optimize: bool) -> _Context:
+def _context(urdf_text: str | None, optimize: bool, robot_data=None) -> _Context:
     """One per process, thread and robot (a Dask worker may run points in several threads; an
     optimiser is not shared between them)."""
     main = threading.current_thread() is threading.main_thread()  # so forked processes inherit it
-    return _context_of(urdf_text, optimize, 0 if main else threading.get_ident())
+    return _context_of(urdf_text, optimize, 0 if main else threading.get_ident(), robot_data)
 
 
 @lru_cache(maxsize=16)
-def _context_of(urdf_text: str | None, optimize: bool, thread: int) -> _Context:
-    return _Context(urdf_text, optimize)
+def _context_of(urdf_text: str | None, optimize: bool, thread: int, robot_data=None) -> _Context:
+    return _Context(urdf_text, optimize, robot_data)
 
 
 def _prepare(spec: SweepSpec, index: int) -> None:
@@ -172,7 +176,7 @@ def _prepare(spec: SweepSpec, index: int) -> None:
         p = GaitParams(**{**spec.base, **spec.point(index)})
     except ParameterError:
         return  # that point becomes its own error row
-    ctx = _context(spec.urdf_text, True)
+    ctx = _context(spec.urdf_text, True, spec.robot_data)
     assert ctx.optimizer is not None
     ctx.optimizer.prepare(p, (spec.optimize or {}).get("objective", "margin"))
 
@@ -185,7 +189,7 @@ def evaluate_point(spec: SweepSpec, index: int) -> dict:
         p = GaitParams(**{**spec.base, **values})
     except ParameterError as e:
         return {**result, "reason": f"invalid: {e}"}
-    ctx = _context(spec.urdf_text, spec.optimize is not None)
+    ctx = _context(spec.urdf_text, spec.optimize is not None, spec.robot_data)
     try:
         if ctx.optimizer is not None:
             r = ctx.optimizer.solve(p, warm=False, **(spec.optimize or {}))
@@ -221,7 +225,8 @@ def point_seed(seed: int, index: int) -> int:
 def _simulate(table, spec: SweepSpec, index: int, ctx: _Context) -> dict:
     from ..sim.robust import run_many
 
-    rb = run_many(table, spec.simulate_runs, point_seed(spec.seed, index), urdf_text=ctx.robot.urdf_text)
+    rb = run_many(table, spec.simulate_runs, point_seed(spec.seed, index), urdf_text=ctx.robot.urdf_text,
+                  robot_data=ctx.robot.robot_data)
     worst = rb.worst
     if worst is None:  # not one run could be computed
         i, why = rb.errors[0]

@@ -46,7 +46,8 @@ class Sending:
         self.robot = robot_ff
         self.calib = cal.load(calibration)
         self.echo, self.timeout = echo, timeout
-        self._open = open_bus or (lambda: ServoBus.open(self.port, echo=self.echo, timeout=self.timeout))
+        self._open = open_bus or (lambda: ServoBus.open(self.port, echo=self.echo, timeout=self.timeout,
+                                                           baud=robot_ff.bus.baud))
         self._lock = threading.Lock()
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None

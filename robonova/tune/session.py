@@ -228,7 +228,7 @@ class Session:
         planned = self.current
         calib = cal.load(calibration)
         r = sim(planned.table, SimParams(), calib=calib, ideal=ideal, urdf_text=self.robot.urdf_text,
-                criteria=Criteria())
+                criteria=Criteria(), robot_data=self.robot.robot_data)
         return {"revision": planned.revision, "walked": r.walked, "feet_flat": r.feet_flat, "fell": r.fell,
                 "fall_time": r.fall_time, "fall_cause": r.fall_cause, "distance": r.distance,
                 "planned_distance": r.planned_distance, "peak_tilt_deg": math.degrees(r.peak_tilt),

@@ -235,7 +235,7 @@ def evaluate(robot: Robot, table: GaitTable, bus_commands_per_s: float | None = 
     step = np.abs(np.diff(table.joints, axis=0)) / table.sample_period
     speed = np.vstack([step, step[-1:]])
     moving = np.ptp(table.joints, axis=0) > MOVING
-    capacity = bus_capacity() if bus_commands_per_s is None else float(bus_commands_per_s)
+    capacity = robot.bus.commands_per_s if bus_commands_per_s is None else float(bus_commands_per_s)
     torque = torque_profile_from_table(robot, table, strict=False)  # the FK test judges the sole columns
     return Evaluation(table.t, zm, m.joint_limit, m.singular, expl, speed, float(robot.velocity_limit.min()),
                       table.sample_period, moving, sole_fk_error(table), capacity, torque)
