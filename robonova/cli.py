@@ -15,7 +15,7 @@ from .errors import InvalidInput, RobonovaError
 
 #: one module per command, in the order ``robonova --help`` lists them
 COMMANDS = ("info", "urdf", "plan", "presets", "plot", "check", "sweep", "simulate", "preview", "servos", "send", "pose",
-            "emulate", "tune")
+            "emulate", "identify", "tune")
 
 
 def version() -> str:

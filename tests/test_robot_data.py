@@ -139,3 +139,21 @@ def test_the_simulator_takes_the_robot_data_and_its_latency(tmp_path, one_step):
     base = play.schedule(one_step, calib)
     late = play.schedule(one_step, calib, latency=sm.servo.latency)
     np.testing.assert_allclose(late.time - base.time, 0.015, atol=1e-12)
+
+
+def test_simulate_changes_its_verdict_with_the_robot_data(tmp_path, one_step, capsys):
+    """The servo figures of --robot-data reach the simulated actuators: servos of a fifth of the
+    stall torque cannot carry the walk (it falls), the shipped ones walk it."""
+    walk = tmp_path / "walk.csv"
+    gait_table.write(one_step, walk)
+    s = robot_data.load().servo
+    weak = write_data(tmp_path, f"[servo]\nstall_torque_kgcm = [{s.stall_torque_kgcm[0] / 5}, "
+                                f"{s.stall_torque_kgcm[1] / 5}]\n", "weak.toml")
+    assert main(["simulate", str(walk), "--json"]) == 0
+    nominal = json.loads(capsys.readouterr().out)["nominal"]
+    assert nominal["walked"] and nominal["clamp_share"] < 0.5
+    assert main(["simulate", str(walk), "--json", "--robot-data", str(weak)]) == 1
+    captured = capsys.readouterr()
+    weak_run = json.loads(captured.out)["nominal"]
+    assert not weak_run["walked"] and weak_run["clamp_share"] > nominal["clamp_share"]
+    assert "planned with other robot data" in captured.err

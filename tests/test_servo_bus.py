@@ -297,7 +297,7 @@ def test_record_desired_vs_measured(short_table, table_file, tmp_path, capsys):
     frames = len(sender.plan_frames(short_table, CALIB, read=True, reads_per_frame=2).t)
     rows = list(csv.DictReader(out.open()))
     assert set(rows[0]) == {"t", "servo_id", "joint", "desired_pulse_us", "measured_pulse_us", "desired_rad",
-                            "measured_rad"}
+                            "measured_rad", "predicted_rad", "departure_bound_rad"}
     read = [r for r in rows if r["measured_pulse_us"]]
     assert len(rows) == 10 * frames and len(read) == 2 * frames
     err = [abs(int(r["measured_pulse_us"]) - int(r["desired_pulse_us"])) for r in read]

@@ -25,6 +25,9 @@ def register(sub) -> None:
     p.add_argument("--rate", type=number(0.0, 1000.0, above=True, unit="frames/s"), metavar="HZ",
                    help="frames per second (default: the table's, within the bus budget)")
     p.add_argument("--record", metavar="CSV", help="read positions back while walking; write desired vs measured")
+    p.add_argument("--departure-bound", type=number(0.0, 90.0, above=True, unit="deg"), default=5.0, metavar="DEG",
+                   help="with --record: name a servo whose read-back departs farther than this from the servo "
+                        "model's prediction (default 5°)")
     p.add_argument("--read-per-frame", type=number(1, 18, integer=True), metavar="N",
                    help="with --record: servos read back per frame, in turn (default 1)")
     p.add_argument("--release-on-exit", action="store_true",
@@ -97,8 +100,13 @@ def send(args) -> int:
     print(f"sent {result.frames} frames ({result.commands} commands) in {result.elapsed:.2f} s: {rate:.2f} frames/s, "
           f"late by {j['mean_ms']:.2f} ms on average, {j['max_ms']:.2f} ms at most", file=sys.stderr)
     if args.record:
-        write_record(args.record, result.record, calib)
+        from ..servo.record import Prediction
+
+        bound = float(np.radians(args.departure_bound))
+        predict = Prediction(plan, table, robot, calib)
+        write_record(args.record, result.record, calib, predict, bound)
         print(f"wrote {args.record}: {len(result.record)} readings", file=sys.stderr)
+        _report_departures(result.record, calib, predict, robot.servo.latency, bound)
     if result.interrupted:
         held = "released" if args.release_on_exit else "holding"
         at = plan.t[max(0, result.frames - 1)]
@@ -113,6 +121,24 @@ def send(args) -> int:
         print(f"robonova send: stopped by {name} at a frame boundary, t = {at:.3f} s; servos {held}", file=sys.stderr)
         return 128 + (result.signal or signal.SIGINT)
     return 0
+
+
+def _report_departures(rows, calib, predict, latency: float, bound: float) -> None:
+    """Per joint read back, its largest departure from the servo model's prediction; the
+    servos beyond ``bound`` named (docs/servo-protocol.md, "Read-back during a walk")."""
+    from ..servo.record import departures
+
+    deps = departures(rows, calib, predict)
+    if not deps:
+        return
+    cells = [f"{d.joint} {np.degrees(d.largest):.1f}° at {d.t:.2f} s" for d in deps.values()]
+    print(f"read-back against the servo model (latency {latency * 1000:.0f} ms), largest departure: " + "; ".join(cells),
+          file=sys.stderr)
+    beyond = [d for d in deps.values() if d.beyond(bound)]
+    for d in beyond:
+        print(f"robonova send: warning: {d.joint} (servo {d.servo_id}) departs {np.degrees(d.largest):.1f}° from the "
+              f"servo model at t = {d.t:.3f} s, beyond the {np.degrees(bound):g}° bound: stalled, slipping or "
+              "overheated?", file=sys.stderr)
 
 
 def _reads(plan) -> str:

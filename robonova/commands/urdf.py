@@ -9,7 +9,8 @@ def register(sub) -> None:
     p = sub.add_parser("urdf", help="write the URDF from the K-K table and the data files")
     p.add_argument("-o", "--output", help="file to write (default: standard output)")
     p.add_argument("--masses", help="a mass table (TOML) replacing entries of the shipped one")
-    p.add_argument("--robot-data", help="a robot data file (TOML) instead of the shipped robot.toml")
+    p.add_argument("--robot-data", help="robot data (TOML) over the shipped robot.toml: a partial file, replacing the keys "
+                                        "it gives")
     p.add_argument("--calibration", help="servo calibration that sets the joint limits (default: default)")
     p.set_defaults(func=urdf)
 

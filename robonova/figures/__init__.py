@@ -25,13 +25,14 @@ def kind_of(path) -> str:
     """"gait", "record" or "sweep": which figure the CSV file at ``path`` is for."""
     from ..files import MAX_READ, read_text
     from ..servo.record import COLUMNS as RECORD_COLUMNS
+    from ..servo.record import PREDICTED_COLUMNS
 
     text = read_text(path, MAX_READ, error=lambda p, reason: TableError(p, reason))
     try:
         header = next(csv.reader(io.StringIO(text[:text.find("\n") + 1 or None])), [])
     except csv.Error as e:
         raise TableError(path, f"not a CSV file ({e})", line=1) from None
-    if tuple(header) == RECORD_COLUMNS:
+    if tuple(header) in (RECORD_COLUMNS, PREDICTED_COLUMNS):
         return "record"
     if header and header[0] == "point":
         return "sweep"

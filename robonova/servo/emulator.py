@@ -75,6 +75,7 @@ class Faults:
     corrupt_every: int = 0
     hangup_after: int | None = None
     hangup: str = "silent"  # or "close"
+    stuck: frozenset = frozenset()  # ids that answer but never move (a stalled servo)
 
 
 class BusEmulator:
@@ -149,7 +150,9 @@ class BusEmulator:
         while not self._stop.is_set() and self.master is not None:
             master = self.master
             try:
-                ready, _, _ = select.select([master], [], [], 0.02)
+                ready, _, _ = select.select([master], [], [], 0.02 if self.physics is None else 0.005)
+                if self.physics is not None:
+                    self.physics.advance(time.monotonic())  # the servos move between frames too
                 if not ready:
                     continue
                 chunk = os.read(master, 256)
@@ -225,6 +228,8 @@ class BusEmulator:
         _, cmd, p1, p2, _, _, _ = frame
         if cmd <= MAX_ID:
             s = self._answering(cmd)
+            if s is not None and cmd in self.faults.stuck:
+                return 0x00, 0x00  # it takes the command and stays where it is
             if s is not None:
                 s.command((p1 << 8) | p2, time.monotonic())
                 if self.physics is not None:

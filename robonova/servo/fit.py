@@ -23,7 +23,7 @@ import numpy as np
 
 from .physics import FRICTION_VELOCITY
 
-DT = 0.002  # s: the fit's simulation step (the emulator integrates at 0.5 ms)
+DT = 0.002  # s: the fit's simulation step (the emulator integrates at 1 ms)
 #: the parameters' bounds: kp N·m/rad, b N·m·s/rad, f N·m, L s
 BOUNDS = ((0.5, 200.0), (0.002, 2.0), (0.0, 0.3), (0.0, 0.15))
 NAMES = ("position_gain", "damping", "friction", "latency")

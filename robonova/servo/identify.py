@@ -10,8 +10,9 @@ signal, all of it a stream of frames of at most one move and one read-back of th
   end: the lag behind a moving target, b q' + f, gives the back-EMF damping and the friction;
 - a chirp, ``chirp_amplitude`` (1.5°) from 0.5 to ``chirp_top`` Hz (6) over ``chirp_time`` s.
 
-The frame rate is what the bus carries for one move and one read (``send_share`` of the
-line: 106 frames/s at 19200 baud, so one read-back every 9.4 ms). Every frame is checked as
+The frame rate is ``SHARE`` (50 %) of what the bus carries for one move and one read: 62.3
+frames/s at 19200 baud, one read-back every 16 ms. (Every command waits for its echo, so a
+frame of two takes 8 ms of wire; at ``send``'s 85 % a busy host falls behind its schedule.) Every frame is checked as
 ``send``'s gate checks a walk: inside the joint limits (URDF's, less ``margin``), no step
 faster than the servo between two frames; every servo is read back first (presence, before
 anything moves); Ctrl-C, SIGTERM and SIGHUP stop it at a frame boundary (then the joint is
@@ -80,9 +81,14 @@ class Signal:
         return max(self.step, self.ramp, self.chirp_amplitude)
 
 
+#: the share of the line identify's frames fill (one move and one read-back each)
+SHARE = 0.5
+
+
 def frame_rate(robot) -> float:
-    """Frames a second of one move and one read: ``send_share`` of the robot data's line."""
-    return robot.bus.send_share * robot.bus.commands_per_s / 2
+    """Frames a second of one move and one read: ``SHARE`` of the robot data's line, at most
+    its ``send_share``."""
+    return min(SHARE, robot.bus.send_share) * robot.bus.commands_per_s / 2
 
 
 def centre_of(joint: str, q_now: float, robot, signal: Signal) -> float:
@@ -174,6 +180,10 @@ def run_joint(bus, joint: str, calib, robot, signal: Signal, start_pulses: dict,
         run.frames += 1
     u0 = float(calib.from_pulses([joint], [int(ramp[-1][0]) if len(ramp) else int(start_pulses[sid])], servo)[0])
     run.blocks = [(a, b) for a, b in zip(run.blocks, run.blocks[1:] + [clock()])]
+    if not run.interrupted:  # back to where it was, as gently as it came
+        times, back = sender.ramp_frames([last], [joint], [q_now], calib, ramp_rate)
+        if sender.run_ramp(bus, [sid], [last], times, back, stop, clock, sleep) is None:
+            run.interrupted = True
     run.record = _fit.Record(joint, t0, u0, read_q[0] if read_q else q_now, np.array(cmd_t), np.array(cmd_q),
                              np.array(read_t), np.array(read_q))
     return run
@@ -211,3 +221,53 @@ def fit_joint(run: Run, robot, pose, stall: float | None = None) -> JointFigures
     fits = tuple(_fit.fit(rec.window(a, b), load, stall, guess) for a, b in run.blocks)
     figures = {n: float(np.median([getattr(f, n) for f in fits])) for n in _fit.NAMES}
     return JointFigures(rec.joint, figures, fits, stall / figures["damping"])
+
+
+def per_type(joints: list[JointFigures]) -> dict:
+    """The per-type figures: the median of the joints' (their spread: the range over the joints)."""
+    return {n: float(np.median([j.figures[n] for j in joints])) for n in _fit.NAMES}
+
+
+def robot_data_text(joints: list[JointFigures], servo, header: list[str]) -> str:
+    """A robot-data file (robot.toml's keys) of the identified figures: ``[servo]`` the per-type
+    figure, ``[identified.<joint>]`` each joint's (read by no command; for the record)."""
+    t = per_type(joints)
+    stall = servo.stall_torque()
+    w0 = stall / t["damping"]
+    scale = w0 / servo.no_load_speed()
+    ends = [round(e * scale, 2) for e in servo.no_load_speed_deg_s]
+    lo, hi = servo.position_gain_range
+    gain = round(t["position_gain"], 3)
+    lines = [f"# {h}" for h in header]
+    lines += ["", "[servo]",
+              f"position_gain = {gain}  # N·m/rad: the median over the joints",
+              ]
+    if not lo <= gain <= hi:
+        lines.append(f"position_gain_range = [{min(lo, gain)}, {max(hi, gain)}]  # widened to hold the gain measured")
+    lines += [f"no_load_speed_deg_s = [{ends[0]}, {ends[1]}]  # back-EMF damping {t['damping']:.4f} N·m·s/rad "
+              f"= stall {stall:.3f} N·m / {w0:.2f} rad/s",
+              f"friction_loss = {t['friction']:.4f}  # N·m",
+              f"latency = {t['latency']:.4f}  # s: command to motion", ""]
+    for j in joints:
+        f = j.figures
+        lines += [f"[identified.{j.joint}]",
+                  f"position_gain = {f['position_gain']:.3f}",
+                  f"back_emf_damping = {f['damping']:.5f}",
+                  f"no_load_speed_deg_s = {math.degrees(j.no_load_speed):.2f}",
+                  f"friction_loss = {f['friction']:.4f}",
+                  f"latency = {f['latency']:.4f}",
+                  f"rms_deg = {math.degrees(j.rms):.4f}",
+                  f"repeats = {len(j.fits)}",
+                  f"spread_position_gain = {j.spread('position_gain'):.3f}",
+                  f"spread_back_emf_damping = {j.spread('damping'):.5f}",
+                  f"spread_friction_loss = {j.spread('friction'):.4f}",
+                  f"spread_latency = {j.spread('latency'):.4f}", ""]
+    return "\n".join(lines)
+
+
+def summary_line(j: JointFigures) -> str:
+    f = j.figures
+    return (f"{j.joint:<17} gain {f['position_gain']:6.2f} N·m/rad (±{j.spread('position_gain') / 2:.2f}), damping "
+            f"{f['damping']:.4f} N·m·s/rad (no-load {math.degrees(j.no_load_speed):5.1f} °/s), friction "
+            f"{f['friction']:.4f} N·m, latency {f['latency'] * 1000:5.1f} ms (±{j.spread('latency') * 500:.1f}); "
+            f"RMS {math.degrees(j.rms):.3f}° over {len(j.fits)} repeats")

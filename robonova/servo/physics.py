@@ -14,7 +14,8 @@ the joint with the torso held upright (Pinocchio's generalized gravity at the cu
 a moving arm changes its shoulder's load), and s the friction sign ramping linearly within
 ±0.01 rad/s as in docs/torque.md. The servos do not push on each other except through g
 (the off-diagonal inertia is left out). Integration: semi-implicit Euler at ``timestep``
-(0.5 ms), the damping and friction implicit.
+(1 ms), the damping and friction implicit; the emulator's thread keeps it up to date between
+frames too.
 
 Read-backs are the simulated position as a pulse, plus Gaussian noise of ``noise`` µs, rounded
 to a multiple of ``quantum`` µs (the potentiometer's resolution), then to a whole µs.
@@ -46,7 +47,7 @@ class ServoPhysics:
     stall: float | None = None  # N·m
     noise: float = 0.0  # µs, standard deviation of a read-back's noise
     quantum: float = 1.0  # µs, the read-back's resolution
-    timestep: float = 0.0005  # s
+    timestep: float = 0.001  # s
     seed: int = 0
 
     def __post_init__(self):
@@ -70,21 +71,21 @@ def joint_load(robot, q_ref):
         raise InvalidInput("the hung robot is the fixed-torso model: robonova.load(free_flyer=False)")
     model, data = robot.model, robot.model.createData()
     M = pin.crba(model, data, robot.q(np.asarray(q_ref, dtype=float)))
-    vidx = robot._vidx
+    qidx, vidx = robot._qidx, robot._vidx
     inertia = np.asarray(M)[vidx, vidx].copy()
+    q_pin = robot.q(np.asarray(q_ref, dtype=float))
 
     def gravity(q):
-        return np.asarray(pin.computeGeneralizedGravity(model, data, robot.q(q)))[vidx]
+        q_pin[qidx] = q
+        return pin.computeGeneralizedGravity(model, data, q_pin)[vidx]
 
     return inertia, gravity
 
 
 def implicit_velocity(a, c, h, eps=FRICTION_VELOCITY):
     """v solving v c + h clip(v / eps, -1, 1) = a (c > 0, h >= 0): the damped, rubbed step."""
-    a = np.asarray(a, dtype=float)
-    v = (a - h * np.sign(a)) / c
-    sliding = (np.abs(v) >= eps) & (np.sign(v) == np.sign(a))
-    return np.where(sliding, v, a / (c + h / eps))
+    # sliding where |a| >= h + eps c: v = (a - h sign a) / c; else stuck on the ramp: v = a / (c + h / eps)
+    return (a - h * np.clip(a / (h + eps * c), -1.0, 1.0)) / c
 
 
 class PhysicalServos:
@@ -120,16 +121,25 @@ class PhysicalServos:
         if self.t is None or now - self.t > MAX_CATCH_UP:
             self.t = now - min(MAX_CATCH_UP, 0.0 if self.t is None else now - self.t)
         dt = self.figures.timestep
-        while self.t + dt <= now:
-            t_next = self.t + dt
-            while self.pending and self.pending[0][0] < t_next:
-                _, k, target = self.pending.pop(0)
-                self.u[k] = target
-            drive = np.clip(self.kp * (self.u - self.q), -self.stall, self.stall)
-            a = self.v + dt * (drive - self.gravity(self.q)) / self.inertia
-            self.v = implicit_velocity(a, 1 + dt * self.damping / self.inertia, dt * self.friction / self.inertia)
-            self.q = self.q + dt * self.v
-            self.t = t_next
+        kp, stall, gravity, pending, u = self.kp, self.stall, self.gravity, self.pending, self.u
+        step = dt / self.inertia
+        c, h = 1 + step * self.damping, step * self.friction
+        q, v, t = self.q, self.v, self.t
+        while t + dt <= now:
+            t_next = t + dt
+            while pending and pending[0][0] < t_next:
+                _, k, target = pending.pop(0)
+                u[k] = target
+            a = v + step * (np.clip(kp * (u - q), -stall, stall) - gravity(q))
+            v = implicit_velocity(a, c, h)
+            q = q + dt * v
+            t = t_next
+        self.q, self.v, self.t = q, v, t
+
+    def advance(self, now: float) -> None:
+        """Bring the motion up to ``now`` (the emulator calls it between frames too)."""
+        with self.lock:
+            self._advance(now)
 
     def command(self, servo_id: int, pulse: int, now: float) -> None:
         """A move: the target acts ``latency`` s after ``now``."""

@@ -205,7 +205,12 @@ MAX_LATE = 0.1
 def read_all(bus, plan: FramePlan, speed: int = 0) -> np.ndarray:
     """Every servo's measured pulse (µs): a servo that does not answer raises ``NoAnswer``,
     naming it, before anything moves."""
-    return np.array([bus.read_position(int(i), speed) for i in plan.ids])
+    return read_ids(bus, plan.ids, speed)
+
+
+def read_ids(bus, ids, speed: int = 0) -> np.ndarray:
+    """The measured pulses (µs) of servos ``ids``, in order (``NoAnswer`` names one that is silent)."""
+    return np.array([bus.read_position(int(i), speed) for i in ids])
 
 
 def ramp_rate(plan: FramePlan) -> float:
