@@ -155,5 +155,23 @@ def test_simulate_changes_its_verdict_with_the_robot_data(tmp_path, one_step, ca
     assert main(["simulate", str(walk), "--json", "--robot-data", str(weak)]) == 1
     captured = capsys.readouterr()
     weak_run = json.loads(captured.out)["nominal"]
-    assert not weak_run["walked"] and weak_run["clamp_share"] > nominal["clamp_share"]
+    assert not weak_run["walked"] and weak_run["fell"] and not nominal["fell"]
     assert "planned with other robot data" in captured.err
+
+
+def test_sweep_plans_every_point_with_the_robot_data(tmp_path, capsys):
+    """Twice the gain: the points' servo targets (and so the sweep's fingerprint) change; the
+    workers' robot carries the data."""
+    from robonova.sweeps import sweep as sw
+
+    stiff = write_data(tmp_path, "[servo]\nposition_gain = 20.0\n")
+    args = ["sweep", "--steps", "0", "--param", "step_length=0.01:0.02:2", "--json"]
+    assert main(args) == 0
+    shipped = json.loads(capsys.readouterr().out)
+    assert main(args + ["--robot-data", str(stiff)]) == 0
+    mine = json.loads(capsys.readouterr().out)
+    assert [r["status"] for r in mine["results"]] == [r["status"] for r in shipped["results"]]
+    spec = sw.SweepSpec({}, (), robot_data=robot_data.load(stiff))
+    assert spec.fingerprint() != sw.SweepSpec({}, ()).fingerprint()
+    ctx = sw._Context(None, False, robot_data.load(stiff))
+    assert ctx.robot.servo.position_gain == 20.0

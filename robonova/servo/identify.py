@@ -2,22 +2,24 @@
 
 With the robot hung by its torso (docs/identify.md), each joint in turn is ramped (as ``send``
 ramps) to a centre inside its limits, then moved through ``repeats`` blocks of the same
-signal, all of it a stream of frames of at most one move and one read-back of that joint:
+signal, all of it a stream of frames of one move and one read-back of that joint (two
+read-backs in a frame without a move):
 
-- small steps, ±``step`` (2°) and half that, each held ``hold`` s (0.3): the dead time, and the gain and damping
-  from the transient and the sag under the link's weight;
+- small steps, ±``step`` (2°) and half that, each held ``hold`` s (0.3): the dead time, and
+  the gain and damping from the transient and the sag under the link's weight;
 - ramps at ``ramp_share`` (0.8) of the servo's no-load speed over ±``ramp`` (8°), held at each
   end: the lag behind a moving target, b q' + f, gives the back-EMF damping and the friction;
 - a chirp, ``chirp_amplitude`` (1.5°) from 0.5 to ``chirp_top`` Hz (6) over ``chirp_time`` s.
 
 The frame rate is ``SHARE`` (50 %) of what the bus carries for one move and one read: 62.3
-frames/s at 19200 baud, one read-back every 16 ms. (Every command waits for its echo, so a
-frame of two takes 8 ms of wire; at ``send``'s 85 % a busy host falls behind its schedule.) Every frame is checked as
-``send``'s gate checks a walk: inside the joint limits (URDF's, less ``margin``), no step
-faster than the servo between two frames; every servo is read back first (presence, before
-anything moves); Ctrl-C, SIGTERM and SIGHUP stop it at a frame boundary (then the joint is
-held where it was told last). Afterwards ``fit.fit`` fits (kp, b, f, L) to each block, and the
-per-joint figure is the median over the blocks, its spread their range.
+frames/s at 19200 baud, a read-back every 16 ms, every 8 ms in a frame without a move. (Every
+command waits for its echo, so a frame of two takes 8 ms of wire; at ``send``'s 85 % a busy
+host falls behind its schedule.) Every frame is checked as ``send``'s gate checks a walk:
+inside the joint limits (URDF's, less ``margin``), no step faster than the servo between two
+frames; every servo is read back first (presence, before anything moves); Ctrl-C, SIGTERM and
+SIGHUP stop it at a frame boundary (then the joint is held where it was told last).
+Afterwards ``fit.fit`` fits (kp, b, f, L) to each block, and the per-joint figure is the
+median over the blocks, its spread their range.
 """
 
 from __future__ import annotations
@@ -168,15 +170,19 @@ def run_joint(bus, joint: str, calib, robot, signal: Signal, start_pulses: dict,
             break
         if k % n_block == 0:
             run.blocks.append(clock())
-        if int(pulses[k]) != last:
+        moved = int(pulses[k]) != last
+        if moved:
             cmd_t.append(clock())
             bus.move(sid, int(pulses[k]))
             cmd_q.append(float(calib.from_pulses([joint], [int(pulses[k])], servo)[0]))
             last = int(pulses[k])
-        a = clock()
-        p = bus.read_position(sid, speed_byte)
-        read_t.append((a + clock()) / 2)  # the servo answers while its read's bytes pass
-        read_q.append(float(calib.from_pulses([joint], [p], servo)[0]))
+        for r in range(1 if moved else 2):  # a frame without a move reads twice: at its start and half-way
+            if r:
+                sender._wait(t0 + (k + 0.5) / rate, clock, sleep)
+            a = clock()
+            p = bus.read_position(sid, speed_byte)
+            read_t.append((a + clock()) / 2)  # the servo answers while its read's bytes pass
+            read_q.append(float(calib.from_pulses([joint], [p], servo)[0]))
         run.frames += 1
     u0 = float(calib.from_pulses([joint], [int(ramp[-1][0]) if len(ramp) else int(start_pulses[sid])], servo)[0])
     run.blocks = [(a, b) for a, b in zip(run.blocks, run.blocks[1:] + [clock()])]
