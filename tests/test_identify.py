@@ -155,7 +155,7 @@ def test_identify_reads_every_servo_before_anything_moves(tmp_path, capsys):
 
     out = tmp_path / "mine.toml"
     with BusEmulator(ids=IDS, faults=Faults(mute=frozenset({12}))) as em:
-        assert main(["identify", "--port", em.path, "--joints", "l_knee", "-o", str(out)]) == 1
+        assert main(["identify", "--port", em.path, "--timeout", "1", "--joints", "l_knee", "-o", str(out)]) == 1
         moves = [f for _, f in em.log if f[1] <= 0x7F]
     assert moves == [] and not out.exists()
     assert "servo 12" in capsys.readouterr().err
@@ -165,7 +165,7 @@ def test_ctrl_c_stops_identify_at_a_frame_boundary_and_writes_nothing(tmp_path, 
     out = tmp_path / "mine.toml"
     with BusEmulator(ids=IDS, physics=physical(hung)) as em:
         threading.Timer(1.5, lambda: os.kill(os.getpid(), signal.SIGINT)).start()
-        code = main(["identify", "--port", em.path, "--joints", "l_knee", "-o", str(out)])
+        code = main(["identify", "--port", em.path, "--timeout", "1", "--joints", "l_knee", "-o", str(out)])
         frames = list(em.log)
     assert code == 130 and not out.exists()
     assert "stopped by SIGINT at a frame boundary" in capsys.readouterr().err
@@ -182,8 +182,9 @@ def test_identify_recovers_the_hidden_gain_and_latency(tmp_path, hung, gain, cap
     out = tmp_path / "my-servos.toml"
     ps = physical(hung, gain=gain, latency=latency, noise=1.0, quantum=2.0, seed=int(gain))
     with BusEmulator(ids=IDS, physics=ps) as em:
-        code = main(["identify", "--port", em.path, "--joints", "l_knee,r_shoulder_pitch", "--repeats", "2", "--max-late", "5",
-                     "-o", str(out)])
+        # --max-late and --timeout: a machine shared with other jobs stalls the emulator's thread at times
+        code = main(["identify", "--port", em.path, "--timeout", "1", "--joints", "l_knee,r_shoulder_pitch",
+                     "--repeats", "2", "--max-late", "5", "-o", str(out)])
     err = capsys.readouterr().err
     assert code == 0, err
     data = robot_data.load(out)

@@ -59,7 +59,8 @@ def identify(args) -> int:
     sig_ = idf.Signal(repeats=int(args.repeats))
     rate = idf.frame_rate(robot)
     print(f"robonova identify: {len(joints)} joint{'s' if len(joints) != 1 else ''} in turn, {sig_.repeats} repeats, "
-          f"{rate:.1f} frames/s (one move and one read-back a frame); keep the robot hung by its torso", file=sys.stderr)
+          f"{rate:.1f} frames/s (a move and a read-back a frame, or two read-backs); keep the robot hung by its torso",
+          file=sys.stderr)
     runs = []
     with open_bus(args, robot.bus.baud) as bus, sender._StopOnSignals() as stop:
         ids = [calib[j].id for j in NAMES]

@@ -172,8 +172,8 @@ def run_joint(bus, joint: str, calib, robot, signal: Signal, start_pulses: dict,
             run.blocks.append(clock())
         moved = int(pulses[k]) != last
         if moved:
-            cmd_t.append(clock())
             bus.move(sid, int(pulses[k]))
+            cmd_t.append(clock())  # its echo is back: the line has carried it, the servo can act on it
             cmd_q.append(float(calib.from_pulses([joint], [int(pulses[k])], servo)[0]))
             last = int(pulses[k])
         for r in range(1 if moved else 2):  # a frame without a move reads twice: at its start and half-way
