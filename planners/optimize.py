@@ -42,7 +42,7 @@ from . import plan as planner
 from . import problem
 from .casadi_model import SampleModel, sample_model
 from .params import GaitParams
-from .problem import SEND_PERIOD, SHAPE, TIMING
+from .problem import SHAPE, TIMING, send_period
 from .solution import Active, Attempt, Infeasible, Point, Result
 
 GROUPS = ("zmp", "limits", "speed", "reach", "torque", "lag")  # the constraint groups of the graph, in its order
@@ -109,8 +109,6 @@ class Optimizer:
                  max_torque_ratio: float = Thresholds.max_torque_ratio, servo=None, compile: bool = True, notify=None,
                  zmp_lag: float = ZMP_LAG, lag_margin: float | None = None,
                  ankle_share: float = problem.ANKLE_SHARE):
-        from ..robot.robot_data import load
-
         _finite("limit_margin", limit_margin, 0.0, 0.5)
         _finite("max_torque_ratio", max_torque_ratio, 0.0, 100.0)
         self.robot = robot_ff
@@ -124,7 +122,7 @@ class Optimizer:
         self.zmp_lag, self.lag_margin = zmp_lag, lag_margin
         _finite("ankle_share", ankle_share, 0.0, 10.0)
         self.ankle_share = ankle_share  # the stance ankles' share of the stall torque (problem.ANKLE_SHARE)
-        self.servo = servo or load().servo
+        self.servo = servo or robot_ff.servo  # the robot's data
         self.compile = compile
         self.notify = notify
         self.model: SampleModel = sample_model(robot_ff, servo=self.servo)
@@ -351,7 +349,7 @@ class Optimizer:
         whole fraction of the step that it does (10 leg servos a sample): send then streams the
         table at its own rate, without resampling it."""
         tp = found.get("step_time", p0.step_time)
-        shortest = SEND_PERIOD  # the ten leg servos move every sample, at send's share of the bus
+        shortest = send_period(self.robot.bus)  # the ten leg servos move every sample, at send's share of the bus
         n = round(tp / p0.sample_period)
         if abs(n * p0.sample_period - tp) < 1e-9 and p0.sample_period >= shortest:
             return p0.sample_period

@@ -103,7 +103,7 @@ def plan_evaluated(p: GaitParams, robot_ff: Robot | None = None,
             raise
         raise _step_out_of_reach(e, p, steps, len(footsteps.steps)) from None
     meta = {"planner": "parametric", "preset": preset, "parameters": p.as_dict(),
-            "urdf_sha256": robot_ff.hash}
+            "urdf_sha256": robot_ff.hash, "robot_data_sha256": robot_ff.robot_data.sha256}
     if footsteps is not None:
         meta["footsteps"] = {"first_foot": steps.first_foot, "steps": steps.as_list()}
     table = build_table(robot_ff, motion, meta)

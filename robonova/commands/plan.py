@@ -6,7 +6,7 @@ import sys
 from pathlib import Path
 
 from ..errors import ParameterError
-from .args import add_gait_arguments, add_optimize_arguments, gait_params
+from .args import add_gait_arguments, add_optimize_arguments, add_robot_data_argument, gait_params, load_robot
 
 
 def register(sub) -> None:
@@ -22,6 +22,7 @@ def register(sub) -> None:
                    help="plan a footstep plan (TOML: one [[step]] per step, each with its own dx, dy and optionally "
                         "step_time, double_support_time; docs/gait.md) with the gait parameters' shape and timing, "
                         "instead of steps equal steps")
+    add_robot_data_argument(p)
     add_gait_arguments(p)
     add_optimize_arguments(p)
     p.set_defaults(func=plan)
@@ -126,21 +127,20 @@ def plan(args) -> int:
     from .. import files
     from .. import table as gait_table
     from ..planners import plan as planner
-    from ..robot import load
 
     out = Path(args.output)
     if out.suffix.lower() != ".csv":
         raise ParameterError("--output", str(out), "a .csv file (its .json metadata is written beside it)")
     for f in (out, gait_table.sidecar(out)):
         files.check_writable(f, "-o")
-        files.refuse_overwrite(f, [args.config, args.urdf, getattr(args, "footsteps", None)], "-o")
+        files.refuse_overwrite(f, [args.config, args.urdf, args.robot_data, getattr(args, "footsteps", None)], "-o")
     p, preset = gait_params(args)
     steps = None
     if getattr(args, "footsteps", None):
         from ..planners import footsteps
 
         steps = footsteps.load(args.footsteps, p)
-    robot = load(args.urdf, free_flyer=True)
+    robot = load_robot(args)
     if getattr(args, "optimize", False):
         table = run_optimize(args, p, robot, preset)
     else:

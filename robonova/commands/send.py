@@ -7,7 +7,7 @@ import sys
 import numpy as np
 
 from ..errors import InvalidInput
-from .args import add_bus_arguments, number, open_bus
+from .args import add_bus_arguments, add_robot_data_argument, load_robot, note_robot_data, number, open_bus
 
 
 def register(sub) -> None:
@@ -25,6 +25,9 @@ def register(sub) -> None:
     p.add_argument("--rate", type=number(0.0, 1000.0, above=True, unit="frames/s"), metavar="HZ",
                    help="frames per second (default: the table's, within the bus budget)")
     p.add_argument("--record", metavar="CSV", help="read positions back while walking; write desired vs measured")
+    p.add_argument("--departure-bound", type=number(0.0, 90.0, above=True, unit="deg"), default=5.0, metavar="DEG",
+                   help="with --record: name a servo whose read-back departs farther than this from the servo "
+                        "model's prediction (default 5°)")
     p.add_argument("--read-per-frame", type=number(1, 18, integer=True), metavar="N",
                    help="with --record: servos read back per frame, in turn (default 1)")
     p.add_argument("--release-on-exit", action="store_true",
@@ -43,6 +46,7 @@ def register(sub) -> None:
                    help="send a table that fails its balance checks (the ZMP outside the support polygon's margin, "
                         "or a joint needing more torque than the check allows): the robot may tip")
     p.add_argument("--urdf", help="the URDF the table was planned with")
+    add_robot_data_argument(p)
     p.set_defaults(func=send)
 
 
@@ -50,7 +54,7 @@ def send(args) -> int:
     from .. import files
     from .. import table as gait_table
     from ..errors import RobonovaError
-    from ..robot import calibration, load
+    from ..robot import calibration
     from ..servo import gate, protocol, sender
     from ..servo.record import write_record
     from ..verdict.check import Thresholds
@@ -60,17 +64,18 @@ def send(args) -> int:
     if args.record:
         files.check_writable(args.record, "--record")
         files.refuse_overwrite(args.record, [args.table, gait_table.sidecar(args.table), args.urdf,
-                                             args.calibration], "--record")
+                                             args.calibration, args.robot_data], "--record")
     calib = calibration.load(args.calibration)
-    robot = load(args.urdf, free_flyer=True)
+    robot = load_robot(args)
     table = gait_table.read(args.table, model_hash=robot.hash)
+    note_robot_data(table, robot, "send", args.table)
     plan = gate.prepare(table, calib, robot, rate=args.rate, read=bool(args.record),
                         reads_per_frame=args.read_per_frame, tolerance=np.radians(args.resample_tolerance),
                         balance=not args.unbalanced_ok, min_zmp_margin=Thresholds().min_zmp_margin,
                         max_torque_ratio=Thresholds().max_torque_ratio)
     info = (f"{len(plan.t)} frames at {plan.rate:.2f} frames/s ({int(plan.moving.sum())} moving servos"
             f"{_reads(plan)}): bus use {plan.bus_use:.0%} "
-            f"of {protocol.COMMANDS_PER_S:.1f} commands/s, at most {plan.max_rate:.2f} frames/s; "
+            f"of {plan.commands_per_s:.1f} commands/s, at most {plan.max_rate:.2f} frames/s; "
             f"resampling error {np.degrees(plan.resample_error):.3f}°")
     if args.dry_run:
         print(f"# {info}")
@@ -80,7 +85,7 @@ def send(args) -> int:
                 print(f"{t:8.3f} {sid:3d}  {protocol.hexs(data)}")
         return 0
     print(info, file=sys.stderr)
-    with open_bus(args) as bus:
+    with open_bus(args, robot.bus.baud) as bus:
         try:
             result = sender.send(bus, plan, calib, record=bool(args.record), ramp=not args.no_ramp,
                                  speed=args.speed_byte, max_late=args.max_late)
@@ -95,8 +100,13 @@ def send(args) -> int:
     print(f"sent {result.frames} frames ({result.commands} commands) in {result.elapsed:.2f} s: {rate:.2f} frames/s, "
           f"late by {j['mean_ms']:.2f} ms on average, {j['max_ms']:.2f} ms at most", file=sys.stderr)
     if args.record:
-        write_record(args.record, result.record, calib)
+        from ..servo.record import Prediction
+
+        bound = float(np.radians(args.departure_bound))
+        predict = Prediction(plan, table, robot, calib)
+        write_record(args.record, result.record, calib, predict, bound)
         print(f"wrote {args.record}: {len(result.record)} readings", file=sys.stderr)
+        _report_departures(result.record, calib, predict, robot.servo.latency, bound)
     if result.interrupted:
         held = "released" if args.release_on_exit else "holding"
         at = plan.t[max(0, result.frames - 1)]
@@ -111,6 +121,24 @@ def send(args) -> int:
         print(f"robonova send: stopped by {name} at a frame boundary, t = {at:.3f} s; servos {held}", file=sys.stderr)
         return 128 + (result.signal or signal.SIGINT)
     return 0
+
+
+def _report_departures(rows, calib, predict, latency: float, bound: float) -> None:
+    """Per joint read back, its largest departure from the servo model's prediction; the
+    servos beyond ``bound`` named (docs/servo-protocol.md, "Read-back during a walk")."""
+    from ..servo.record import departures
+
+    deps = departures(rows, calib, predict)
+    if not deps:
+        return
+    cells = [f"{d.joint} {np.degrees(d.largest):.1f}° at {d.t:.2f} s" for d in deps.values()]
+    print(f"read-back against the servo model (latency {latency * 1000:.0f} ms), largest departure: " + "; ".join(cells),
+          file=sys.stderr)
+    beyond = [d for d in deps.values() if d.beyond(bound)]
+    for d in beyond:
+        print(f"robonova send: warning: {d.joint} (servo {d.servo_id}) departs {np.degrees(d.largest):.1f}° from the "
+              f"servo model at t = {d.t:.3f} s, beyond the {np.degrees(bound):g}° bound: stalled, slipping or "
+              "overheated?", file=sys.stderr)
 
 
 def _reads(plan) -> str:

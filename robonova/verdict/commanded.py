@@ -35,7 +35,7 @@ from ..dynamics.zmp import com_and_zmp
 from ..errors import InvalidInput, PlanningError
 from ..interp import ClampedCubic
 from ..motion import Motion
-from ..robot import Robot, kk, robot_data
+from ..robot import Robot, kk
 
 #: a sole within this height of the floor (m) is on it (a planned swing foot is 0.2 mm up or more)
 CONTACT_HEIGHT = 1e-5
@@ -76,7 +76,7 @@ class CommandedMotion:
 def speed_limit(robot: Robot, servo=None) -> float:
     """The fastest a joint may turn (rad/s): the servo's no-load speed (robot data), or the
     URDF's velocity limit where that is lower."""
-    servo = robot_data.load().servo if servo is None else servo
+    servo = robot.servo if servo is None else servo
     return float(min(servo.no_load_speed(), float(np.min(robot.velocity_limit))))
 
 
@@ -133,7 +133,7 @@ def derive(robot: Robot, table, servo=None, target_tolerance: float = TARGET_TOL
     if isinstance(target_tolerance, bool) or not isinstance(target_tolerance, (int, float)) \
             or not np.isfinite(target_tolerance) or not target_tolerance > 0:
         raise InvalidInput(f"target_tolerance must be a number > 0 (rad), not {target_tolerance!r}")
-    servo = robot_data.load().servo if servo is None else servo
+    servo = robot.servo if servo is None else servo  # the robot's data (docs/model.md, "Robot data")
     t, base, q = np.asarray(table.t, float), np.asarray(table.base, float), np.asarray(table.joints, float)
     db, ddb = _rates(t, base)
     dq, ddq, soles, phase, com, zmp, tau = _dynamics(robot, t, base, db, ddb, q, servo)

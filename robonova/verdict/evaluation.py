@@ -140,8 +140,8 @@ def evaluate(robot: Robot, table: GaitTable, bus_commands_per_s: float | None = 
     step = np.abs(np.diff(q, axis=0)) / table.sample_period
     speed = np.vstack([step, step[-1:]])
     moving = np.ptp(q, axis=0) > MOVING
-    capacity = bus_capacity() if bus_commands_per_s is None else float(bus_commands_per_s)
-    servo = robot_data.load().servo
+    capacity = robot.bus.commands_per_s if bus_commands_per_s is None else float(bus_commands_per_s)
+    servo = robot.servo  # the robot's data (docs/model.md, "Robot data")
     return Evaluation(table.t, zm, limit, m.singular, expl, speed, speed_limit(robot),
                       table.sample_period, moving, motion.fk_error(table), capacity, motion.torque, unsupported, motion,
                       float(target_tolerance), servo.no_load_speed(),
