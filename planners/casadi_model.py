@@ -19,11 +19,12 @@ from typing import Any
 
 import numpy as np
 
-from .. import joints
+from .. import joints, optional
 from ..kinematics import fk, ik
 from ..kinematics.backend import casadi
 from ..robot import GRAVITY, kk
 from . import walk
+from .casadi_torque import leg_torques
 
 JOINT_NAMES = joints.NAMES
 #: the legs' joint names, hip roll first (the IK's order)
@@ -62,9 +63,8 @@ class SampleModel:
 
 
 def sample_model(robot_ff, rest=None, servo=None) -> SampleModel:
-    import casadi as ca
+    ca = optional.load("casadi")
 
-    from .casadi_torque import leg_torques
 
     servo = servo or robot_ff.servo  # the robot's data
     rest = np.zeros(18) if rest is None else np.asarray(rest, dtype=float)
@@ -141,7 +141,7 @@ def task_at(p, kind, sig, support_x, tau, ops=None):
     ``kind`` (START/FULL/END) and ``sig`` (+1: left support) may be symbols: one graph then
     serves every instant. The support sole is at (support_x, sig * l_c, 0).
     """
-    import casadi as ca
+    ca = optional.load("casadi")
 
     ops = ops or casadi()
     S = ca.vertcat(support_x, sig * p.hip_half_width, 0)
@@ -164,7 +164,7 @@ def support_margins(zmp, double: bool, support: str, feet: dict, rect: dict, mar
     parallel to the line between the soles (each at the farther rectangle corner).
     ``feet`` holds the soles' (x, y), ``rect`` the rectangles' corners in the sole frames.
     """
-    import casadi as ca
+    ca = optional.load("casadi")
 
     out = []
     if double:

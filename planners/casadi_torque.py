@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .. import joints
+from .. import joints, optional
 from ..dynamics.contact import MOMENT_SCALE, TIE
 from ..robot import GRAVITY, kk
 
@@ -37,7 +37,7 @@ LEG_FRAMES = {side: [r.frame for r in kk.chain_rows(f"{side[0]}_foot")] for side
 
 
 def _cross(a, b):
-    import casadi as ca
+    ca = optional.load("casadi")
 
     return ca.vertcat(a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
 
@@ -54,7 +54,7 @@ def leg_torques(frames, masses, P, acc, leg_frames, soles, contact, qdd=None, ar
     accelerations for the armature term; centres: the sole rectangles' centres in their sole
     frames ({side: (2,)}, default 0); stall: the torque scale of the split's objective.
     """
-    import casadi as ca
+    ca = optional.load("casadi")
 
     n = len(masses)
     F = [masses[i] * (acc[:, i] + ca.DM([0.0, 0.0, GRAVITY])) for i in range(n)]
@@ -88,7 +88,7 @@ def leg_torques(frames, masses, P, acc, leg_frames, soles, contact, qdd=None, ar
 def _least_torque(B_l, B_r, a_l, a_r, W_r, r, stall):
     """w_left (6) minimising sum ((a - B w) / stall)^2 over both legs, w_right = W_r - X w_left,
     as ``robonova.dynamics.contact.least_torque_split`` builds it (moments per MOMENT_SCALE, TIE)."""
-    import casadi as ca
+    ca = optional.load("casadi")
 
     S = ca.DM(np.r_[np.ones(3), np.full(3, MOMENT_SCALE)])
     Sd = ca.diag(S)
@@ -108,7 +108,7 @@ def torque_margins(tau, qd, servo, ratio=0.8):
     """(20,) SX, >= 0 iff |tau_j| <= ratio x available_j for every joint, where available is
     ``robonova.dynamics.torque``'s: stall (1 - qd sign(tau) / no-load speed) - friction. Each sign's row
     is the constraint when tau has that sign and slack otherwise, so the pair is exact."""
-    import casadi as ca
+    ca = optional.load("casadi")
 
     st, w0, f = servo.stall_torque(), servo.no_load_speed(), servo.friction_loss
     up = ratio * (st * (1 - qd / w0) - f) - tau

@@ -32,6 +32,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import optional
+
 CACHE_ENV = "ROBONOVA_CACHE"  # the cache folder (default: $XDG_CACHE_HOME/robonova or ~/.cache/robonova)
 #: how long a cold cache's compilation takes (s), for the line that announces it: measured with
 #: `ROBONOVA_CACHE=$(mktemp -d) robonova plan --optimize` (cc 12.2, -O1): 21 s of CPU, nearly all
@@ -84,7 +86,7 @@ def compiler() -> tuple[str, str] | None:
 
 def key(f, cc: tuple[str, str]) -> str:
     """The cache key of SX function ``f`` compiled by ``cc``."""
-    import casadi as ca
+    ca = optional.load("casadi")
 
     h = hashlib.sha256()
     for part in (f"robonova-codegen {FORMAT}", ca.CasadiMeta.version(), cc[1], " ".join(FLAGS), f.name(), f.serialize()):
@@ -128,7 +130,7 @@ def _same(f, g, probe=None) -> bool:
 
 def _load(entry: Path, f, k: str, probe=None):
     """The external function of a valid entry, else None (missing, stale or corrupt)."""
-    import casadi as ca
+    ca = optional.load("casadi")
 
     try:
         record = json.loads((entry / "entry.json").read_text())
@@ -153,7 +155,7 @@ def _discard(path: Path) -> None:
 
 def _build(f, k: str, cc: tuple[str, str], root: Path) -> tuple[Path, float]:
     """Generate, compile and install ``f`` (with its Jacobian); returns (entry, seconds)."""
-    import casadi as ca
+    ca = optional.load("casadi")
 
     t0 = time.perf_counter()
     root.mkdir(parents=True, exist_ok=True)

@@ -36,6 +36,7 @@ from typing import Any
 
 import numpy as np
 
+from .. import optional
 from ..errors import InvalidInput, OptimizationError, OutOfReach, ParameterError
 from ..verdict.check import Thresholds
 from . import plan as planner
@@ -157,7 +158,7 @@ class Optimizer:
 
     def _solver(self, prob: problem.Problem, verbose: bool, warm: bool, max_iter: int):
         """The IPOPT solver of a mode, created once (creating one costs a good part of a solve)."""
-        import casadi as ca
+        ca = optional.load("casadi")
 
         mode = (verbose, warm, max_iter)
         if mode not in prob.solvers:

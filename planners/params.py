@@ -9,6 +9,7 @@ from pathlib import Path
 from .. import datafile
 from ..errors import ConfigError, ParameterError
 from ..table import MAX_SAMPLES
+from .footsteps import from_params
 from .reach import check_reach
 
 PRESET_DIR = datafile.data_path("presets")
@@ -81,7 +82,6 @@ class GaitParams:
     @property
     def displacement(self) -> tuple[float, float]:
         """Where the torso ends relative to where it starts (x, y), m."""
-        from .footsteps import from_params
 
         return from_params(self).displacement(self)
 

@@ -6,12 +6,14 @@ import numpy as np
 
 from .. import joints
 from ..dynamics.zmp import com_and_zmp
-from ..errors import OutOfReach, Unreachable
+from ..errors import InvalidInput, OutOfReach, Unreachable
 from ..kinematics import ik
 from ..motion import Motion
 from ..robot import Robot, load
+from ..robot.kk import LENGTHS
 from ..table import GaitTable
 from ..verdict.summary import Evaluation, evaluate, summarize
+from . import footsteps as fs
 from . import walk
 from .params import GaitParams
 
@@ -37,7 +39,6 @@ def _reach_hint(side: str, sole) -> str:
     """Which parameters to lower for a sole out of reach: those that place it where it is
     farthest from below its hip (forward: step_length; sideways: hip_half_width and
     body_overshoot; down: body_height)."""
-    from ..robot.kk import LENGTHS
 
     x, y, _ = (float(v) for v in sole)
     aside = abs(y - (LENGTHS["l6"] if side == "left" else -LENGTHS["l6"]))
@@ -85,8 +86,6 @@ def plan_evaluated(p: GaitParams, robot_ff: Robot | None = None,
     """Plan the parametrized walk of ``p`` (or, given, the walk of ``footsteps``, a
     ``footsteps.FootstepPlan`` with ``p``'s shape and timing): the gait table (with its summary)
     and the evaluation the summary was made from (evaluated once, the torques computed once)."""
-    from ..errors import InvalidInput
-    from . import footsteps as fs
 
     if not isinstance(p, GaitParams):
         raise InvalidInput(f"p must be GaitParams (robonova.planners.params), not {type(p).__name__}")

@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from .. import optional
 from ..robot import robot_data
 from . import codegen, walk
 from .casadi_model import LEG, SymbolicParams, support_margins, task_at
@@ -114,7 +115,7 @@ def task_function(p0, names):
     one instant of a segment, c = (kind, side sign, phase start and length coefficients,
     fraction in the phase, 1 for the motion ``zmp_lag`` earlier). Returns the function and the
     fixed inputs' names."""
-    import casadi as ca
+    ca = optional.load("casadi")
 
     theta = {n: ca.SX.sym(n) for n in names}
     fixed = {n: ca.SX.sym(n) for n in TIMING + ("margin", "torque_ratio", "zmp_lag", "lag_margin", "ankle_share")
@@ -137,7 +138,7 @@ def support_functions(rect: dict) -> dict:
     """The support-polygon rows (>= 0 inside by the margin) of one instant, per kind of
     support: ``support_left``/``support_right``(zmp, sole, margin) (the sole's rectangle),
     ``support_double``(zmp, l_sole, r_sole, margin) (the hull of both)."""
-    import casadi as ca
+    ca = optional.load("casadi")
 
     zmp, ls, rs, m = ca.SX.sym("zmp", 2), ca.SX.sym("l_sole", 2), ca.SX.sym("r_sole", 2), ca.SX.sym("margin")
     out = {"double": ca.Function("support_double", [zmp, ls, rs, m],
@@ -155,7 +156,7 @@ def slack_function(lower, upper, limit_margin: float, speed: float, servo, perio
     what the servo has at that speed (20, x 0.25), the stance ankles (16: torque plus a frame's
     step of the target under ``ankle_share`` (``ANKLE_SHARE`` by default) of the stall torque, for each sign; +_MASKED where
     that foot is in the air) and the instant's sum of squared torque ratios (1)."""
-    import casadi as ca
+    ca = optional.load("casadi")
 
     q, qd, tau = ca.SX.sym("q", 10), ca.SX.sym("qd", 10), ca.SX.sym("tau", 10)
     c6, contact, ratio = ca.SX.sym("c6", 2), ca.SX.sym("contact", 2), ca.SX.sym("ratio")
@@ -178,7 +179,7 @@ def worst_function(n: int):
     m - log(sum(exp(-rho (s - m)))) / rho with m the row's minimum: a lower bound of it by at
     most log(n) / rho (the value and its gradient do not depend on m, which only keeps the
     exponents in range). Mapped over the rows: one small function, not one per row."""
-    import casadi as ca
+    ca = optional.load("casadi")
 
     s = ca.SX.sym("s", n)
     m = ca.mmin(s)
@@ -253,7 +254,7 @@ def build(robot, model_F, servo, rect, limit_margin: float, p0, names, compile: 
           lagged: bool = False) -> Graph:
     """The constraint graph of walks like ``p0`` (``Graph``); ``lagged``: with the rows of the
     servo-lag-aware ZMP (else its output is empty)."""
-    import casadi as ca
+    ca = optional.load("casadi")
 
     at = instants(p0)
     n = at.n
@@ -328,7 +329,7 @@ def assemble(graph: Graph, names, p0, objective: str, boxes, min_single_support:
     inside), the variables' bounds (``boxes``(step time) -> {name: (lower, upper)}), single
     support at least ``min_single_support``, the margin at least its floor, and the objective
     with its small pull towards the start (docs/optimizer.md, "Objectives")."""
-    import casadi as ca
+    ca = optional.load("casadi")
 
     fixed_names = graph.fixed_names
     # x: the decision variables, then the smallest ZMP margin (maximised by "margin")

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..kinematics.backend import NUMPY
+from . import footsteps as fs
 from .spline import isc, smooth_step
 
 START, FULL, END = 0, 1, 2
@@ -53,7 +54,6 @@ class TaskSamples:
 def segments(p, footsteps=None) -> list[Segment]:
     """The walk's segments with their support feet in the world: one per step of ``footsteps``
     (a ``footsteps.FootstepPlan``; default the parametrized walk's, ``footsteps.from_params``)."""
-    from . import footsteps as fs
 
     placed = (footsteps or fs.from_params(p)).place(p)
     out = []

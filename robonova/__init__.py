@@ -8,8 +8,6 @@ parametrized walk and its optimiser (``robonova.planners``); the gait table
 the file formats and the servo protocol.
 """
 
-# first: a source checkout lends the package its planners/ and models/ (robonova/_checkout.py)
-from . import _checkout as _checkout
 from . import joints
 from .errors import (
     ConfigError,

@@ -10,6 +10,7 @@ import math
 from pathlib import Path
 
 from .errors import ConfigError
+from .files import read_text
 
 
 def data_path(*parts: str) -> Path:
@@ -20,7 +21,6 @@ def data_path(*parts: str) -> Path:
 def load(path) -> dict:
     """A TOML data file as a dict (at most 1 MiB of UTF-8 text); ``ConfigError`` names the
     file and what is wrong with it."""
-    from .files import read_text
 
     path = Path(path)
     text = read_text(path, limit=2**20, error=lambda p, reason: ConfigError(f"{p}: {reason}"))

@@ -9,6 +9,8 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
+from .errors import UnknownName
+
 #: the head's joints, θ1h and θ2h
 HEAD: tuple[str, ...] = ("head_yaw", "head_pitch")
 #: one arm's joints without the side prefix, θ1..θ3
@@ -27,8 +29,6 @@ def limb_joints(limb: str) -> tuple[str, ...]:
     """The joints of ``"left_leg"``, ``"right_arm"``, ... in chain order."""
     side, _, kind = limb.partition("_") if isinstance(limb, str) else ("", "", "")
     if side not in PREFIX or kind not in KINDS:
-        from .errors import UnknownName
-
         raise UnknownName(f"no limb {limb!r}; limbs: {', '.join(LIMBS)}")
     return tuple(f"{PREFIX[side]}_{j}" for j in KINDS[kind])
 

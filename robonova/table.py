@@ -29,8 +29,8 @@ from typing import Any
 
 import numpy as np
 
-from .errors import InvalidInput, TableError
-from .files import loads_json, read_text, write_pair
+from .errors import InvalidInput, TableError, UnknownName
+from .files import as_path, loads_json, read_text, write_pair
 from .joints import NAMES as JOINT_NAMES
 from .motion import Motion
 from .verdict.summary import Summary
@@ -79,8 +79,6 @@ class GaitTable:
 
     def joint(self, name: str) -> np.ndarray:
         if name not in JOINT_NAMES:
-            from .errors import UnknownName
-
             raise UnknownName(f"no joint {name!r}; joints: {', '.join(JOINT_NAMES)}")
         return self.joints[:, JOINT_NAMES.index(name)]
 
@@ -121,8 +119,6 @@ def sidecar(path) -> Path:
 def write(table: GaitTable, path) -> tuple[Path, Path]:
     """Write ``path`` (CSV) and its ``.json`` sidecar as a pair: each atomically, the sidecar
     recording the CSV's sha256 (``read`` refuses a pair that does not match)."""
-    from .errors import InvalidInput
-    from .files import as_path
 
     if not isinstance(table, GaitTable):
         raise InvalidInput(f"table must be a GaitTable, not {type(table).__name__}")
@@ -146,7 +142,6 @@ def _check_table(table: GaitTable) -> None:
     """An ``InvalidInput`` naming the field of ``table`` that would make a file ``read`` refuses
     (``write`` writes only tables ``read`` reads): its shapes, finite numbers, phases, and a
     time that increases at a uniform step, as written (9 decimals)."""
-    from .errors import InvalidInput
 
     def array(name, value, width):
         try:
@@ -211,7 +206,6 @@ def read(path, model_hash: str | None = None, require_meta: bool = True) -> Gait
     double/left/right), that time increases at a uniform step, and, with ``model_hash``,
     that the table was planned for that URDF. Raises ``TableError`` naming file, line, column.
     """
-    from .files import as_path
 
     path = as_path(path, "a gait table's path")
     text = read_text(path, error=lambda p, reason: TableError(p, reason))

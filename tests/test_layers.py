@@ -14,7 +14,7 @@ SOURCES = {ROOT / "robonova": "robonova", ROOT / "planners": "robonova.planners"
 
 #: the layers, lowest first: a module may import its own layer's and lower layers' modules
 LAYERS = [
-    ("base", ["robonova._checkout", "robonova.errors", "robonova.optional", "robonova.joints", "robonova.files",
+    ("base", ["robonova.errors", "robonova.optional", "robonova.joints", "robonova.files",
               "robonova.datafile",
               "robonova.interp", "robonova.parallel", "robonova.motion"]),
     ("robot", ["robonova.robot", "robonova.models"]),
@@ -141,3 +141,42 @@ def test_the_test_finds_imports():
     assert "robonova.planners.plan" in GRAPH["robonova.commands.plan"]
     assert "robonova.robot.robot_data" in GRAPH["robonova.servo.protocol"]
     assert layer_of("robonova.planners.optimize") > layer_of("robonova.table")
+
+
+def _function_imports(path: Path):
+    """The import statements inside functions of a module (not those of its top level)."""
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    for fn in ast.walk(tree):
+        if isinstance(fn, (ast.FunctionDef, ast.AsyncFunctionDef)):
+            for node in ast.walk(fn):
+                if isinstance(node, (ast.Import, ast.ImportFrom)):
+                    yield node
+
+
+def test_robonova_s_own_modules_are_imported_at_the_top():
+    # the dependency graph is what each module's first lines say (docs/architecture.md, "Imports")
+    inside = [f"{m}:{n.lineno}" for m, path in MODULES.items() for n in _function_imports(path)
+              if isinstance(n, ast.ImportFrom) and (n.level or (n.module or "").split(".")[0] == "robonova")]
+    assert not inside, f"imports of robonova's own modules inside functions: {inside}"
+
+
+def test_heavy_dependencies_are_imported_through_robonova_optional_only():
+    from robonova import optional
+
+    def heavy(node) -> list[str]:
+        names = [a.name for a in node.names] if isinstance(node, ast.Import) else [node.module or ""]
+        return [n for n in names if n.split(".")[0] in optional.HEAVY]
+
+    inside = [f"{m}:{n.lineno}" for m, path in MODULES.items() for n in _function_imports(path) if heavy(n)]
+    assert not inside, f"heavy dependencies imported inside functions, not through robonova.optional.load: {inside}"
+
+
+def test_optional_load_names_what_to_install():
+    from robonova import optional
+    from robonova.errors import MissingDependency
+
+    assert optional.load("casadi").__name__ == "casadi"
+    with pytest.raises(MissingDependency, match=r"^mujoco\.no_such_module is missing: pip install mujoco$"):
+        optional.load("mujoco.no_such_module")
+    with pytest.raises(ValueError, match="numpy is not one of robonova's lazily imported dependencies"):
+        optional.load("numpy")

@@ -47,9 +47,10 @@ def test_every_data_file_is_installed():
 
 
 def test_the_checkout_root_imports_the_whole_package():
-    # `python -m robonova` from a clone's root finds robonova/ there first: robonova.planners and
-    # robonova.models (beside it in the checkout, inside it when installed) must still import
-    # (those two only: not the checkout's tests/, bench/ or robonova/ again)
+    # `python -m robonova` from a clone's root finds robonova/ there first: with the editable
+    # install the README's quick start makes, robonova.planners and robonova.models (beside it in
+    # the checkout) still import, those two only (not the checkout's tests/, bench/ or robonova/
+    # again); docs/architecture.md, "Imports"
     out = subprocess.run([sys.executable, "-c", "import importlib.util, robonova.planners, robonova.models, robonova; "
                           "assert not any(importlib.util.find_spec(f'robonova.{n}') for n in "
                           "('tests', 'bench', 'robonova', 'examples')); print(robonova.URDF_PATH)"],

@@ -72,8 +72,8 @@ COMMAND_BLOCK = re.compile(r"^```(?:sh|bash)\n(.*?)^```", re.M | re.S)
 #: what the test runs instead, and why: (pattern, replacement, reason). Every other command runs
 #: as the README writes it.
 INSTEAD = [
-    (r"^pip install \. && ", "", "the test environment is this checkout, installed: installing it again changes nothing"),
-    (r'^pip install "\.\[test\]" && pytest -q$', "pytest -q --collect-only {root}/tests/test_readme.py",
+    (r"^pip install -e \. && ", "", "the test environment is this checkout, installed: installing it again changes nothing"),
+    (r'^pip install -e "\.\[test\]" && pytest -q$', "pytest -q --collect-only {root}/tests/test_readme.py",
      "pytest -q is this suite: running it inside itself would recurse; collecting proves it is installed and found"),
     (r'^pip install "robonova\[dask\]"$', 'python -c "import distributed, robonova"',
      "the [dask] extra is installed in the test environment: the import proves it"),

@@ -94,13 +94,25 @@ def test_half_the_stall_torque_doubles_the_torque_ratio_in_check(tmp_path, one_s
     captured = capsys.readouterr()
     full = json.loads(captured.out)["tables"][0]
     assert "robot data" not in captured.err  # planned with the shipped data: nothing to say
-    assert main(["check", str(walk), "--json", "--robot-data", str(half)]) == 1  # the knees now need too much
+    # the same walk planned for the weaker servos: the same joints and torques, their own targets
+    weak = plan.plan(params.load_preset("default").replace(steps=1),
+                     robonova.load(free_flyer=True, robot_data=robot_data.load(half)))
+    np.testing.assert_array_equal(weak.joints, one_step.joints)
+    walk_weak = tmp_path / "weak.csv"
+    gait_table.write(weak, walk_weak)
+    assert main(["check", str(walk_weak), "--json", "--robot-data", str(half)]) == 1  # the knees now need too much
     captured = capsys.readouterr()
     halved = json.loads(captured.out)["tables"][0]
+    assert "robot data" not in captured.err
     # available = stall (1 - v / w0) - friction: halving stall and friction halves it, the ratio doubles
     for j, v in full["joints"].items():
         assert halved["joints"][j]["peak_torque_ratio"] == pytest.approx(2 * v["peak_torque_ratio"], rel=1e-9), j
-    assert halved["torque"]["stall"] == pytest.approx(full["torque"]["stall"] / 2, rel=1e-12)
+    assert halved["peak_torque_ratio"]["stall"] == pytest.approx(full["peak_torque_ratio"]["stall"] / 2, rel=1e-12)
+    # the walk planned for the shipped servos, judged for the weaker ones: its targets are not theirs
+    assert main(["check", str(walk), "--json", "--robot-data", str(half)]) == 1
+    captured = capsys.readouterr()
+    failed = {f["check"] for f in json.loads(captured.out)["tables"][0]["failures"]}
+    assert {"targets", "torque"} <= failed, failed  # the sag of weaker servos is not the one its targets make up for
     notes = [line for line in captured.err.splitlines() if "planned with other robot data" in line]
     assert len(notes) == 1 and str(walk) in notes[0] and "half.toml" in notes[0]
 
@@ -111,7 +123,8 @@ def test_send_and_simulate_say_when_given_other_data_than_planned(tmp_path, one_
     mine = write_data(tmp_path, "[servo]\nposition_gain = 12.0\n")
     assert main(["send", str(walk), "--dry-run"]) == 0
     assert "other robot data" not in capsys.readouterr().err
-    assert main(["send", str(walk), "--dry-run", "--robot-data", str(mine)]) == 0
+    # (its targets are not the stiffer servos': refused on balance, so sent anyway to read the note)
+    assert main(["send", str(walk), "--dry-run", "--unbalanced-ok", "--robot-data", str(mine)]) == 0
     err = capsys.readouterr().err.splitlines()
     assert len([e for e in err if "robonova send: note:" in e and "other robot data" in e]) == 1
     # planned with the same data: no note

@@ -8,6 +8,13 @@ import math
 import os
 
 from ..errors import InvalidInput
+from ..joints import NAMES as JOINT_NAMES
+from ..planners import params
+from ..planners.optimize import SPEED_ZMP_MARGIN, ZMP_MARGIN
+from ..planners.params import DEFAULT_PRESET, INFO, NAMES, load_preset
+from ..robot import load
+from ..servo.bus import ServoBus
+from ..verdict.check import ZMP_MARGIN_RANGE, Thresholds
 
 
 def number(lo: float | None = None, hi: float | None = None, *, above: bool = False, integer: bool = False,
@@ -61,7 +68,6 @@ def _flag(name: str) -> str:
 
 def gait_help(name: str, default) -> str:
     """A gait flag's help: meaning, thesis symbol and unit, the default preset's value, range."""
-    from ..planners.params import INFO
 
     i = INFO[name]
     unit = f" {i.unit}" if i.unit in ("m", "s") else ""
@@ -73,7 +79,6 @@ def gait_help(name: str, default) -> str:
 
 def add_gait_arguments(p) -> None:
     """--preset, --config and one flag per gait parameter (overriding both)."""
-    from ..planners.params import DEFAULT_PRESET, INFO, NAMES, load_preset
 
     p.add_argument("--preset", default=None, help="a shipped preset (see `robonova presets`; default: default)")
     p.add_argument("--config", help="a TOML file of gait parameters, overriding the preset")
@@ -92,7 +97,6 @@ def add_gait_arguments(p) -> None:
 
 def gait_params(args):
     """The parameters a command line asks for: preset, then --config, then flags."""
-    from ..planners import params
 
     preset = args.preset or params.DEFAULT_PRESET
     p = params.load_preset(preset)
@@ -103,8 +107,6 @@ def gait_params(args):
 
 
 def add_threshold_arguments(p) -> None:
-    from ..verdict.check import Thresholds
-
     d = Thresholds()
     p.add_argument("--min-limit-margin", type=number(-1.0, 1.0, unit="rad"), default=d.min_limit_margin, metavar="RAD",
                    help=f"smallest distance to a joint limit (default {d.min_limit_margin} rad)")
@@ -121,8 +123,6 @@ def add_threshold_arguments(p) -> None:
 
 
 def thresholds(args):
-    from ..verdict.check import Thresholds
-
     return Thresholds(args.min_limit_margin, args.min_singular, args.min_zmp_margin, args.max_torque_ratio,
                       getattr(args, "min_feet_clearance", Thresholds().min_feet_clearance))
 
@@ -135,8 +135,6 @@ def add_optimize_arguments(p) -> None:
                    help="margin (default): the largest smallest ZMP margin at your step length and time; "
                         "speed: the fastest walk meeting the margins; effort: the least torque effort, the mean "
                         "squared torque ratio (tau / stall torque)^2 of the ten leg joints over the walk")
-    from ..planners.optimize import SPEED_ZMP_MARGIN, ZMP_MARGIN
-    from ..verdict.check import ZMP_MARGIN_RANGE, Thresholds
 
     d = Thresholds()
     g.add_argument("--zmp-margin", type=number(*ZMP_MARGIN_RANGE, unit="m"), default=None, metavar="M",
@@ -155,7 +153,6 @@ def add_optimize_arguments(p) -> None:
 
 def parse_joint_values(items, flag: str) -> dict[str, float]:
     """{joint: rad} from ``["l_knee=0.5", ...]``; an unknown joint or a non-number is refused."""
-    from ..joints import NAMES as JOINT_NAMES
 
     values = {}
     for item in items:
@@ -199,8 +196,6 @@ def parse_ids(text: str) -> list[int]:
 
 
 def open_bus(args, baud: int | None = None):
-    from ..servo.bus import ServoBus
-
     return ServoBus.open(args.port, echo=not args.no_echo, timeout=args.timeout, baud=baud)
 
 
@@ -212,7 +207,6 @@ def add_robot_data_argument(p) -> None:
 
 def load_robot(args, free_flyer: bool = True):
     """The robot of ``--urdf`` carrying the robot data of ``--robot-data`` (both optional)."""
-    from ..robot import load
 
     return load(getattr(args, "urdf", None), free_flyer=free_flyer, robot_data=getattr(args, "robot_data", None))
 

@@ -4,7 +4,11 @@ from __future__ import annotations
 
 import sys
 
+from .. import table as gait_table
 from ..errors import RobonovaError
+from ..files import to_json
+from ..verdict.check import SCHEMA, SCHEMA_VERSION, judge
+from ..verdict.summary import evaluate
 from .args import add_robot_data_argument, add_threshold_arguments, load_robot, note_robot_data, thresholds
 
 
@@ -56,10 +60,6 @@ def _print_report(r: dict, th, file) -> None:
 
 
 def check(args) -> int:
-    from .. import table as gait_table
-    from ..verdict.check import SCHEMA, SCHEMA_VERSION, judge
-    from ..verdict.summary import evaluate
-
     robot = load_robot(args)
     th = thresholds(args)
     reports, unusable = [], False
@@ -75,8 +75,6 @@ def check(args) -> int:
             reports.append({"file": str(path), "ok": False, "error": str(e)})
             print(f"robonova check: error: {e}", file=sys.stderr)
     if args.json:
-        from ..files import to_json
-
         print(to_json({"schema": SCHEMA, "version": SCHEMA_VERSION, "thresholds": th.as_dict(),
                        "ok": all(r["ok"] for r in reports), "tables": reports}, indent=2))
     else:

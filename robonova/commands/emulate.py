@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+from ..errors import InvalidInput
+from ..robot import calibration, load
+from ..servo.emulator import BusEmulator, Faults
+from ..servo.physics import PhysicalServos, ServoPhysics
 from .args import add_robot_data_argument, number
 
 
@@ -46,8 +50,6 @@ def emulate(args) -> int:
     import sys
     import time
 
-    from ..robot import calibration
-    from ..servo.emulator import BusEmulator, Faults
 
     calib = calibration.load(args.calibration)
     faults = Faults(mute=frozenset(args.mute), garbage_every=args.garbage_every, corrupt_every=args.corrupt_every,
@@ -103,9 +105,6 @@ class Activity:
 
 def physical(args, calib):
     """(``PhysicalServos`` or None, the robot or None) for the --servo-* flags."""
-    from ..errors import InvalidInput
-    from ..robot import load
-    from ..servo.physics import PhysicalServos, ServoPhysics
 
     given = [f for f in ("servo_latency", "servo_noise", "servo_damping", "servo_friction")
              if getattr(args, f) not in (None, 0.0)] + (["servo_quantum"] if args.servo_quantum != 1.0 else [])

@@ -4,13 +4,17 @@ from __future__ import annotations
 
 import sys
 
+from .. import files
 from ..errors import InvalidInput
+from ..joints import NAMES
+from ..robot import calibration, load
+from ..servo import identify as idf
+from ..servo import sender
+from ..servo.sender import MAX_LATE
 from .args import add_bus_arguments, add_robot_data_argument, number, open_bus
 
 
 def register(sub) -> None:
-    from ..servo.sender import MAX_LATE
-
     p = sub.add_parser("identify", help="measure the servos' gain, damping, friction and latency on the robot",
                        description="Hang the robot by its torso first (docs/identify.md). Moves one joint at a time "
                                    "inside its limits at safe speeds (steps, ramps, a chirp), reads it back, fits the "
@@ -30,8 +34,6 @@ def register(sub) -> None:
 
 
 def joints_of(text: str | None) -> list[str]:
-    from ..joints import NAMES
-
     if not text:
         return list(NAMES)
     names = [j.strip() for j in text.split(",") if j.strip()]
@@ -45,11 +47,6 @@ def identify(args) -> int:
     import datetime
     import signal
 
-    from .. import files
-    from ..joints import NAMES
-    from ..robot import calibration, load
-    from ..servo import identify as idf
-    from ..servo import sender
 
     joints = joints_of(args.joints)
     files.check_writable(args.output, "-o")

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..robot import load, masses
+
 
 def register(sub) -> None:
     p = sub.add_parser("info", help="print the model: joints, limits, masses, total mass")
@@ -12,8 +14,6 @@ def register(sub) -> None:
 
 
 def info(args) -> int:
-    from ..robot import load, masses
-
     robot = load(args.urdf)
     print(f"Robonova-I model: {robot.urdf_path}")
     print(f"sha256 {robot.hash}")

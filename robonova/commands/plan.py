@@ -5,8 +5,17 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+from .. import files
+from .. import table as gait_table
 from ..errors import ParameterError
+from ..planners import footsteps
+from ..planners import plan as planner
+from ..planners.optimize import Optimizer, default_zmp_margin
+from ..planners.params import INFO
+from ..verdict.check import Thresholds, judge
+from ..verdict.summary import evaluate
 from .args import add_gait_arguments, add_optimize_arguments, add_robot_data_argument, gait_params, load_robot
+from .presets import value_text
 
 
 def register(sub) -> None:
@@ -73,8 +82,6 @@ OPTIMIZED = ("body_height", "hip_rise", "foot_height", "foot_separation", "body_
 
 def param_text(name: str, v) -> str:
     """A gait parameter's value to the optimiser's resolution, with its unit (0.1 mm, 1 ms)."""
-    from ..planners.params import INFO
-    from .presets import value_text
 
     unit = INFO[name].unit
     if not isinstance(v, float) or unit not in ("m", "s"):
@@ -93,8 +100,6 @@ def params_text(new, old) -> str:
 
 
 def run_optimize(args, p, robot, preset):
-    from ..planners.optimize import Optimizer, default_zmp_margin
-
     zmp_margin = default_zmp_margin(args.objective) if args.zmp_margin is None else args.zmp_margin
     if zmp_margin < 0:
         raise ParameterError("--zmp-margin", zmp_margin, ">= 0 m")
@@ -124,10 +129,6 @@ def run_optimize(args, p, robot, preset):
 
 
 def plan(args) -> int:
-    from .. import files
-    from .. import table as gait_table
-    from ..planners import plan as planner
-
     out = Path(args.output)
     if out.suffix.lower() != ".csv":
         raise ParameterError("--output", str(out), "a .csv file (its .json metadata is written beside it)")
@@ -137,8 +138,6 @@ def plan(args) -> int:
     p, preset = gait_params(args)
     steps = None
     if getattr(args, "footsteps", None):
-        from ..planners import footsteps
-
         steps = footsteps.load(args.footsteps, p)
     robot = load_robot(args)
     if getattr(args, "optimize", False):
@@ -154,9 +153,6 @@ def plan(args) -> int:
 def judge_written(out, robot) -> None:
     """Warn of each check the table written at ``out`` fails, read back and judged exactly as
     ``robonova check out`` judges it (its default thresholds)."""
-    from .. import table as gait_table
-    from ..verdict.check import Thresholds, judge
-    from ..verdict.summary import evaluate
 
     written = gait_table.read(out, model_hash=robot.hash)
     warn_failures(judge(evaluate(robot, written), Thresholds()))

@@ -5,6 +5,10 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+from .. import files
+from ..figures import check_output, kind_of, plot_file
+from ..robot import load
+
 
 def register(sub) -> None:
     p = sub.add_parser("plot", help="figures of a gait table, a send record or a sweep (PNG, SVG, PDF)")
@@ -18,10 +22,6 @@ def register(sub) -> None:
 
 
 def plot(args) -> int:
-    from .. import files
-    from ..figures import check_output, kind_of, plot_file
-    from ..robot import load
-
     path = Path(args.table)
     out = check_output(args.output if args.output else path.with_suffix(".png"))
     files.check_writable(out, "-o")

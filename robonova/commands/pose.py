@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+from ..errors import LimitError
+from ..robot import calibration
+from ..robot.limits import joint_limits
+from ..servo import sender
 from .args import add_bus_arguments, open_bus, parse_joint_values
 
 
@@ -17,10 +21,6 @@ def pose(args) -> int:
 
     import numpy as np
 
-    from ..errors import LimitError
-    from ..robot import calibration
-    from ..robot.limits import joint_limits
-    from ..servo import sender
 
     calib = calibration.load(args.calibration)
     limits = joint_limits(calib)

@@ -5,6 +5,11 @@ from __future__ import annotations
 
 import sys
 
+from .. import files
+from ..errors import InvalidInput
+from ..planners import params
+from ..tune.session import preset_toml
+
 
 def register(sub) -> None:
     p = sub.add_parser("presets", help="list the shipped gait presets and their parameters",
@@ -19,7 +24,6 @@ def register(sub) -> None:
 
 def value_text(name: str, v) -> str:
     """A parameter's value as a user reads it: its unit, and what an unset one means."""
-    from ..planners import params
 
     info = params.INFO[name]
     if v is None:  # the meaning ends "(unset: what the walk does then)"
@@ -30,18 +34,12 @@ def value_text(name: str, v) -> str:
     return str(v)
 
 def presets(args) -> int:
-    from .. import files
-    from ..errors import InvalidInput
-    from ..planners import params
-
     if args.output and not args.name:
         raise InvalidInput("presets -o FILE writes one preset: name it (e.g. `robonova presets default -o my-gait.toml`)")
     names = [args.name] if args.name else params.presets()
     for name in names:
         p = params.load_preset(name)  # an unknown name: one line listing the shipped ones
         if args.output:
-            from ..tune.session import preset_toml
-
             files.check_writable(args.output, "-o")
             text = preset_toml(p, f"{params.preset_description(name)} (written by `robonova presets {name}`)")
             files.write_text(args.output, text)

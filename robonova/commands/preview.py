@@ -4,14 +4,18 @@ from __future__ import annotations
 
 import sys
 
+from .. import files
+from .. import preview as pv
+from .. import table as gait_table
 from ..errors import InvalidInput
+from ..joints import NAMES as JOINT_NAMES
+from ..preview import OVERLAYS
+from ..preview.camera import DEFAULT_VIEW, DESCRIPTIONS, VIEWS
+from ..robot import load
 from .args import number, parse_joint_values
 
 
 def register(sub) -> None:
-    from ..preview import OVERLAYS
-    from ..preview.camera import DEFAULT_VIEW, DESCRIPTIONS, VIEWS
-
     p = sub.add_parser("preview", help="see a walk or a pose in 3-D: meshcat in the browser, or --html FILE")
     p.add_argument("table", nargs="?", help="a gait table (walk.csv)")
     p.add_argument("--html", metavar="FILE", help="write one self-contained, offline HTML page instead of serving")
@@ -35,19 +39,12 @@ def parse_pose(items):
     """An 18-joint pose from ``JOINT=RAD`` items (the other joints at 0)."""
     import numpy as np
 
-    from ..joints import NAMES as JOINT_NAMES
 
     values = parse_joint_values(items, "--pose")
     return np.array([values.get(j, 0.0) for j in JOINT_NAMES])
 
 
 def preview(args) -> int:
-    from .. import files
-    from .. import preview as pv
-    from .. import table as gait_table
-    from ..joints import NAMES as JOINT_NAMES
-    from ..robot import load
-
     if bool(args.table) == bool(args.pose):
         raise InvalidInput("give a gait table or --pose JOINT=RAD, not both nor neither")
     if args.html:

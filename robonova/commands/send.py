@@ -6,14 +6,19 @@ import sys
 
 import numpy as np
 
-from ..errors import InvalidInput
+from .. import files
+from .. import table as gait_table
+from ..errors import InvalidInput, RobonovaError
+from ..robot import calibration
+from ..servo import gate, protocol, sender
+from ..servo.gate import RESAMPLE_TOLERANCE
+from ..servo.record import Prediction, departures, write_record
+from ..servo.sender import MAX_LATE
+from ..verdict.check import Thresholds
 from .args import add_bus_arguments, add_robot_data_argument, load_robot, note_robot_data, number, open_bus
 
 
 def register(sub) -> None:
-    from ..servo.gate import RESAMPLE_TOLERANCE
-    from ..servo.sender import MAX_LATE
-
     p = sub.add_parser("send", help="stream a gait table to the servos in real time",
                        description="Refuses, before the first byte, a table whose joints leave their limits, move "
                                    "faster than the servos between two frames, or depart from the table when resampled "
@@ -51,14 +56,6 @@ def register(sub) -> None:
 
 
 def send(args) -> int:
-    from .. import files
-    from .. import table as gait_table
-    from ..errors import RobonovaError
-    from ..robot import calibration
-    from ..servo import gate, protocol, sender
-    from ..servo.record import write_record
-    from ..verdict.check import Thresholds
-
     if not args.dry_run and not args.port:
         raise InvalidInput("give --port PORT to send, or --dry-run to print the frames")
     if args.record:
@@ -100,8 +97,6 @@ def send(args) -> int:
     print(f"sent {result.frames} frames ({result.commands} commands) in {result.elapsed:.2f} s: {rate:.2f} frames/s, "
           f"late by {j['mean_ms']:.2f} ms on average, {j['max_ms']:.2f} ms at most", file=sys.stderr)
     if args.record:
-        from ..servo.record import Prediction
-
         bound = float(np.radians(args.departure_bound))
         predict = Prediction(plan, table, robot, calib)
         write_record(args.record, result.record, calib, predict, bound)
@@ -126,7 +121,6 @@ def send(args) -> int:
 def _report_departures(rows, calib, predict, latency: float, bound: float) -> None:
     """Per joint read back, its largest departure from the servo model's prediction; the
     servos beyond ``bound`` named (docs/servo-protocol.md, "Read-back during a walk")."""
-    from ..servo.record import departures
 
     deps = departures(rows, calib, predict)
     if not deps:

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import sys
 
+from ..errors import BusError, NoAnswer
+from ..robot import calibration
 from .args import add_bus_arguments, open_bus, parse_ids
 
 
@@ -15,9 +17,6 @@ def register(sub) -> None:
 
 
 def servos(args) -> int:
-    from ..errors import BusError, NoAnswer
-    from ..robot import calibration
-
     calib = calibration.load(args.calibration)
     names = {s.id: s.joint for s in calib.servos}
     found = []

@@ -37,7 +37,18 @@ from __future__ import annotations
 import sys
 from dataclasses import asdict
 
+from .. import files
+from .. import table as gait_table
 from ..errors import InvalidInput
+from ..files import to_json
+from ..parallel import Progress
+from ..preview.simulated import write
+from ..robot import calibration
+from ..sim import Criteria, SimParams
+from ..sim import simulate as sim
+from ..sim.model import build
+from ..sim.robust import run_many
+from ..sweeps import executors
 from .args import add_jobs_argument, add_robot_data_argument, jobs, load_robot, note_robot_data, number
 from .sim_text import print_result, robust_table
 
@@ -80,13 +91,6 @@ def _deg(x):
 
 
 def simulate(args) -> int:
-    from .. import files
-    from .. import table as gait_table
-    from ..robot import calibration
-    from ..sim import Criteria, SimParams
-    from ..sim.model import build
-    from ..sweeps import executors
-
     n_jobs = jobs(args)
     if args.scheduler and n_jobs > 1:
         raise InvalidInput("--scheduler runs the robustness runs on the cluster's workers: leave out --jobs")
@@ -114,8 +118,6 @@ def simulate(args) -> int:
 
 
 def _simulate(args, table, robot, calib, params, criteria, executor) -> int:
-    from ..sim import simulate as sim
-
     result, trace = sim(table, params, calib=calib, ideal=args.ideal, urdf_text=robot.urdf_text,
                         criteria=criteria, return_trace=True, robot_data=robot.robot_data)
     robust = None
@@ -123,14 +125,10 @@ def _simulate(args, table, robot, calib, params, criteria, executor) -> int:
         robust = _robust(args, table, params, calib, robot.urdf_text, criteria, executor, robot.robot_data)
     ok = result.walked and (robust is None or robust.share_walked >= args.min_walked)
     if args.html:
-        from ..preview.simulated import write
-
         write(args.html, trace, table, load_robot(args), result=result)
         print(f"wrote {args.html}", file=sys.stderr)
     mode = "ideal" if args.ideal else "sent"
     if args.json:
-        from ..files import to_json
-
         print(to_json({"schema": SCHEMA, "version": SCHEMA_VERSION, "table": str(args.table), "mode": mode,
                        "criteria": asdict(criteria), "sim_params": params.as_dict(), "nominal": result.to_json(),
                        "robustness": None if robust is None else robust.to_json(),
@@ -158,8 +156,6 @@ def _simulate(args, table, robot, calib, params, criteria, executor) -> int:
 
 def _robust(args, table, params, calib, urdf_text, criteria, executor, robot_data=None):
     """The ``--runs``, on the executor of ``--jobs`` or ``--scheduler``, with progress on stderr."""
-    from ..parallel import Progress
-    from ..sim.robust import run_many
 
     progress = Progress("simulate", args.runs, "runs")
 

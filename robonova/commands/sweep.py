@@ -5,8 +5,16 @@ from __future__ import annotations
 import csv
 import sys
 
+from .. import files
 from ..errors import InvalidInput
 from ..parallel import Progress
+from ..planners.optimize import ZMP_MARGIN
+from ..robot import robot_data
+from ..sweeps import executors
+from ..sweeps import sweep as sw
+from ..sweeps.results import ResultsFile, sidecar
+from ..sweeps.row import Status
+from ..sweeps.sweep import MAX_POINTS, SweepSpec
 from .args import (
     add_gait_arguments,
     add_jobs_argument,
@@ -20,8 +28,6 @@ from .args import (
 
 
 def register(sub) -> None:
-    from ..sweeps.sweep import MAX_POINTS
-
     p = sub.add_parser("sweep", help="plan and check every point of a parameter grid",
                        description="Every point becomes a row, whether it passes, fails or could not be planned. "
                                    "With -o the rows are written as points finish; re-run with the same arguments "
@@ -51,19 +57,11 @@ def register(sub) -> None:
 
 def _robot_data(args):
     """--robot-data's figures (None without it: the shipped ones, and the fingerprint of old sweeps)."""
-    from ..robot import robot_data
 
     return robot_data.load(args.robot_data) if args.robot_data else None
 
 
 def sweep(args) -> int:
-    from .. import files
-    from ..sweeps import executors
-    from ..sweeps import sweep as sw
-    from ..sweeps.results import ResultsFile
-    from ..sweeps.row import Status
-    from ..sweeps.sweep import SweepSpec
-
     base, _ = gait_params(args)
     axes = tuple(sw.parse_axis(s) for s in args.param)
     n_jobs = jobs(args)
@@ -73,7 +71,6 @@ def sweep(args) -> int:
     if args.urdf:
         urdf_text = files.read_text(args.urdf, limit=16 * 2**20)
     th = thresholds(args)
-    from ..planners.optimize import ZMP_MARGIN
 
     spec = SweepSpec(base.as_dict(), axes, th, {"zmp_margin": ZMP_MARGIN} if args.optimize else None,
                      args.simulate_runs, args.seed, urdf_text, _robot_data(args))
@@ -82,7 +79,6 @@ def sweep(args) -> int:
     if args.output:
         if not str(args.output).lower().endswith(".csv"):
             raise InvalidInput(f"-o {args.output}: a sweep's results are a .csv file")
-        from ..sweeps.results import sidecar
 
         for f in (args.output, sidecar(args.output)):
             files.check_writable(f, "-o")

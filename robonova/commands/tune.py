@@ -4,7 +4,20 @@ from __future__ import annotations
 
 import sys
 
-from .args import add_gait_arguments, add_robot_data_argument, add_threshold_arguments, gait_params, number
+from ..errors import ConfigError
+from ..planners import params as gp
+from ..robot import calibration
+from ..tune import Session, Tune, TuneServer, is_loopback, parse_listen
+from ..tune.sending import Sending
+from .args import (
+    add_gait_arguments,
+    add_robot_data_argument,
+    add_threshold_arguments,
+    gait_params,
+    load_robot,
+    number,
+    thresholds,
+)
 
 
 def register(sub) -> None:
@@ -32,12 +45,6 @@ def register(sub) -> None:
 def tune(args) -> int:
     from pathlib import Path
 
-    from ..errors import ConfigError
-    from ..planners import params as gp
-    from ..robot import calibration
-    from ..tune import Session, Tune, TuneServer, is_loopback, parse_listen
-    from ..tune.sending import Sending
-    from .args import load_robot, thresholds
 
     host, port = parse_listen(args.listen)
     if not Path(args.out_dir).is_dir():

@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import sys
 
+from .. import files
+from ..robot import urdf_writer
+
 
 def register(sub) -> None:
     p = sub.add_parser("urdf", help="write the URDF from the K-K table and the data files")
@@ -16,9 +19,6 @@ def register(sub) -> None:
 
 
 def urdf(args) -> int:
-    from .. import files
-    from ..robot import urdf_writer
-
     if args.output:
         files.check_writable(args.output, "-o")
         files.refuse_overwrite(args.output, [args.masses, args.robot_data, args.calibration], "-o")

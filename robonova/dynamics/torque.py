@@ -33,10 +33,12 @@ from typing import Any
 
 import numpy as np
 
-from .. import joints
+from .. import joints, optional
 from ..errors import InvalidInput, ModelError
+from ..files import to_json
 from ..motion import Motion
 from ..robot import Robot, kk
+from ..robot.robot_data import load
 from .contact import DEFAULT_MU, contact_cone, cross, least_torque_split, transport
 
 JOINT_NAMES = joints.NAMES
@@ -91,15 +93,11 @@ class TorqueProfile:
                 "max_violation_N": float(self.violation.max(initial=0.0))}
 
     def to_json(self) -> str:
-        from ..files import to_json
-
         return to_json(self.summary(), indent=2)
 
 
 def _servo(servo):
     if servo is None:
-        from ..robot.robot_data import load
-
         return load().servo
     return servo
 
@@ -108,7 +106,7 @@ def torque_profile(robot: Robot, motion: Motion, servo=None, mu: float = DEFAULT
                    strict: bool = True) -> TorqueProfile:
     """Joint torques of an upright-torso ``Motion`` (SI, world frame); with ``strict`` its soles
     are checked against where its joints put them (FK)."""
-    import pinocchio as pin
+    pin = optional.load("pinocchio")
 
     if not robot.free_flyer:
         raise ModelError("torques need the free-flyer model: robonova.load(free_flyer=True)")

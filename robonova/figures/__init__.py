@@ -12,6 +12,10 @@ import io
 from pathlib import Path
 
 from ..errors import TableError
+from ..files import MAX_READ, read_text
+from ..servo.record import COLUMNS as RECORD_COLUMNS
+from ..servo.record import PREDICTED_COLUMNS
+from ..table import read
 from .base import FORMATS, check_output, pyplot, save
 from .gait import plot_gait, support_outlines
 from .record import plot_record
@@ -23,9 +27,6 @@ __all__ = ["FORMATS", "check_output", "kind_of", "plot_file", "plot_gait", "plot
 
 def kind_of(path) -> str:
     """"gait", "record" or "sweep": which figure the CSV file at ``path`` is for."""
-    from ..files import MAX_READ, read_text
-    from ..servo.record import COLUMNS as RECORD_COLUMNS
-    from ..servo.record import PREDICTED_COLUMNS
 
     text = read_text(path, MAX_READ, error=lambda p, reason: TableError(p, reason))
     try:
@@ -51,8 +52,6 @@ def plot_file(path, out, robot=None, margin: str = "zmp") -> tuple[str, Path]:
     elif kind == "sweep":
         plot_sweep(path, out, margin)
     else:
-        from ..table import read
-
         table = read(path, model_hash=robot.hash, require_meta=False)
         plot_gait(table, out, robot, title=Path(path).name)
     return kind, out

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from .. import optional
 from ..errors import InvalidInput
 from ..files import atomic_open
 
@@ -12,10 +13,10 @@ FORMATS = (".png", ".svg", ".pdf")
 
 def pyplot():
     """matplotlib.pyplot on the Agg backend (no display needed)."""
-    import matplotlib
+    matplotlib = optional.load("matplotlib")
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = optional.load("matplotlib.pyplot")
 
     return plt
 

@@ -11,7 +11,11 @@ import math
 
 import numpy as np
 
-from ..errors import TableError
+from .. import optional
+from ..errors import RobonovaError, TableError
+from ..files import loads_json, read_csv, read_text
+from ..planners import params as gp
+from ..sweeps.sweep import MAX_AXIS
 from .base import pyplot, save
 
 COLUMN = {"zmp": "zmp_margin", "joint_limit": "joint_limit_margin", "singular": "singular_margin", "walked": "walked"}
@@ -76,7 +80,6 @@ def plot_sweep(path, out, margin: str = "zmp"):
 
 def axis_label(name: str) -> str:
     """A swept parameter's axis label with its unit: ``step_length [m]``."""
-    from ..planners import params as gp
 
     info = gp.INFO.get(name)
     unit = getattr(info, "unit", "") if info is not None else ""
@@ -89,8 +92,10 @@ def colour_scale(Z, walked: bool):
     margin is on one side of 0 gets that side's colours only, from its smallest value to its
     largest (all red but one shade would hide which of its points fail least; deep red is the
     worst)."""
-    from matplotlib import colormaps
-    from matplotlib.colors import ListedColormap, Normalize, TwoSlopeNorm
+    colormaps = optional.load("matplotlib").colormaps
+    ListedColormap = optional.load("matplotlib.colors").ListedColormap
+    Normalize = optional.load("matplotlib.colors").Normalize
+    TwoSlopeNorm = optional.load("matplotlib.colors").TwoSlopeNorm
 
     cmap = colormaps["RdYlGn"]
     if walked:
@@ -120,8 +125,6 @@ def _simulate_runs(path) -> int | None:
     """``--simulate-runs`` of the sweep, from its sidecar (None: no readable sidecar)."""
     from pathlib import Path
 
-    from ..errors import RobonovaError
-    from ..files import loads_json, read_text
 
     try:
         n = loads_json(read_text(Path(path).with_suffix(".json"), limit=2**20)).get("simulate_runs")
@@ -141,8 +144,6 @@ def ys_cells(xs, ys):
 def read_sweep(path, margin: str = "zmp") -> tuple[list[str], list[dict[str, str]]]:
     """(header, rows as {column: cell}) of a sweep's CSV, every cell the figure uses checked:
     ``TableError`` names the file, the line and the column of the first bad one."""
-    from ..files import read_csv
-    from ..sweeps.sweep import MAX_AXIS
 
     rows = read_csv(path, error=lambda p, reason, line=None: TableError(p, reason, line=line), max_rows=MAX_AXIS + 1)
     if not rows or not rows[0] or rows[0][0] != "point":

@@ -15,6 +15,8 @@ from functools import lru_cache
 
 import numpy as np
 
+from .. import optional
+
 
 @dataclass(frozen=True)
 class Backend:
@@ -59,7 +61,7 @@ NUMPY = Backend(
 @lru_cache(maxsize=1)
 def casadi() -> Backend:
     """The same operations on CasADi SX/MX scalars."""
-    import casadi as ca
+    ca = optional.load("casadi")
 
     def where(c, a, b):
         if isinstance(c, (bool, np.bool_)):  # known when the graph is built

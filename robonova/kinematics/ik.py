@@ -17,6 +17,7 @@ import numpy as np
 from .. import joints
 from ..errors import InvalidInput, Unreachable
 from ..robot.kk import LENGTHS, SIDE_SIGN
+from ..robot.limits import joint_limits
 from .backend import NUMPY, Backend, casadi
 from .jet import JET, Jet
 
@@ -202,8 +203,6 @@ def arm_ik(side: str, position, branch: str = "limits", limits=None) -> np.ndarr
     if branch != "limits":
         raise InvalidInput(f"branch must be 'limits', 'positive', 'negative' or 'both', not {branch!r}")
     if limits is None:
-        from ..robot.limits import joint_limits
-
         limits = joint_limits()
     prefix = "l_" if s > 0 else "r_"
     lo = np.array([limits[prefix + j][0] for j in ARM_JOINTS])

@@ -10,8 +10,10 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
+from ..files import write_text
 from ..table import GaitTable
-from .camera import DEFAULT_VIEW, VIEWS
+from . import playback
+from .camera import DEFAULT_VIEW, VIEWS, page_script
 from .recorder import SceneRecorder
 from .scene import OVERLAYS, ROBOT_NODE, Preview
 
@@ -25,8 +27,6 @@ def html(table: GaitTable | None, path, robot_ff, pose=None, overlays=OVERLAYS, 
     play/pause and a time slider (``playback.py``)."""
     import base64
 
-    from ..files import write_text
-    from .camera import page_script
 
     rec = SceneRecorder()
     p = Preview(robot_ff, window=rec, overlays=overlays, view=view)
@@ -37,7 +37,6 @@ def html(table: GaitTable | None, path, robot_ff, pose=None, overlays=OVERLAYS, 
     animations = {k: base64.b64encode(v).decode() for k, v in p.animations.items()} or None
     controls, script = page_script(view, p.view_commands(), animations)
     if table is not None:  # play/pause and the time slider (playback.py)
-        from . import playback
 
         controls += playback.controls()
         script += playback.script(t0=float(table.t[0]), speed=speed)

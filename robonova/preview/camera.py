@@ -20,6 +20,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import PreviewError
+
 VIEWS = ("corner", "side", "front", "top", "follow")
 DEFAULT_VIEW = "corner"
 #: what each view shows, for the flag's help and the page's menu
@@ -83,7 +85,6 @@ def _distance(width: float, height: float, fov: float) -> float:
 
 def camera(view: str, box: Box, torso_x: float | None = None) -> Camera:
     """The camera of ``view`` for a walk on ``box``; ``torso_x``: where the follow view starts."""
-    from ..errors import PreviewError
 
     c, (wx, wy) = box.center, box.size
     look = np.array([c[0], c[1], LOOK_HEIGHT])

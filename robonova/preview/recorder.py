@@ -7,18 +7,12 @@ import base64
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..errors import PreviewError
+from .. import optional
 
 
 def meshcat_modules():
-    try:
-        import meshcat
-        import meshcat.geometry as g
-        import meshcat.transformations as tf
-        import umsgpack
-    except ImportError as e:  # pragma: no cover - a dependency of the package
-        raise PreviewError("meshcat is missing: pip install meshcat") from e
-    return meshcat, g, tf, umsgpack
+    return (optional.load("meshcat"), optional.load("meshcat.geometry"), optional.load("meshcat.transformations"),
+            optional.load("umsgpack"))
 
 
 @dataclass

@@ -14,10 +14,12 @@ from __future__ import annotations
 
 import numpy as np
 
+from .. import optional
+from ..dynamics.support import distinct_polygons
 from ..errors import PreviewError
 from ..table import GaitTable
 from . import camera
-from .recorder import meshcat_modules
+from .recorder import SceneRecorder, meshcat_modules
 
 OVERLAYS = ("com", "zmp", "support", "footprints", "trails")
 ROBOT_NODE = "robonova"
@@ -28,8 +30,8 @@ class Preview:
     """The robot and its overlays in a meshcat scene (a live viewer or a ``SceneRecorder``)."""
 
     def __init__(self, robot_ff, window=None, overlays=OVERLAYS, view: str = camera.DEFAULT_VIEW):
-        import pinocchio as pin
-        from pinocchio.visualize import MeshcatVisualizer
+        pin = optional.load("pinocchio")
+        MeshcatVisualizer = optional.load("pinocchio.visualize").MeshcatVisualizer
 
         meshcat, self.g, self.tf, _ = meshcat_modules()
         unknown = set(overlays) - set(OVERLAYS)
@@ -88,7 +90,7 @@ class Preview:
     @property
     def _robot(self) -> tuple[list[str], tuple]:
         """The robot's meshes (their meshcat paths) and colour."""
-        import pinocchio as pin
+        pin = optional.load("pinocchio")
 
         nodes = [self.viz.getViewerNodeName(g, pin.GeometryType.VISUAL) for g in self.viz.visual_model.geometryObjects]
         return nodes, ROBOT_RGB
@@ -97,9 +99,8 @@ class Preview:
         """Each view's camera commands (base64 msgpack), for the page's view menu."""
         import base64
 
-        import meshcat
+        meshcat = optional.load("meshcat")
 
-        from .recorder import SceneRecorder
 
         out = {}
         for v, cam in self.cameras.items():
@@ -160,7 +161,6 @@ class Preview:
 
     def _support_polygons(self, table):
         """Distinct support polygons (hull vertices) and, per sample, which one is current."""
-        from ..dynamics.support import distinct_polygons
 
         hulls, _, index = distinct_polygons(table.phase, table.l_sole[:, :2], table.r_sole[:, :2],
                                             self.robot.sole_rectangle("left"), self.robot.sole_rectangle("right"))
@@ -187,7 +187,7 @@ class Preview:
 
     def animate(self, table: GaitTable, speed: float = 1.0, loop: bool = True):
         """Load the whole table as a meshcat animation: one frame per sample, real time."""
-        from meshcat.animation import Animation
+        Animation = optional.load("meshcat.animation").Animation
 
         if not speed > 0:
             raise PreviewError(f"speed must be > 0, not {speed}")
@@ -229,7 +229,7 @@ class Preview:
 
     @staticmethod
     def _packed(anim, repetitions: int) -> bytes:
-        import umsgpack
-        from meshcat.commands import SetAnimation
+        umsgpack = optional.load("umsgpack")
+        SetAnimation = optional.load("meshcat.commands").SetAnimation
 
         return umsgpack.packb(SetAnimation(anim, play=True, repetitions=repetitions).lower())

@@ -16,7 +16,13 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import optional
+from ..files import write_text
 from ..joints import NAMES as JOINT_NAMES
+from . import camera, playback
+from .camera import page_script
+from .recorder import SceneRecorder
+from .scene import Preview
 
 PLANNED_NODE = "planned"
 FPS = 30.0
@@ -78,9 +84,6 @@ def write(path, trace, table, robot_ff, title: str | None = None, from_time: flo
     ``RunResult``): the verdict shown."""
     import base64
 
-    from ..files import write_text
-    from . import playback
-    from .camera import page_script
 
     rec, p, times, packed, _ = _scene(trace, table, robot_ff, from_time, loop, view)
     animations = {k: base64.b64encode(v).decode() for k, v in packed.items()}
@@ -98,13 +101,10 @@ def scene(trace, table, robot_ff, from_time: float = -0.2, loop: bool = True):
 
 
 def _scene(trace, table, robot_ff, from_time, loop, view):
-    import pinocchio as pin
-    from meshcat.animation import Animation
-    from pinocchio.visualize import MeshcatVisualizer
+    pin = optional.load("pinocchio")
+    Animation = optional.load("meshcat.animation").Animation
+    MeshcatVisualizer = optional.load("pinocchio.visualize").MeshcatVisualizer
 
-    from . import camera
-    from .recorder import SceneRecorder
-    from .scene import Preview
 
     rec = SceneRecorder()
     p = Preview(robot_ff, window=rec, overlays=("footprints", "trails"), view=view)

@@ -20,9 +20,10 @@ from typing import Any
 
 import numpy as np
 
-from .. import joints
+from .. import joints, optional
 from ..errors import InvalidInput, ModelError, UnknownName
-from . import kk
+from ..files import as_path, read_text
+from . import kk, robot_data
 
 URDF_PATH = Path(str(resources.files("robonova.models").joinpath("robonova.urdf")))
 JOINT_NAMES: tuple[str, ...] = joints.NAMES
@@ -31,11 +32,7 @@ GRAVITY = 9.81
 
 
 def _pin():
-    try:
-        import pinocchio as pin
-    except ImportError as e:  # pragma: no cover - a dependency of the package
-        raise ModelError("Pinocchio is missing: pip install pin") from e
-    return pin
+    return optional.load("pinocchio")
 
 
 @dataclass
@@ -55,8 +52,6 @@ class Robot:
     _vidx: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self):
-        from . import robot_data
-
         self.robot_data = robot_data.load(self.robot_data)
         m = self.model
         missing = [j for j in self.joint_names if not m.existJointName(j)]
@@ -298,7 +293,6 @@ def load(urdf_path=None, free_flyer: bool = False, robot_data=None) -> Robot:
     """The Robonova-I model from ``urdf_path`` (default: the shipped URDF), carrying the robot
     data ``robot_data`` (a partial robot.toml over the shipped one, or a ``RobotData``;
     default: the shipped figures)."""
-    from ..files import as_path, read_text
 
     if isinstance(free_flyer, str) or not isinstance(free_flyer, bool):
         raise InvalidInput(f"free_flyer must be True or False, not {free_flyer!r}")

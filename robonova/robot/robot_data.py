@@ -17,6 +17,7 @@ from typing import Any
 
 from .. import datafile, joints
 from ..errors import ConfigError
+from .kk import rows
 
 DEFAULT_PATH = datafile.data_path("robot.toml")
 
@@ -218,7 +219,6 @@ def _load(user: str | None) -> RobotData:
     sh = dict(datafile.table(path, raw, "shapes"))
     limb_width = datafile.number(path, sh, "limb_width", "shapes")
     sh.pop("limb_width")
-    from .kk import rows
 
     links = {"torso"} | {r.frame for r in rows()}
     datafile.check_keys(path, sh, links, "shapes")  # a misspelt link would silently get no shape

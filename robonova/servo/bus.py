@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import time
 
+from .. import optional
 from ..errors import BadEcho, BusError, BusTimeout, NoAnswer, PortError  # noqa: F401 (re-exported)
 from . import protocol as P
 
@@ -24,7 +25,7 @@ LINE_DOWN = "the line went down (the port closed, or the adapter was unplugged)"
 def open_serial(port: str, timeout: float = 0.02, baud: int | None = None):
     """A pyserial port at 19200 8N2 (``port`` may be a pyserial URL such as ``loop://``;
     ``baud``: the robot data's ``[bus] baud``, default the shipped one)."""
-    import serial
+    serial = optional.load("serial")
 
     try:
         return serial.serial_for_url(port, baudrate=baud or P.shipped_bus().baud, bytesize=serial.EIGHTBITS,
@@ -74,7 +75,7 @@ class ServoBus:
     # --- one command ----------------------------------------------------------------------
 
     def _read_until(self, n_or_prefix, deadline, servo):
-        import serial
+        serial = optional.load("serial")
 
         buf = bytearray()
         while True:
@@ -90,7 +91,7 @@ class ServoBus:
 
     def transact(self, frame: bytes, servo: int | None = None) -> tuple[int, int]:
         """Send one frame; return its two answer bytes (after checking the echo)."""
-        import serial
+        serial = optional.load("serial")
 
         self.transactions += 1
         try:

@@ -21,7 +21,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import RobonovaError
+from ..joints import NAMES as JOINT_NAMES
 from .physics import FRICTION_VELOCITY
+from .physics import joint_load as loads
 
 DT = 0.002  # s: the fit's simulation step (the emulator integrates at 1 ms)
 #: the parameters' bounds: kp N·m/rad, b N·m·s/rad, f N·m, L s
@@ -47,8 +50,6 @@ class Load:
 
 def joint_load(robot, joint: str, pose, armature: float, lo: float, hi: float, n: int = 121) -> Load:
     """``joint``'s ``Load`` on ``robot`` (fixed torso) with the other joints at ``pose`` (18,)."""
-    from ..joints import NAMES as JOINT_NAMES
-    from .physics import joint_load as loads
 
     j = JOINT_NAMES.index(joint)
     inertia, gravity = loads(robot, pose)
@@ -153,8 +154,6 @@ def fit(rec: Record, load: Load, stall: float, guess: tuple[float, float, float,
     from scipy.optimize import least_squares
 
     if len(rec.read_t) < 10:
-        from ..errors import RobonovaError
-
         raise RobonovaError(f"{rec.joint}: {len(rec.read_t)} read-backs are too few to fit the servo model")
     kp0, b0, f0, _ = (min(max(g, lo), hi) for g, (lo, hi) in zip(guess, BOUNDS))
 

@@ -29,8 +29,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .. import optional
 from ..errors import InvalidInput
 from ..joints import NAMES as JOINT_NAMES
+from ..robot import robot_data
 
 FRICTION_VELOCITY = 0.01  # rad/s: the friction sign ramps within ± this (docs/torque.md)
 MAX_CATCH_UP = 2.0  # s: an emulator idle longer than this jumps ahead (its servos have settled)
@@ -65,7 +67,7 @@ class ServoPhysics:
 def joint_load(robot, q_ref):
     """(inertia (18,) kg·m² about each joint's axis at ``q_ref``, gravity(q) -> (18,) N·m) of the
     fixed-torso ``robot`` (``robonova.load()``, torso upright), contract order, armature left out."""
-    import pinocchio as pin
+    pin = optional.load("pinocchio")
 
     if robot.free_flyer:
         raise InvalidInput("the hung robot is the fixed-torso model: robonova.load(free_flyer=False)")
@@ -92,8 +94,6 @@ class PhysicalServos:
     """The servos of a calibration, moving as physical ones (see the module)."""
 
     def __init__(self, figures: ServoPhysics, calib, robot, pulses: dict | None = None, data=None):
-        from ..robot import robot_data
-
         data = robot_data.load(data if data is not None else robot.robot_data)
         servo = data.servo
         self.figures = figures

@@ -11,6 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from ..errors import ProtocolError
+from ..robot import robot_data
 
 HEADER = 0x80
 FRAME_LEN = 7
@@ -26,7 +27,6 @@ _SHIPPED = {"BAUD": "baud", "BITS_PER_BYTE": "bits_per_byte", "BYTES_PER_S": "by
 
 def shipped_bus():
     """The shipped robot data's line (``robot_data.Bus``)."""
-    from ..robot import robot_data
 
     return robot_data.load().bus
 

@@ -18,9 +18,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..dynamics.torque import torque_profile_from_table
 from ..errors import InvalidInput, TableError
-from ..files import write_text
+from ..files import read_csv, write_text
+from ..joints import NAMES
 from ..robot.calibration import Calibration
+from .physics import implicit_velocity
 
 COLUMNS = ("t", "servo_id", "joint", "desired_pulse_us", "measured_pulse_us", "desired_rad", "measured_rad")
 PREDICTED_COLUMNS = COLUMNS + ("predicted_rad", "departure_bound_rad")
@@ -39,10 +42,6 @@ class Prediction:
     the frames' steps and the latency make it lag. Integrated at 1 ms from the first row."""
 
     def __init__(self, plan, table, robot, calib, dt: float = 0.001):
-        from ..dynamics.torque import torque_profile_from_table
-        from ..joints import NAMES
-        from .physics import implicit_velocity
-
         servo = robot.servo
         self.plan, self.cps = plan, plan.commands_per_s
         col = {int(i): n for n, i in enumerate(plan.ids)}
@@ -162,8 +161,6 @@ def read_record(path) -> list[dict[str, str]]:
     file, the line and the column of the first bad one."""
     import math
 
-    from ..files import read_csv
-    from ..joints import NAMES
 
     rows = read_csv(path, error=lambda p, reason, line=None: TableError(p, reason, line=line), max_rows=MAX_ROWS + 1)
     if not rows or tuple(rows[0]) not in (COLUMNS, PREDICTED_COLUMNS):

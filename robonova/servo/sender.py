@@ -23,7 +23,7 @@ from ..interp import ClampedCubic
 from ..joints import NAMES as JOINT_NAMES
 from ..robot import robot_data
 from ..robot.calibration import Calibration
-from ..table import GaitTable
+from ..table import MAX_SAMPLES, GaitTable
 from .protocol import encode
 
 RAMP_SPEED = 0.5  # rad/s, the ramp to the first row
@@ -120,7 +120,6 @@ def plan_frames(table: GaitTable, calib: Calibration, rate: float | None = None,
         raise RobonovaError(f"--rate must be > 0 frames/s, not {rate}")
     elif rate > max_rate:
         raise BudgetError(rate, max_rate, round(per_frame, 2), cps)
-    from ..table import MAX_SAMPLES
 
     if table.duration * rate > MAX_SAMPLES:  # bounded before the frames are allocated
         raise RobonovaError(f"{table.duration:.6g} s at {rate:.2f} frames/s would be {table.duration * rate:.0f} frames, "

@@ -10,8 +10,11 @@ in their modules and in docs/simulation.md.
 
 from __future__ import annotations
 
+from ..errors import InvalidInput
+from ..table import GaitTable
+from . import metrics, play
 from .metrics import Criteria, RunResult
-from .model import SimParams
+from .model import SimParams, build
 
 
 def simulate(table, params: SimParams | None = None, calib=None, ideal: bool = False, targets=None,
@@ -19,15 +22,11 @@ def simulate(table, params: SimParams | None = None, calib=None, ideal: bool = F
              return_trace: bool = False, robot_data=None):
     """Simulate ``table`` once: its ``RunResult`` (and the ``play.Trace`` with ``return_trace``).
     ``robot_data``: the servo and bus figures (a ``RobotData`` or a path; default the shipped)."""
-    from ..errors import InvalidInput
-    from ..table import GaitTable
-    from . import metrics, play
 
     if not isinstance(table, GaitTable):
         raise InvalidInput(f"table must be a GaitTable (robonova.table.read), not {type(table).__name__}")
     if params is not None and not isinstance(params, SimParams):
         raise InvalidInput(f"params must be SimParams (or None: the defaults), not {type(params).__name__}")
-    from .model import build
 
     sm = build(urdf_text, params or SimParams(), servo, robot_data)
     trace = play.run(table, calib, sm.params, targets=targets, ideal=ideal, sim_model=sm)

@@ -39,6 +39,8 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from .. import optional
+from ..dynamics.support import hull_margin
 from ..robot import GRAVITY as GRAVITY_Z
 from .model import SimModel
 from .play import Trace
@@ -112,7 +114,7 @@ class RunResult:
 
 def sole_rectangles(sm: SimModel) -> dict[str, np.ndarray]:
     """(4, 2) bottom-face corners of each sole plate in its sole frame (x fwd, y left), m."""
-    import mujoco
+    mujoco = optional.load("mujoco")
 
     m = sm.model
     d = mujoco.MjData(m)
@@ -273,7 +275,6 @@ def _support_margin(trace, rectangles, threshold, after, window: float = 0.0):
     forces are in the CoP, so each touching sole is in the polygon) -- their rectangles,
     placed by the soles' poses and projected on the ground, the hull of both in double
     support."""
-    from ..dynamics.support import hull_margin
 
     loaded = trace.sole_force > threshold  # (K, 2)
     cop = _smoothed_cop(trace, window)

@@ -30,9 +30,11 @@ from typing import Any
 
 import numpy as np
 
+from .. import optional
 from ..errors import InvalidInput, ModelError
 from ..joints import NAMES as JOINT_NAMES
 from ..robot import URDF_PATH
+from ..robot import robot_data as _rd
 
 SOLE_BODIES = {"left": "l_sole", "right": "r_sole"}
 SOLE_GEOMS = {"left": "l_sole_plate", "right": "r_sole_plate"}
@@ -181,9 +183,8 @@ def build(urdf_text: str | None = None, params: SimParams | None = None, servo=N
     """Compile the MuJoCo model of ``urdf_text`` (default: the shipped URDF). The servo and
     bus figures are ``robot_data``'s (a ``RobotData`` or a path; default the shipped ones);
     ``servo`` replaces its servo model."""
-    import mujoco
+    mujoco = optional.load("mujoco")
 
-    from ..robot import robot_data as _rd
 
     params = params or SimParams()
     data = _rd.load(robot_data)
@@ -278,7 +279,7 @@ def sole_corners(sm: SimModel, data, side: str) -> np.ndarray:
 def place(sm: SimModel, data, joints, base_xy=(0.0, 0.0), base_z: float | None = None) -> float:
     """Set qpos: the upright torso at ``base_xy``, the joints, the free joint's height such
     that the lowest sole-plate corner just touches z = 0. Returns that height (m)."""
-    import mujoco
+    mujoco = optional.load("mujoco")
 
     q = data.qpos
     q[:] = 0.0

@@ -23,8 +23,11 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from .. import optional
 from ..errors import InvalidInput
 from ..joints import NAMES as JOINT_NAMES
+from ..robot import calibration
+from ..servo.sender import plan_frames
 from .model import SOLE_GEOMS, SimModel, SimParams, build, place
 
 MAX_TILT_STOP = np.radians(30.0)  # a run stops shortly after the torso tilts this far
@@ -74,7 +77,6 @@ def schedule(table, calib, targets=None, latency: float = 0.0, rate: float | Non
              robot_data=None) -> Schedule:
     """The command arrivals ``robonova send`` gives (see the module docstring), on the line of
     ``robot_data`` (default the shipped one)."""
-    from ..servo.sender import plan_frames
 
     q = commanded(table, targets)
     fp = plan_frames(replace(table, targets=q), calib, rate=rate, data=robot_data)
@@ -124,9 +126,8 @@ def run(table, calib=None, params: SimParams | None = None, targets=None, ideal:
         urdf_text: str | None = None, servo=None, sim_model: SimModel | None = None,
         rate: float | None = None) -> Trace:
     """Simulate one run of ``table`` (see the module docstring)."""
-    import mujoco
+    mujoco = optional.load("mujoco")
 
-    from ..robot import calibration
 
     params = params or (sim_model.params if sim_model else SimParams())
     sm = sim_model or build(urdf_text, params, servo)

@@ -30,6 +30,9 @@ import numpy as np
 
 from ..errors import InvalidInput
 from ..parallel import Processes, run_all
+from ..robot import calibration
+from ..robot import robot_data as _rd
+from . import simulate
 from .metrics import Criteria, RunResult
 from .model import SimParams
 
@@ -115,7 +118,6 @@ class RobustResult:
 def one_run(table, params: SimParams, calib, ideal, targets, urdf_text, servo, criteria,
             robot_data=None) -> RunResult:
     """A single run (a top-level function: picklable for process pools)."""
-    from . import simulate
 
     return simulate(table, params, calib=calib, ideal=ideal, targets=targets, urdf_text=urdf_text,
                     servo=servo, criteria=criteria, robot_data=robot_data)
@@ -128,8 +130,6 @@ def run_many(table, runs: int, seed: int, base: SimParams | None = None, ranges:
     """``runs`` runs of ``table``; ``executor`` (or ``jobs`` > 1 processes) runs them in parallel
     with the same results. ``on_run(i, result, error)`` is called as each run finishes (``result``
     None and ``error`` a line when it failed)."""
-    from ..robot import calibration
-    from ..robot import robot_data as _rd
 
     data = _rd.load(robot_data)
     servo = servo or data.servo

@@ -16,8 +16,11 @@ import re
 import socket
 from concurrent.futures import Executor
 
-from ..errors import RobonovaError
+from .. import optional
+from ..errors import MissingDependency, RobonovaError
 from ..parallel import Processes
+from ..robot import URDF_PATH
+from ..robot.urdf_writer import urdf_hash
 
 
 class ExecutorError(RobonovaError):
@@ -43,8 +46,6 @@ def worker_versions() -> dict:
     """What a worker runs: robonova's version and the shipped URDF's sha256 (run on each worker)."""
     from importlib.metadata import PackageNotFoundError, version
 
-    from ..robot import URDF_PATH
-    from ..robot.urdf_writer import urdf_hash
 
     try:
         v = version("robonova")
@@ -63,8 +64,8 @@ def dask(address: str, timeout: float | None = None):
     reached, or that accepts the connection and does not answer, is an ``ExecutorError`` within
     about ``timeout`` seconds (``TIMEOUT``)."""
     try:
-        from distributed import Client
-    except ImportError as e:
+        Client = optional.load("distributed").Client
+    except MissingDependency as e:
         raise ExecutorError(MISSING) from e
     if not ADDRESS.match(address):
         raise ExecutorError(f"--scheduler {address}: expected a Dask scheduler's address, such as tcp://host:8786")
@@ -119,8 +120,8 @@ def _probe(address: str, timeout: float) -> None:
     reached, refuses, or does not answer."""
     import asyncio
 
-    from distributed.comm import connect
-    from distributed.security import Security
+    connect = optional.load("distributed.comm").connect
+    Security = optional.load("distributed.security").Security
 
     async def ask():
         comm = await connect(address, timeout=timeout, **Security().get_connection_args("client"))
@@ -154,7 +155,7 @@ def _probe(address: str, timeout: float) -> None:
 
 def _profiler_on() -> bool:
     """On a worker: does Dask's statistical profiler sample its tasks?"""
-    import dask
+    dask = optional.load("dask")
 
     return bool(dask.config.get("distributed.worker.profile.enabled", True))
 
@@ -179,10 +180,8 @@ def checked(expected: dict, fn, /, *args, **kwargs):
 
 def _worker_name() -> str:
     try:
-        from distributed import get_worker
-
-        return str(get_worker().address)
-    except (ImportError, ValueError):
+        return str(optional.load("distributed").get_worker().address)
+    except (MissingDependency, ValueError):
         return f"{socket.gethostname()} (pid {os.getpid()})"
 
 

@@ -29,7 +29,12 @@ import numpy as np
 
 from ..errors import InvalidInput, OptimizationError, OutOfReach, ParameterError, RobonovaError
 from ..parallel import RETRIES, Processes, duration, run_all
+from ..planners import plan as planner
+from ..planners.optimize import Optimizer
 from ..planners.params import NAMES, GaitParams
+from ..robot import load
+from ..robot.robot import from_text
+from ..sim.robust import run_many
 from ..verdict.check import Thresholds, judge
 from .row import RESULT_COLUMNS, Status, SweepResult, counts
 
@@ -162,15 +167,10 @@ class _Context:
     parametric walk, so that results do not depend on which points a process got."""
 
     def __init__(self, urdf_text: str | None, optimize: bool, robot_data=None):
-        from ..robot import load
-        from ..robot.robot import from_text
-
         self.robot = load(free_flyer=True, robot_data=robot_data) if urdf_text is None else \
             from_text(urdf_text, free_flyer=True, robot_data=robot_data)
         self.optimizer = None
         if optimize:
-            from ..planners.optimize import Optimizer
-
             self.optimizer = Optimizer(self.robot)
 
 
@@ -216,8 +216,6 @@ def evaluate_point(spec: SweepSpec, index: int) -> SweepResult:
             r = ctx.optimizer.solve(p, warm=False, **(spec.optimize or {}))
             table, ev = r.table, r.evaluation
         else:
-            from ..planners import plan as planner
-
             table, ev = planner.plan_evaluated(p, ctx.robot)
     except OutOfReach as e:
         return not_planned(Status.UNREACHABLE, e)
@@ -241,8 +239,6 @@ def point_seed(seed: int, index: int) -> int:
 
 
 def _simulate(table, spec: SweepSpec, index: int, ctx: _Context) -> dict:
-    from ..sim.robust import run_many
-
     rb = run_many(table, spec.simulate_runs, point_seed(spec.seed, index), urdf_text=ctx.robot.urdf_text,
                   robot_data=ctx.robot.robot_data)
     worst = rb.worst

@@ -17,7 +17,8 @@ import base64
 
 import numpy as np
 
-from ..preview import OVERLAYS, Preview, SceneRecorder
+from .. import optional
+from ..preview import OVERLAYS, Preview, SceneRecorder, camera
 from ..preview.recorder import meshcat_modules
 from ..table import GaitTable
 
@@ -45,7 +46,7 @@ class Scene:
     """The robot and its overlays for the tuner's page (not thread-safe: one caller at a time)."""
 
     def __init__(self, robot_ff, overlays=OVERLAYS):
-        import pinocchio as pin
+        pin = optional.load("pinocchio")
 
         self.robot = robot_ff
         self.recorder = _LoggingRecorder()
@@ -106,9 +107,8 @@ class Scene:
 
     def view_commands(self, box) -> list[str]:
         """The commands that put the camera on ``camera.overview(box)`` (base64 msgpack)."""
-        import meshcat
+        meshcat = optional.load("meshcat")
 
-        from ..preview import camera
 
         rec = SceneRecorder()
         camera.apply(meshcat.Visualizer(window=rec), camera.overview(box), self.preview.tf)

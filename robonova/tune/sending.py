@@ -18,6 +18,7 @@ from dataclasses import dataclass
 from ..errors import InvalidInput, RobonovaError
 from ..robot import calibration as cal
 from ..servo import gate, sender
+from ..servo.bus import ServoBus
 from ..table import GaitTable
 from ..verdict.check import Thresholds
 
@@ -40,7 +41,6 @@ class Sending:
 
     def __init__(self, port: str, robot_ff, calibration: str = "default", echo: bool = True, timeout: float = 0.1,
                  open_bus=None):
-        from ..servo.bus import ServoBus
 
         self.port = port
         self.robot = robot_ff

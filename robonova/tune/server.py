@@ -18,7 +18,10 @@ import threading
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
+from .. import optional
 from ..errors import InvalidInput
+from ..planners.optimize import OBJECTIVES, ZMP_MARGIN
+from ..planners.params import presets
 from . import handlers as h
 from .scene import Scene
 from .session import Session, parameter_info
@@ -93,9 +96,6 @@ class Tune:
             return self._walk_cache[1]
 
     def config(self) -> dict:
-        from ..planners.optimize import OBJECTIVES, ZMP_MARGIN
-        from ..planners.params import presets
-
         s = self.session
         return {"parameters": parameter_info(), "preset": s.preset, "presets": list(presets()),
                 "thresholds": s.thresholds.as_dict(), "objectives": list(OBJECTIVES), "zmp_margin": ZMP_MARGIN,
@@ -116,8 +116,9 @@ class Tune:
 
 
 def make_app(tune: Tune):
-    import meshcat
-    import tornado.web
+    meshcat = optional.load("meshcat")
+    optional.load("tornado.web")
+    tornado = optional.load("tornado")
 
     viewer = Path(meshcat.__file__).parent / "viewer" / "dist"
     t = {"tune": tune}
@@ -158,8 +159,10 @@ class TuneServer:
         return f"http://{shown}:{self.port}/{query}"
 
     async def _serve(self) -> None:
-        import tornado.httpserver
-        import tornado.netutil
+        optional.load("tornado.httpserver")
+        tornado = optional.load("tornado")
+        optional.load("tornado.netutil")
+        tornado = optional.load("tornado")
 
         try:
             sockets = tornado.netutil.bind_sockets(self.port, address=self.host)

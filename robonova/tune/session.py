@@ -24,7 +24,11 @@ from .. import table as gait_table
 from ..errors import ConfigError, InvalidInput, OptimizationError
 from ..planners import params as gp
 from ..planners import plan as planner
+from ..planners.optimize import OBJECTIVES, Optimizer, default_zmp_margin
 from ..planners.params import GaitParams
+from ..robot import calibration as cal
+from ..sim import Criteria, SimParams
+from ..sim import simulate as sim
 from ..table import GaitTable
 from ..verdict.check import Report, Thresholds, judge, zmp_margin_request
 from ..verdict.summary import Evaluation
@@ -199,8 +203,6 @@ class Session:
     # --- optimising -----------------------------------------------------------------------
 
     def optimizer(self):
-        from ..planners.optimize import Optimizer
-
         with self._lock:
             if self._optimizer is None:
                 self._optimizer = Optimizer(self.robot, limit_margin=self.limit_margin,
@@ -211,7 +213,6 @@ class Session:
         """``robonova plan --optimize --objective O`` from the current walk: the optimum becomes
         the current walk (re-planned from its parameters, as ``plan --config`` of a saved preset
         would); returns it and what the optimiser reports (status, active constraints)."""
-        from ..planners.optimize import OBJECTIVES, default_zmp_margin
 
         if objective not in OBJECTIVES:
             raise InvalidInput(f"unknown objective {objective!r}; objectives: {', '.join(OBJECTIVES)}")
@@ -233,9 +234,6 @@ class Session:
 
     def simulate(self, calibration: str = "default", ideal: bool = False) -> dict:
         """``robonova simulate`` of the current walk (nominal run): the verdict and its figures."""
-        from ..robot import calibration as cal
-        from ..sim import Criteria, SimParams
-        from ..sim import simulate as sim
 
         planned = self.current
         calib = cal.load(calibration)
