@@ -27,6 +27,7 @@ import numpy as np
 from .. import joints, optional
 from ..dynamics.contact import MOMENT_SCALE, TIE
 from ..robot import GRAVITY, kk
+from ..verdict.check import Thresholds
 
 JOINT_NAMES = joints.NAMES
 #: the legs' joint names, hip roll first (the IK's order)
@@ -104,7 +105,7 @@ def _least_torque(B_l, B_r, a_l, a_r, W_r, r, stall):
     return ca.solve(H, -g) * S
 
 
-def torque_margins(tau, qd, servo, ratio=0.8):
+def torque_margins(tau, qd, servo, ratio=Thresholds.max_torque_ratio):
     """(20,) SX, >= 0 iff |tau_j| <= ratio x available_j for every joint, where available is
     ``robonova.dynamics.torque``'s: stall (1 - qd sign(tau) / no-load speed) - friction. Each sign's row
     is the constraint when tau has that sign and slack otherwise, so the pair is exact."""

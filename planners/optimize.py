@@ -106,7 +106,7 @@ class Optimizer:
     ``compile=False`` (or ``ROBONOVA_COMPILE=0``): CasADi's interpreter (the same results).
     ``notify``: where the one-time compilation's lines go (default stderr)."""
 
-    def __init__(self, robot_ff, limit_margin: float = 0.035, bounds: Bounds | None = None,
+    def __init__(self, robot_ff, limit_margin: float = Thresholds.min_limit_margin, bounds: Bounds | None = None,
                  max_torque_ratio: float = Thresholds.max_torque_ratio, servo=None, compile: bool = True, notify=None,
                  zmp_lag: float = ZMP_LAG, lag_margin: float | None = None,
                  ankle_share: float = problem.ANKLE_SHARE):

@@ -1,20 +1,12 @@
 """The gait table: the contract between planner, checker, preview, optimiser and servo sender.
 
-``walk.csv`` holds one row per sample at a uniform sample period::
-
-    t, phase, base_x, base_y, base_z, l_sole_x, l_sole_y, l_sole_z, r_sole_x, r_sole_y,
-    r_sole_z, com_x, com_y, com_z, zmp_x, zmp_y, <the 18 joints, robonova.joints.NAMES order>,
-    <target_ and each of the 18 joints>
-
-SI units: s, m (world frame: z up, soles on the ground at z = 0), rad. ``phase`` is
-``double`` or the foot that alone carries the robot (``left``/``right``). The joint columns
-are the planned angles (what ``check`` and the ZMP judge); the ``target_`` columns are what
-``send`` and ``simulate`` command: the planned angles plus the deflection each position servo
-will lose under the planned torque (docs/torque.md, "Servo sag"), so that the achieved pose
-is the planned one. A table built in code without targets commands its planned angles. ``walk.json``
-beside it holds the format name and version, the parameters, the URDF's sha256, the
-sample period and a summary (``robonova.verdict.summary.Summary``). ``write`` is atomic; ``read``
-validates and names the file, line and column of the first problem. docs/schemas.md.
+``walk.csv`` holds one row per sample at a uniform sample period: time, phase, the torso, the
+soles, CoM and ZMP (world frame, SI), the 18 planned joints and their 18 servo targets (the
+planned angles plus each servo's sag under the planned torque, docs/torque.md, "Servo sag");
+``walk.json`` beside it the format, the parameters, the hashes of the URDF and the robot data,
+and the table's ``Report`` (``robonova.verdict.report``). What a table is judged on is what it
+commands (``robonova.verdict.commanded``). ``write`` is atomic; ``read`` validates and names
+the file, line and column of the first problem. The columns and fields: docs/schemas.md.
 """
 
 from __future__ import annotations

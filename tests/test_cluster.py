@@ -5,7 +5,6 @@ another robonova refused by name. docs/cluster.md."""
 
 from __future__ import annotations
 
-import builtins
 import csv
 import importlib.metadata
 import json
@@ -275,7 +274,9 @@ def test_size_bound_applies_before_the_cluster_is_asked(capsys):
 # --- refusals ---------------------------------------------------------------------------------
 
 def test_missing_dask_extra_is_one_line(monkeypatch, capsys):
-    real = builtins.__import__
+    from robonova import optional
+
+    real = optional.importlib.import_module
 
     def no_dask(name, *args, **kwargs):
         # this thread only: the cluster's scheduler and nannies run in another thread of this process
@@ -283,7 +284,8 @@ def test_missing_dask_extra_is_one_line(monkeypatch, capsys):
             raise ImportError(f"No module named {name!r}")
         return real(name, *args, **kwargs)
 
-    monkeypatch.setattr(builtins, "__import__", no_dask)
+    # robonova imports Dask through robonova.optional.load only (tests/test_layers.py)
+    monkeypatch.setattr(optional.importlib, "import_module", no_dask)
     assert main(["sweep", *BASE, "--param", "step_length=0.01:0.02:2", "--scheduler", "tcp://127.0.0.1:9"]) == 2
     err = capsys.readouterr().err.strip()
     assert err == f"robonova sweep: error: {executors.MISSING}" and 'pip install "robonova[dask]"' in err

@@ -4,7 +4,7 @@ checked by making that bug and seeing the test fail.
 
 - ``send`` ramps at the ramp's rate (``sender.ramp_rate``), not the walk's ``--rate``;
 - a late bus stops streaming at the late frame (``sender.send``'s ``break``);
-- the simulator's fall counts a torso that sinks below 70 % of its height (``metrics.evaluate``'s
+- the simulator's fall counts a torso that sinks below 70 % of its height (``metrics.judge_run``'s
   ``low``);
 - "feet flat" is judged with the 2 mm margin the docs promise (``Criteria.flat_margin``);
 - ``write_pair`` fsyncs each file before renaming it; a bounded read refuses a file one byte
@@ -141,7 +141,7 @@ def judge(stand, trace):
     from robonova.sim import metrics
 
     table, _, rects, mass, _ = stand
-    return metrics.evaluate(trace, table, rects, mass)
+    return metrics.judge_run(trace, table, rects, mass)
 
 
 def test_the_stand_as_simulated_is_upright_and_flat(stand):

@@ -84,6 +84,8 @@ INSTEAD = [
     (r"(?<=\s)examples/", "{root}/examples/", "the examples are files of the checkout; the test runs in an empty folder"),
     (r"/dev/ttyAMA0", "{port}", "no robot in CI: `robonova emulate`'s pseudo-terminal stands in for the servo bus"),
     (r"/dev/pts/3", "{port}", "the emulator's pseudo-terminal gets the path the system gives it, not the README's example"),
+    (r"^robonova identify ", "robonova identify --joints l_knee ",
+     "identifying all 18 servos takes minutes (and the stand-in's servos are ideal): one joint proves the command"),
     (r"tcp://scheduler\.lab:8786", "{scheduler}", "no lab cluster in CI: a Dask LocalCluster (one worker) stands in"),
 ]
 
@@ -252,6 +254,6 @@ def _sweep_is_as_the_readme_says(path) -> None:
     with open(path, newline="") as f:
         rows = list(csv.DictReader(f))
     status = [r["status"] for r in rows]
-    unreachable = [r for r in rows if r["status"] == "error" and r["reason"].startswith("unreachable")]
+    unreachable = [r for r in rows if r["status"] == "unreachable"]
     assert (status.count("pass"), len(rows), status.count("fail"), len(unreachable)) == (
         int(m.group(1)), int(m.group(2)), int(m.group(3)), 1), status

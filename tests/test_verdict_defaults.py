@@ -17,14 +17,14 @@ def test_each_default_threshold_is_written_once():
     literals = {"0.8": d.max_torque_ratio, "0.035": d.min_limit_margin}
     assert {float(k) for k in literals} == set(literals.values())
     found = []
-    # planners/optimize.py and casadi_torque.py are left out: branch `fast` rewrites them (the
-    # Optimizer's and torque_margins' defaults, to be taken from Thresholds there)
     for path in [*(ROOT / "robonova").rglob("*.py"), *(ROOT / "planners").rglob("*.py")]:
-        if path.name in ("optimize.py", "casadi_torque.py") or path.parent.name == "sim":
+        if path.parent.name == "sim":
             continue  # the simulator's 0.8 is a distance ratio, the robust runs' a mass scale
         for i, line in enumerate(path.read_text(encoding="utf-8").splitlines(), 1):
             code = line.split("#")[0]
             for lit in literals:
+                if lit == "0.8" and not re.search(r"torque|ratio", code):
+                    continue  # another 0.8 (a camera's height, a ramp's share of the speed)
                 if re.search(rf"(?<![\d.]){re.escape(lit)}(?![\d])", code) and "lw=" not in code and "color" not in code:
                     found.append(f"{path.relative_to(ROOT)}:{i}: {line.strip()}")
     assert [f for f in found if "verdict/check.py" not in f] == [], found

@@ -11,23 +11,7 @@ with the nominal figures and, with ``--runs N``, N more times with drawn figures
 ``--min-walked`` of the runs did); 1: it did not; 2: the input is unusable (the error is
 one line).
 
-``--json`` prints schema ``robonova-simulate`` version 2 (2: a run that failed is null in
-``results``, with its error in ``errors``)::
-
-    {"schema": "robonova-simulate", "version": 2, "table": str, "mode": "sent" | "ideal",
-     "criteria": {...Criteria, SI},  "sim_params": {...SimParams of the nominal run},
-     "nominal": RunResult,  "robustness": null | {"seed", "runs", "share_walked",
-     "share_walked_flat", "worst_run", "ranges", "results": [RunResult | null, ...],
-     "errors": [{"run": int, "error": str}, ...]},
-     "min_walked": float | null, "ok": bool}
-
-A ``RunResult`` (``robonova.sim.metrics``) is a flat object in SI units (m, rad, s, N):
-walked, feet_flat, fell, fall_time, fall_cause, peak_tilt, peak_tilt_time,
-peak_tilt_direction, distance, planned_distance, yaw, lateral_drift, foot_slip,
-clamp_share, cop_rms, cop_rms_best, cop_lag, support_margin, support_margin_time,
-min_cop_margin, min_cop_margin_time, min_cop_margin_side, edge_share, edge_share_double,
-edge_share_single, swing_load_share, load_threshold, reasons, ideal, simulated_time, params
-(docs/schemas.md).
+``--json`` prints schema ``robonova-simulate`` (its fields and a ``RunResult``'s: docs/schemas.md).
 
 docs/simulation.md tells the model, the contact, the timestep and what a verdict means.
 """

@@ -30,7 +30,7 @@ def simulate(table, params: SimParams | None = None, calib=None, ideal: bool = F
 
     sm = build(urdf_text, params or SimParams(), servo, robot_data)
     trace = play.run(table, calib, sm.params, targets=targets, ideal=ideal, sim_model=sm)
-    result = metrics.evaluate(trace, table, metrics.sole_rectangles(sm), sm.mass, criteria)
+    result = metrics.judge_run(trace, table, metrics.sole_rectangles(sm), sm.mass, criteria)
     return (result, trace) if return_trace else result
 
 

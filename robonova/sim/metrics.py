@@ -1,6 +1,6 @@
 """The verdict of one simulated run: did it walk, were the feet flat, and the figures.
 
-``evaluate(trace, table, rectangles)`` gives a ``RunResult``. Definitions (``Criteria``):
+``judge_run(trace, table, rectangles)`` gives a ``RunResult``. Definitions (``Criteria``):
 
 - **fell**: the torso tilts past ``max_tilt`` (30°) from upright, or its origin drops below
   ``min_height_ratio`` (70 %) of its height as placed; ``fall_time`` is the first such
@@ -160,7 +160,7 @@ def _intervals(mask):
     return list(zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)))
 
 
-def evaluate(trace: Trace, table, rectangles: dict, mass: float, criteria: Criteria | None = None) -> RunResult:
+def judge_run(trace: Trace, table, rectangles: dict, mass: float, criteria: Criteria | None = None) -> RunResult:
     c = criteria or Criteria()
     t, q = trace.t, trace.qpos
     R = _rot(q)

@@ -101,10 +101,11 @@ def _phase(soles, flat) -> np.ndarray:
                     np.where(on["left"], "left", np.where(on["right"], "right", "none")))
 
 
-def _dynamics(robot, t, base, db, ddb, q, servo):
+def _dynamics(robot, t, base, db, ddb, q, servo, rates=None):
     """Rates, soles, phase, CoM, ZMP and torques of joints ``q`` from ``base``; a sample with no
-    foot down (judged a failure by its phase) has its torques as if both feet were down."""
-    dq, ddq = _rates(t, q)
+    foot down (judged a failure by its phase) has its torques as if both feet were down.
+    ``rates``: the joints' (dq, ddq) when already known."""
+    dq, ddq = _rates(t, q) if rates is None else rates
     soles, flat = _soles(base, q)
     phase = _phase(soles, flat)
     motion = Motion(t=t, base=base, dbase=db, ddbase=ddb, q=q, dq=dq, ddq=ddq, phase=_support(phase),
@@ -135,8 +136,11 @@ def derive(robot: Robot, table, servo=None, target_tolerance: float = TARGET_TOL
         raise InvalidInput(f"target_tolerance must be a number > 0 (rad), not {target_tolerance!r}")
     servo = robot.servo if servo is None else servo  # the robot's data (docs/model.md, "Robot data")
     t, base, q = np.asarray(table.t, float), np.asarray(table.base, float), np.asarray(table.joints, float)
-    db, ddb = _rates(t, base)
-    dq, ddq, soles, phase, com, zmp, tau = _dynamics(robot, t, base, db, ddb, q, servo)
+    # one spline through the torso and the joints (its columns are independent: bit for bit the
+    # rates of two fits, at half the cost)
+    dx, ddx = _rates(t, np.hstack([base, q]))
+    db, ddb = dx[:, :3], ddx[:, :3]
+    dq, ddq, soles, phase, com, zmp, tau = _dynamics(robot, t, base, db, ddb, q, servo, (dx[:, 3:], ddx[:, 3:]))
     model = commanded_targets(tau, q, dq, servo)
     # a table without targets (being planned) is judged as planned; what streams one commands its
     # joints, and gives it them as targets first (``servo.gate``)
