@@ -42,7 +42,7 @@ from . import problem
 from .casadi_model import SampleModel, sample_model
 from .params import GaitParams
 from .problem import SEND_PERIOD, SHAPE, TIMING
-from .solution import Active, Attempt, Infeasible, Point, Result
+from .solution import Active, Attempt, Beaten, Infeasible, Point, Result
 
 GROUPS = ("zmp", "limits", "speed", "reach", "torque", "lag")  # the constraint groups of the graph, in its order
 
@@ -64,9 +64,11 @@ REACH_BUFFER = 1e-4  # m inside the parameters' reach bounds
 VERIFY_BUFFER = 0.0005  # m of ZMP margin kept in hand for the verification
 TIGHTEN = 3  # re-solves with the bounds tightened by what the verification found short
 #: the iterations the second start of a cold solve gets: this many times the first's, at
-#: least SECOND_START_MIN (the thesis's start runs out of 200 iterations otherwise: 20 s)
-SECOND_START_SHARE = 2
-SECOND_START_MIN = 20
+#: least SECOND_START_MIN (the thesis's start runs out of 200 iterations otherwise: 20 s; a
+#: start that needs more than the reference took does not beat it in the shipped walks, and
+#: its budget is most of a whole-process `plan --optimize`: docs/optimizer.md, "Solving")
+SECOND_START_SHARE = 1
+SECOND_START_MIN = 15
 #: the second start of a cold solve: the shape that the shipped walks find best (docs/optimizer.md)
 REFERENCE_SHAPE = {"body_height": lambda p: 0.18, "hip_rise": lambda p: 0.0,
                    "double_support_time": lambda p: 0.6 * p.step_time, "weight_shift_time": lambda p: 0.5 * p.step_time}
@@ -213,7 +215,10 @@ class Optimizer:
         budget = max_iter
         for s in starts:
             try:
-                result = self._solve_verified(prob, p0, s, guess, objective, zmp_margin, verbose, budget)
+                result = self._solve_verified(prob, p0, s, guess, objective, zmp_margin, verbose, budget,
+                                              beaten=best is not None and _passes(best, zmp_margin, self.max_torque_ratio))
+            except Beaten:  # it did not converge, and a verified pass is kept: not worth planning
+                continue
             except Infeasible as e:
                 infeasible.append(e.reason)
                 guess = None
@@ -235,16 +240,19 @@ class Optimizer:
         return best
 
     def _solve_verified(self, prob: problem.Problem, p0, start, guess: Point | None, objective, zmp_margin, verbose,
-                        max_iter) -> Result:
+                        max_iter, beaten: bool = False) -> Result:
         """Solve from ``start`` (or warm from ``guess``), plan, verify; tighten and re-solve
         while the verified table falls short of the request (``Infeasible`` when the point is
-        outside the planner's own bounds)."""
+        outside the planner's own bounds; ``Beaten``, unplanned, when the solve does not
+        converge and ``beaten`` says a verified pass is already kept: a failure never beats it)."""
         # "margin" maximises the margin with no floor, then compares; the others hold a floor
         zmp_floor = -1.0 if objective == "margin" else zmp_margin + VERIFY_BUFFER
         ratio = self.max_torque_ratio - TORQUE_BUFFER
         total_time, total_iter = 0.0, 0
         for attempt in range(TIGHTEN + 1):
             a = self._solve_once(prob, p0, start, guess, zmp_floor, ratio, verbose, max_iter)
+            if beaten and not a.ok:
+                raise Beaten
             total_time += a.solve_time
             total_iter += a.iterations
             ok, status, found = a.ok, a.status, a.point
@@ -447,12 +455,17 @@ def _asked(p0: GaitParams, objective: str) -> str:
     return f"step_length {p0.step_length * 1000:.1f} mm and step_time {p0.step_time:.2f} s"
 
 
+def _passes(r: Result, zmp_margin: float, ratio: float) -> bool:
+    """Whether ``r`` converged and its verified table meets the request (``_better``'s pass)."""
+    v = r.verified
+    return r.success and v.peak_torque_ratio.value <= ratio and v.min_zmp_margin.value >= zmp_margin and v.bus.fits
+
+
 def _better(a: Result, b: Result, objective: str, zmp_margin: float, ratio: float) -> bool:
     """Whether result ``a`` beats ``b``: a verified pass beats a failure; among passes the
     objective decides (the verified margin, the walk's speed, the solver's effort)."""
     def passes(r: Result) -> bool:
-        v = r.verified
-        return r.success and v.peak_torque_ratio.value <= ratio and v.min_zmp_margin.value >= zmp_margin and v.bus.fits
+        return _passes(r, zmp_margin, ratio)
 
     if passes(a) != passes(b):
         return passes(a)

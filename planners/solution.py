@@ -96,3 +96,7 @@ class Infeasible(Exception):
     def __init__(self, reason: str):
         super().__init__(reason)
         self.reason = reason
+
+
+class Beaten(Exception):
+    """A start's solve did not converge while a verified pass is already kept: it cannot win."""
