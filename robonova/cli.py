@@ -14,8 +14,8 @@ from importlib import import_module
 from .errors import InvalidInput, RobonovaError
 
 #: one module per command, in the order ``robonova --help`` lists them
-COMMANDS = ("info", "urdf", "plan", "presets", "plot", "check", "sweep", "simulate", "preview", "servos", "send", "pose",
-            "emulate", "tune")
+COMMANDS = ("info", "urdf", "plan", "presets", "plot", "check", "sweep", "search", "simulate", "preview", "servos", "send",
+            "pose", "emulate", "tune")
 
 
 def version() -> str:

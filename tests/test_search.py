@@ -27,6 +27,6 @@ def test_the_fastest_walk_that_passes_every_verdict_is_kept():
 
 def test_a_setting_and_a_candidate_read_in_one_line():
     s = search.Setting(zmp_margin=0.005, ankle_share=1.1)
-    assert str(s) == "ZMP floor 5 mm, torque 0.80, ankles 1.10, lagged ZMP off"
+    assert str(s) == "ZMP floor 5 mm, torque 0.80, ankles 1.10, lagged ZMP off, clearance 10 mm"
     d = candidate(0.05).as_dict()
     assert d["params"]["step_length"] == P.step_length and d["setting"]["ankle_share"] == 0.9

@@ -13,8 +13,8 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass
 
-from ..errors import RobonovaError
-from ..planners.optimize import Optimizer
+from ..errors import InvalidInput, RobonovaError
+from ..planners.optimize import Bounds, Optimizer
 from ..planners.params import GaitParams
 from ..sim import robust, simulate
 from ..verdict.check import Thresholds, judge
@@ -30,11 +30,34 @@ class Setting:
     torque_ratio: float = 0.8
     ankle_share: float = 0.9
     lag_margin: float | None = None
+    #: the swing foot's lowest clearance (m): the lower bound of ``foot_height``
+    clearance: float = Bounds().foot_height[0]
 
     def __str__(self) -> str:
         lag = "off" if self.lag_margin is None else f"{self.lag_margin * 1000:.0f} mm"
         return (f"ZMP floor {self.zmp_margin * 1000:.0f} mm, torque {self.torque_ratio:.2f}, ankles "
-                f"{self.ankle_share:.2f}, lagged ZMP {lag}")
+                f"{self.ankle_share:.2f}, lagged ZMP {lag}, clearance {self.clearance * 1000:.0f} mm")
+
+
+#: the settings ``robonova search`` tries by default: (ZMP floor m, ankle share, swing clearance m),
+#: those of the frontier in docs/optimizer.md
+SETTINGS = ((0.015, 0.9, 0.01), (0.005, 0.9, 0.01), (0.005, 0.95, 0.01), (0.005, 1.0, 0.015), (0.005, 1.1, 0.015),
+            (0.005, 1.2, 0.015), (0.005, 1.5, 0.01))
+
+
+def parse_setting(text: str) -> Setting:
+    """``ZMP:ANKLES:CLEARANCE`` (m, share of the stall torque, m) as a ``Setting``; one line if not."""
+    parts = text.split(":")
+    try:
+        zmp, ankles, clearance = (float(x) for x in parts)
+    except ValueError:
+        raise InvalidInput(f"--setting {text!r}: expected ZMP:ANKLES:CLEARANCE, e.g. 0.005:0.9:0.01 "
+                           "(ZMP floor m, stance ankles' share of the stall torque, swing clearance m)") from None
+    lo, hi = Bounds().foot_height
+    for name, v, a, b in (("ZMP floor", zmp, 0.0, 0.05), ("ankle share", ankles, 0.1, 5.0), ("clearance", clearance, lo, hi)):
+        if not a <= v <= b:
+            raise InvalidInput(f"--setting {text!r}: the {name} {v:g} must be in {a:g} … {b:g}")
+    return Setting(zmp_margin=zmp, ankle_share=ankles, clearance=clearance)
 
 
 @dataclass(frozen=True)
@@ -69,13 +92,26 @@ class Candidate:
         d["params"] = None if self.params is None else self.params.as_dict()
         return d
 
+    @classmethod
+    def from_dict(cls, d: dict) -> Candidate:
+        """The candidate ``as_dict`` wrote (a resumed search's)."""
+        d = dict(d)
+        d["setting"] = Setting(**d["setting"])
+        d["params"] = None if d["params"] is None else GaitParams(**d["params"])
+        for k in ("check_failures", "failed"):
+            d[k] = tuple(d[k])
+        return cls(**d)
+
 
 def evaluate(p0: GaitParams, robot_ff, setting: Setting, runs: int = 20, seed: int = 0, jobs: int = 1,
              executor=None, optimizer: Optimizer | None = None) -> Candidate:
     """The fastest walk from ``p0`` under ``setting``, judged by check and the simulator (the
     drawn runs only when the nominal run walks)."""
+    foot = Bounds().foot_height
     opt = optimizer or Optimizer(robot_ff, max_torque_ratio=setting.torque_ratio, ankle_share=setting.ankle_share,
-                                 lag_margin=setting.lag_margin)
+                                 lag_margin=setting.lag_margin, bounds=Bounds(foot_height=(setting.clearance, foot[1])))
+    if setting.clearance > p0.foot_height:  # the start inside the clearance's bound
+        p0 = p0.replace(foot_height=setting.clearance)
     try:
         r = opt.solve(p0, objective="speed", zmp_margin=setting.zmp_margin, warm=False)
     except RobonovaError as e:
