@@ -12,7 +12,8 @@ Run by hand:  nice -n 10 python bench/fast.py [--runs 10] [--steps 2 4 6] [--plo
               [--json out.json [--resume]] [--add earlier.json]
 It takes several minutes (a solve and runs+1 simulations per line): each line says how many are
 left and about how long they take; Ctrl-C stops it, and --resume (with the same --json) goes on
-from the candidates already judged.
+from the candidates already judged. `robonova search` is the same search for one walk as a
+command (its settings are robonova.sweeps.search.SETTINGS, these), writing a preset.
 """
 
 from __future__ import annotations
@@ -28,8 +29,7 @@ from robonova.planners import optimize, params
 from robonova.sweeps import search
 
 #: the settings tried: (ZMP floor m, ankle share, lowest swing clearance m)
-SETTINGS = ((0.015, 0.9, 0.01), (0.005, 0.9, 0.01), (0.005, 0.95, 0.01), (0.005, 1.0, 0.015), (0.005, 1.1, 0.015),
-            (0.005, 1.2, 0.015), (0.005, 1.5, 0.01))
+SETTINGS = search.SETTINGS
 
 
 def main() -> None:

@@ -260,3 +260,53 @@ def compiled(functions: Sequence, notify: Notify | None = None, what: str = "the
     else:
         notify(f"compiled {what} in {time.perf_counter() - t0:.1f} s (cached for the next runs)")
     return out
+
+
+@lru_cache(maxsize=1)
+def source_hash() -> str:
+    """sha256 of robonova's own source and data files (every .py, .toml and .urdf of the
+    package): any change of the code or the shipped data that builds a function is a new memo."""
+    import robonova
+    from robonova import planners
+
+    h = hashlib.sha256()
+    for root in sorted({Path(robonova.__file__).parent, Path(planners.__file__).parent}):
+        for f in sorted(p for ext in ("*.py", "*.toml", "*.urdf") for p in root.rglob(ext)):
+            h.update(str(f.relative_to(root.parent)).encode())
+            h.update(b"\0")
+            h.update(f.read_bytes())
+            h.update(b"\0")
+    return h.hexdigest()
+
+
+def memo(name: str, inputs: str, build: Callable[[], object]):
+    """The CasADi function ``build()`` makes, kept serialized in the cache (``memo/``) under the
+    sha256 of CasADi's version, robonova's source and data (``source_hash``), ``name`` and
+    ``inputs`` (a text of everything else it depends on): building the instant model in Python
+    costs a good part of a whole-process ``plan --optimize`` (docs/optimizer.md, "The cache"),
+    deserializing it a tenth. The entry holds the sha256 of its text, checked when read; an
+    entry that fails the check or does not deserialize is built again and replaced."""
+    import casadi as ca
+
+    h = hashlib.sha256()
+    for part in (f"robonova-memo {FORMAT}", ca.CasadiMeta.version(), source_hash(), name, inputs):
+        h.update(part.encode())
+        h.update(b"\0")
+    path = cache_dir() / "memo" / f"{name}-{h.hexdigest()[:24]}.casadi"
+    try:
+        digest, _, text = path.read_text(encoding="utf-8").partition("\n")
+        if hashlib.sha256(text.encode()).hexdigest() == digest:
+            return ca.Function.deserialize(text)
+    except (OSError, RuntimeError, ValueError):
+        pass
+    f = build()
+    try:
+        text = f.serialize()
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-")
+        with os.fdopen(fd, "w", encoding="utf-8") as out:
+            out.write(hashlib.sha256(text.encode()).hexdigest() + "\n" + text)
+        os.replace(tmp, path)  # atomic: a reader sees the old entry, none, or this one
+    except OSError:  # a read-only cache: built each time, as without the memo
+        pass
+    return f

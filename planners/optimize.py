@@ -30,6 +30,7 @@ number of steps. The graph is ``planners.problem``'s, compiled to C once and cac
 from __future__ import annotations
 
 import math
+import os
 import time
 from dataclasses import dataclass
 from typing import Any
@@ -37,9 +38,9 @@ from typing import Any
 import numpy as np
 
 from ..errors import InvalidInput, OptimizationError, OutOfReach, ParameterError
+from . import codegen, problem
 from . import plan as planner
-from . import problem
-from .casadi_model import SampleModel, sample_model
+from .casadi_model import SampleModel, point_masses, sample_model
 from .params import GaitParams
 from .problem import SEND_PERIOD, SHAPE, TIMING
 from .solution import Active, Attempt, Beaten, Infeasible, Point, Result
@@ -128,7 +129,12 @@ class Optimizer:
         self.servo = servo or load().servo
         self.compile = compile
         self.notify = notify
-        self.model: SampleModel = sample_model(robot_ff, servo=self.servo)
+        if compile and os.environ.get(codegen.COMPILE_ENV, "1") != "0":  # the instant model, from the cache
+            F = codegen.memo("robonova_instant", f"{robot_ff.hash} {robot_ff.free_flyer} {self.servo!r}",
+                             lambda: sample_model(robot_ff, servo=self.servo).F)
+            self.model: SampleModel = SampleModel(F, float(sum(m for _, m, _ in point_masses(robot_ff))))
+        else:
+            self.model = sample_model(robot_ff, servo=self.servo)
         self._problems: dict[tuple, problem.Problem] = {}
         self._last: dict[int, Point | None] = {}
         rl, rr = robot_ff.sole_rectangle("left"), robot_ff.sole_rectangle("right")

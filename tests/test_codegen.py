@@ -160,3 +160,32 @@ def test_compiling_can_be_switched_off(cache, monkeypatch):
     monkeypatch.setenv(codegen.COMPILE_ENV, "0")
     f = tiny()
     assert codegen.compiled([f], notify=lambda s: pytest.fail(s)) == [f]
+
+
+def test_memo_builds_once_and_rebuilds_a_corrupt_entry(cache, monkeypatch):
+    built = []
+
+    def build(scale=1.0):
+        built.append(scale)
+        return tiny(scale=scale)
+
+    x = [0.3, -0.7, 1.1]
+    first = codegen.memo("tiny_fn", "inputs a", build)
+    again = codegen.memo("tiny_fn", "inputs a", build)
+    assert built == [1.0]  # the second is read from the cache, not built
+    assert np.array_equal(np.asarray(again(x)), np.asarray(first(x)))
+    assert again.serialize() == first.serialize()  # the same graph: the compiled key does not change
+    # other inputs, another source: another entry, built
+    other = codegen.memo("tiny_fn", "inputs b", lambda: build(2.0))
+    assert built == [1.0, 2.0] and np.asarray(other(x))[0, 0] == pytest.approx(2 * np.asarray(first(x))[0, 0], rel=1e-12)
+    # a corrupt entry (its text no longer matches its sha256) is built again and replaced
+    (entry,) = [p for p in (cache / "memo").glob("*.casadi") if p.read_text().split("\n", 1)[1] == first.serialize()]
+    digest, text = entry.read_text().split("\n", 1)
+    entry.write_text(digest + "\n" + text[: len(text) // 2])  # cut short
+    fixed = codegen.memo("tiny_fn", "inputs a", build)
+    assert built == [1.0, 2.0, 1.0]
+    assert fixed.serialize() == first.serialize() and entry.read_text() == digest + "\n" + text
+    # a change of robonova's source is another entry
+    monkeypatch.setattr(codegen, "source_hash", lambda: "changed source")
+    codegen.memo("tiny_fn", "inputs a", build)
+    assert built == [1.0, 2.0, 1.0, 1.0]
