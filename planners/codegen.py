@@ -266,11 +266,10 @@ def compiled(functions: Sequence, notify: Notify | None = None, what: str = "the
 def source_hash() -> str:
     """sha256 of robonova's own source and data files (every .py, .toml and .urdf of the
     package): any change of the code or the shipped data that builds a function is a new memo."""
-    import robonova
-    from robonova import planners
-
+    # the package and this subpackage (imported before this module is), wherever each lives
+    roots = {Path(d) for name in ("robonova", __package__ or "robonova.planners") for d in sys.modules[name].__path__}
     h = hashlib.sha256()
-    for root in sorted({Path(robonova.__file__).parent, Path(planners.__file__).parent}):
+    for root in sorted(roots):
         for f in sorted(p for ext in ("*.py", "*.toml", "*.urdf") for p in root.rglob(ext)):
             h.update(str(f.relative_to(root.parent)).encode())
             h.update(b"\0")
@@ -283,7 +282,7 @@ def memo(name: str, inputs: str, build: Callable[[], object]):
     """The CasADi function ``build()`` makes, kept serialized in the cache (``memo/``) under the
     sha256 of CasADi's version, robonova's source and data (``source_hash``), ``name`` and
     ``inputs`` (a text of everything else it depends on): building the instant model in Python
-    costs a good part of a whole-process ``plan --optimize`` (docs/optimizer.md, "The cache"),
+    costs a good part of a whole-process ``plan --optimize`` (docs/optimizer.md, "The compiled model"),
     deserializing it a tenth. The entry holds the sha256 of its text, checked when read; an
     entry that fails the check or does not deserialize is built again and replaced."""
     import casadi as ca
