@@ -30,6 +30,7 @@ number of steps. The graph is ``planners.problem``'s, compiled to C once and cac
 from __future__ import annotations
 
 import math
+import os
 import time
 from dataclasses import dataclass
 from typing import Any
@@ -39,12 +40,12 @@ import numpy as np
 from .. import optional
 from ..errors import InvalidInput, OptimizationError, OutOfReach, ParameterError
 from ..verdict.check import Thresholds
+from . import codegen, problem
 from . import plan as planner
-from . import problem
-from .casadi_model import SampleModel, sample_model
+from .casadi_model import SampleModel, point_masses, sample_model
 from .params import GaitParams
 from .problem import SHAPE, TIMING, send_period
-from .solution import Active, Attempt, Infeasible, Point, Result
+from .solution import Active, Attempt, Beaten, Infeasible, Point, Result
 
 GROUPS = ("zmp", "limits", "speed", "reach", "torque", "lag")  # the constraint groups of the graph, in its order
 
@@ -66,9 +67,11 @@ REACH_BUFFER = 1e-4  # m inside the parameters' reach bounds
 VERIFY_BUFFER = 0.0005  # m of ZMP margin kept in hand for the verification
 TIGHTEN = 3  # re-solves with the bounds tightened by what the verification found short
 #: the iterations the second start of a cold solve gets: this many times the first's, at
-#: least SECOND_START_MIN (the thesis's start runs out of 200 iterations otherwise: 20 s)
-SECOND_START_SHARE = 2
-SECOND_START_MIN = 20
+#: least SECOND_START_MIN (the thesis's start runs out of 200 iterations otherwise: 20 s; a
+#: start that needs more than the reference took does not beat it in the shipped walks, and
+#: its budget is most of a whole-process `plan --optimize`: docs/optimizer.md, "Solving")
+SECOND_START_SHARE = 1
+SECOND_START_MIN = 15
 #: the second start of a cold solve: the shape that the shipped walks find best (docs/optimizer.md)
 REFERENCE_SHAPE = {"body_height": lambda p: 0.18, "hip_rise": lambda p: 0.0,
                    "double_support_time": lambda p: 0.6 * p.step_time, "weight_shift_time": lambda p: 0.5 * p.step_time}
@@ -126,7 +129,12 @@ class Optimizer:
         self.servo = servo or robot_ff.servo  # the robot's data
         self.compile = compile
         self.notify = notify
-        self.model: SampleModel = sample_model(robot_ff, servo=self.servo)
+        if compile and os.environ.get(codegen.COMPILE_ENV, "1") != "0":  # the instant model, from the cache
+            F = codegen.memo("robonova_instant", f"{robot_ff.hash} {robot_ff.free_flyer} {self.servo!r}",
+                             lambda: sample_model(robot_ff, servo=self.servo).F)
+            self.model: SampleModel = SampleModel(F, float(sum(m for _, m, _ in point_masses(robot_ff))))
+        else:
+            self.model = sample_model(robot_ff, servo=self.servo)
         self._problems: dict[tuple, problem.Problem] = {}
         self._last: dict[int, Point | None] = {}
         rl, rr = robot_ff.sole_rectangle("left"), robot_ff.sole_rectangle("right")
@@ -219,7 +227,10 @@ class Optimizer:
         budget = max_iter
         for s in starts:
             try:
-                result = self._solve_verified(prob, p0, s, guess, objective, zmp_margin, verbose, budget)
+                result = self._solve_verified(prob, p0, s, guess, objective, zmp_margin, verbose, budget,
+                                              beaten=best is not None and _passes(best, zmp_margin, self.max_torque_ratio))
+            except Beaten:  # it did not converge, and a verified pass is kept: not worth planning
+                continue
             except Infeasible as e:
                 infeasible.append(e.reason)
                 guess = None
@@ -241,16 +252,19 @@ class Optimizer:
         return best
 
     def _solve_verified(self, prob: problem.Problem, p0, start, guess: Point | None, objective, zmp_margin, verbose,
-                        max_iter) -> Result:
+                        max_iter, beaten: bool = False) -> Result:
         """Solve from ``start`` (or warm from ``guess``), plan, verify; tighten and re-solve
         while the verified table falls short of the request (``Infeasible`` when the point is
-        outside the planner's own bounds)."""
+        outside the planner's own bounds; ``Beaten``, unplanned, when the solve does not
+        converge and ``beaten`` says a verified pass is already kept: a failure never beats it)."""
         # "margin" maximises the margin with no floor, then compares; the others hold a floor
         zmp_floor = -1.0 if objective == "margin" else zmp_margin + VERIFY_BUFFER
         ratio = self.max_torque_ratio - TORQUE_BUFFER
         total_time, total_iter = 0.0, 0
         for attempt in range(TIGHTEN + 1):
             a = self._solve_once(prob, p0, start, guess, zmp_floor, ratio, verbose, max_iter)
+            if beaten and not a.ok:
+                raise Beaten
             total_time += a.solve_time
             total_iter += a.iterations
             ok, status, found = a.ok, a.status, a.point
@@ -453,12 +467,17 @@ def _asked(p0: GaitParams, objective: str) -> str:
     return f"step_length {p0.step_length * 1000:.1f} mm and step_time {p0.step_time:.2f} s"
 
 
+def _passes(r: Result, zmp_margin: float, ratio: float) -> bool:
+    """Whether ``r`` converged and its verified table meets the request (``_better``'s pass)."""
+    v = r.verified
+    return r.success and v.peak_torque_ratio.ratio <= ratio and v.min_zmp_margin.value >= zmp_margin and v.bus.fits
+
+
 def _better(a: Result, b: Result, objective: str, zmp_margin: float, ratio: float) -> bool:
     """Whether result ``a`` beats ``b``: a verified pass beats a failure; among passes the
     objective decides (the verified margin, the walk's speed, the solver's effort)."""
     def passes(r: Result) -> bool:
-        v = r.verified
-        return r.success and v.peak_torque_ratio.ratio <= ratio and v.min_zmp_margin.value >= zmp_margin and v.bus.fits
+        return _passes(r, zmp_margin, ratio)
 
     if passes(a) != passes(b):
         return passes(a)
