@@ -30,3 +30,27 @@ def test_a_setting_and_a_candidate_read_in_one_line():
     assert str(s) == "ZMP floor 5 mm, torque 0.80, ankles 1.10, lagged ZMP off, clearance 10 mm"
     d = candidate(0.05).as_dict()
     assert d["params"]["step_length"] == P.step_length and d["setting"]["ankle_share"] == 0.9
+
+
+def test_a_candidate_is_simulated_with_the_data_of_the_robot_it_was_optimised_for(monkeypatch):
+    # the robot's servo and bus figures (robot data, --robot-data) reach the simulator, not the shipped ones
+    from types import SimpleNamespace
+
+    import robonova
+    from robonova.planners import plan
+
+    robot = robonova.load(free_flyer=True)
+    p = params.load_preset("default").replace(steps=1)
+    table, ev = plan.plan_evaluated(p, robot)
+    result = SimpleNamespace(table=table, evaluation=ev, verified=table.summary, params=p)
+    seen = []
+
+    def simulated(table, **kw):
+        seen.append(kw.get("robot_data"))
+        return SimpleNamespace(walked=False, feet_flat=False)
+
+    monkeypatch.setattr(search, "simulate", simulated)
+    opt = SimpleNamespace(solve=lambda *a, **kw: result)
+    c = search.evaluate(p, robot, search.Setting(), runs=0, optimizer=opt)
+    assert c.params == p and not c.nominal_walked
+    assert len(seen) == 1 and seen[0] is robot.robot_data
