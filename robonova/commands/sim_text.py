@@ -40,6 +40,7 @@ def flat_text(r, flat_margin: float) -> str:
         return f"yes (the CoP stayed at least {_mm(r.support_margin)} inside the touching soles, closest {where}; {need})"
     return f"no (closest {_mm(r.support_margin)} inside the touching soles' edge {where}; {need})"
 
+
 def print_result(r, file, flat_margin: float, indent: str = "  ") -> None:
     """One run's figures, each in words and units."""
     fell = "no" if not r.fell else f"at t = {r.fall_time:.2f} s: {r.fall_cause}"
