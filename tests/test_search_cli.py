@@ -62,3 +62,18 @@ def test_resume_refuses_a_log_of_another_search(tmp_path, capsys):
     assert "other params, runs" in err and err.count("\n") == 1
     assert cli.main(["search", "--setting", "0.005:0.9", "--resume"]) == 2
     assert "ZMP:ANKLES:CLEARANCE" in capsys.readouterr().err
+
+
+def test_search_takes_robot_data_and_resumes_only_a_search_for_the_same(tmp_path, capsys):
+    # the identify merge's --robot-data on every command: a search judged for other servos is not resumed
+    from robonova.robot import robot_data
+
+    data = tmp_path / "my-servos.toml"
+    data.write_text("[servo]\nposition_gain = 12.0\n", encoding="utf-8")
+    log = tmp_path / "s.search.json"
+    p0 = params.load_preset("default").replace(steps=2)
+    log.write_text(json.dumps({"schema": "robonova-search", "version": 1, "params": p0.as_dict(), "runs": 2, "seed": 0,
+                               "robot_data_sha256": robot_data.load().sha256, "candidates": []}), encoding="utf-8")
+    assert cli.main(ARGS + ["--log", str(log), "--resume", "--robot-data", str(data)]) == 2
+    err = capsys.readouterr().err
+    assert "other robot_data_sha256" in err and "--robot-data" in err and len(err.strip().splitlines()) == 1

@@ -19,11 +19,10 @@ from pathlib import Path
 
 from .. import files
 from ..errors import InvalidInput
-from ..robot import load
 from ..sweeps import executors
 from ..sweeps import search as sr
 from ..sweeps.search import Candidate
-from .args import add_gait_arguments, add_jobs_argument, gait_params, jobs, number
+from .args import add_gait_arguments, add_jobs_argument, add_robot_data_argument, gait_params, jobs, load_robot, number
 
 SCHEMA = "robonova-search"
 SCHEMA_VERSION = 1
@@ -36,6 +35,7 @@ def register(sub) -> None:
                                    "walks with flat feet in the nominal run and walks in at least --min-walked of the "
                                    "drawn runs. Ctrl-C stops it; --resume goes on from --log.")
     add_gait_arguments(p)
+    add_robot_data_argument(p)
     p.add_argument("--setting", action="append", metavar="ZMP:ANKLES:CLEARANCE",
                    help="one candidate: the ZMP floor (m), the stance ankles' share of the stall torque, the swing foot's "
                         "lowest clearance (m), e.g. 0.005:0.9:0.01 (repeat for more; default: the 7 settings of "
@@ -72,8 +72,8 @@ def _read_log(log: Path, header: dict) -> list:
         raise InvalidInput(f"--resume: {log} is not a search log (no schema {SCHEMA!r})")
     differ = [k for k in header if d.get(k) != header[k]]
     if differ:
-        raise InvalidInput(f"--resume: {log} was a search with other {', '.join(differ)}: give the same walk, --runs "
-                           "and --seed, or another --log")
+        raise InvalidInput(f"--resume: {log} was a search with other {', '.join(differ)}: give the same walk, --runs, "
+                           "--seed and --robot-data, or another --log")
     return [Candidate.from_dict(c) for c in d["candidates"]]
 
 
@@ -90,14 +90,15 @@ def search(args) -> int:
     for f in (args.output, log):
         if f is not None:
             files.check_writable(f, "-o" if f == args.output else "--log")
-            files.refuse_overwrite(f, [args.config], "-o" if f == args.output else "--log")
-    header = {"params": p0.as_dict(), "runs": args.runs, "seed": args.seed}
+            files.refuse_overwrite(f, [args.config, args.robot_data], "-o" if f == args.output else "--log")
+    robot = load_robot(args)  # the shipped robot, or the servo and bus figures of --robot-data
+    header = {"params": p0.as_dict(), "runs": args.runs, "seed": args.seed,
+              "robot_data_sha256": robot.robot_data.sha256}
     done = _read_log(log, header) if args.resume and log is not None and log.exists() else []
     judged = {c.setting for c in done}
     todo = [s for s in settings if s not in judged]
     if done:
         print(f"search: resuming: {len(done)} candidates already judged in {log}, {len(todo)} to go", file=sys.stderr)
-    robot = load(free_flyer=True)
     executor = executors.make(args.scheduler, n_jobs)
     for note in getattr(executor, "notes", ()):
         print(f"search: note: {note}", file=sys.stderr)
