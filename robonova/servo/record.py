@@ -108,7 +108,9 @@ def departures(rows, calib: Calibration, predict) -> dict[str, Departure]:
 
 
 def write_record(path, rows, calib: Calibration, predict=None, bound: float = DEPARTURE_BOUND) -> None:
-    """The record CSV; with ``predict`` (a ``Prediction``), the predicted columns too."""
+    """Write the readings ``rows`` (each ``(t, servo_id, joint, desired_us, measured_us or None)``)
+    as a record ``read_record`` reads; with ``predict`` (a ``Prediction``), the predicted columns
+    too. A bad row is an ``InvalidInput`` naming it."""
     if not isinstance(calib, Calibration):
         raise InvalidInput(f"calib must be a Calibration, not {type(calib).__name__}")
     try:
@@ -160,7 +162,6 @@ def read_record(path) -> list[dict[str, str]]:
     """The rows of a send record as {column: cell}, every cell checked: ``TableError`` names the
     file, the line and the column of the first bad one."""
     import math
-
 
     rows = read_csv(path, error=lambda p, reason, line=None: TableError(p, reason, line=line), max_rows=MAX_ROWS + 1)
     if not rows or tuple(rows[0]) not in (COLUMNS, PREDICTED_COLUMNS):
