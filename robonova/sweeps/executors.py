@@ -72,7 +72,7 @@ def dask(address: str, timeout: float | None = None):
     timeout = TIMEOUT if timeout is None else timeout
     _probe(address, timeout)  # bounded: Client() itself waits forever on a silent scheduler
 
-    class BoundedClient(Client):
+    class BoundedClient(Client):  # type: ignore[misc, valid-type]  # Client: distributed's, loaded through optional
         """A client whose clean-up after a failed start is bounded (Client's own waits 20 s in
         ``__del__`` and prints an "Exception ignored" traceback)."""
 
