@@ -29,6 +29,7 @@ from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from functools import lru_cache
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -280,7 +281,7 @@ def source_hash() -> str:
     return h.hexdigest()
 
 
-def memo(name: str, inputs: str, build: Callable[[], object]):
+def memo(name: str, inputs: str, build: Callable[[], Any]):
     """The CasADi function ``build()`` makes, kept serialized in the cache (``memo/``) under the
     sha256 of CasADi's version, robonova's source and data (``source_hash``), ``name`` and
     ``inputs`` (a text of everything else it depends on): building the instant model in Python

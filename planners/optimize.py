@@ -282,7 +282,7 @@ class Optimizer:
             assert summary is not None  # plan_evaluated always summarises (an invariant, not an input check)
             result = Result(table, params, p0, objective, status, ok, total_iter, total_time, found.margin,
                             evaluation, summary, active, found=found, blocking=blocking, tightened=attempt)
-            short_zmp = zmp_margin - summary.min_zmp_margin.value if objective != "margin" else 0.0
+            short_zmp = zmp_margin - _zmp(summary) if objective != "margin" else 0.0
             over = float(summary.peak_torque_ratio.ratio) - self.max_torque_ratio
             if not ok or (short_zmp <= 0 and over <= 0) or attempt == TIGHTEN:
                 return result
@@ -426,9 +426,9 @@ class Optimizer:
 
     def _check_verified(self, r: Result, zmp_margin: float) -> None:
         v = r.verified
-        if v.min_zmp_margin.value < zmp_margin - 1e-9:
+        if _zmp(v) < zmp_margin - 1e-9:
             raise OptimizationError(
-                f"verification failed: Pinocchio's ZMP margin on the final table is {v.min_zmp_margin.value * 1000:.2f} mm, "
+                f"verification failed: Pinocchio's ZMP margin on the final table is {_zmp(v) * 1000:.2f} mm, "
                 f"below the requested {zmp_margin * 1000:.2f} mm (the solver's point-mass model said "
                 f"{r.model_zmp_margin * 1000:.2f} mm); use --keep-best to write it anyway")
         if v.min_joint_limit_margin.value < 0:
@@ -467,10 +467,17 @@ def _asked(p0: GaitParams, objective: str) -> str:
     return f"step_length {p0.step_length * 1000:.1f} mm and step_time {p0.step_time:.2f} s"
 
 
+def _zmp(v) -> float:
+    """The verified table's smallest ZMP margin (m; ``Report.min_zmp_margin.value``, None where no
+    foot is on the ground: minus infinity, below any floor)."""
+    value = v.min_zmp_margin.value
+    return float("-inf") if value is None else float(value)
+
+
 def _passes(r: Result, zmp_margin: float, ratio: float) -> bool:
     """Whether ``r`` converged and its verified table meets the request (``_better``'s pass)."""
     v = r.verified
-    return r.success and v.peak_torque_ratio.ratio <= ratio and v.min_zmp_margin.value >= zmp_margin and v.bus.fits
+    return r.success and v.peak_torque_ratio.ratio <= ratio and _zmp(v) >= zmp_margin and v.bus.fits
 
 
 def _better(a: Result, b: Result, objective: str, zmp_margin: float, ratio: float) -> bool:
@@ -484,11 +491,11 @@ def _better(a: Result, b: Result, objective: str, zmp_margin: float, ratio: floa
     if not passes(a):  # both fail: the smaller shortfall
         def short(r: Result) -> float:
             v = r.verified
-            return max(0.0, zmp_margin - v.min_zmp_margin.value) * 100 + max(0.0, v.peak_torque_ratio.ratio - ratio)
+            return max(0.0, zmp_margin - _zmp(v)) * 100 + max(0.0, v.peak_torque_ratio.ratio - ratio)
 
         return short(a) < short(b)
     if objective == "margin":
-        return a.verified.min_zmp_margin.value > b.verified.min_zmp_margin.value
+        return _zmp(a.verified) > _zmp(b.verified)
     if objective == "speed":
         return a.params.distance / a.params.duration > b.params.distance / b.params.duration
     assert a.found is not None and b.found is not None

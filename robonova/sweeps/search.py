@@ -121,7 +121,8 @@ def evaluate(p0: GaitParams, robot_ff, setting: Setting, runs: int = 20, seed: i
     s = r.verified
     # the simulator with the servo and bus figures of the robot the walk was optimised and judged for
     nominal = simulate(table, urdf_text=robot_ff.urdf_text, robot_data=robot_ff.robot_data)
-    cand = Candidate(setting, r.params, r.params.distance / r.params.duration, s.min_zmp_margin.value, s.peak_torque_ratio.ratio,
+    cand = Candidate(setting, r.params, r.params.distance / r.params.duration,
+                     float("-inf") if s.min_zmp_margin.value is None else s.min_zmp_margin.value, s.peak_torque_ratio.ratio,
                      report.ok, tuple(f.message for f in report.failures or ()), nominal.walked, nominal.feet_flat)
     if not nominal.walked or runs <= 0:
         return cand

@@ -120,7 +120,7 @@ def make_app(tune: Tune):
     optional.load("tornado.web")
     tornado = optional.load("tornado")
 
-    viewer = Path(meshcat.__file__).parent / "viewer" / "dist"
+    viewer = Path(str(meshcat.__file__)).parent / "viewer" / "dist"  # a module (optional.load): its __file__ may be None
     t = {"tune": tune}
     return tornado.web.Application([
         (r"/", h.Index, t),
