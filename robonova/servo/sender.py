@@ -90,7 +90,7 @@ def _check_arguments(table, calib, rate, reads_per_frame) -> None:
 
 def plan_frames(table: GaitTable, calib: Calibration, rate: float | None = None, read: bool = False,
                 reads_per_frame: int | None = None, data=None) -> FramePlan:
-    """``data``: the robot data (``RobotData`` or a path; the ``Robot``'s ``robot.data``) whose
+    """``data``: the robot data (``RobotData`` or a path; the ``Robot``'s ``robot.robot_data``) whose
     ``[bus]`` sets the budget and whose ``[servo]`` the pulse range; None: the shipped figures."""
     _check_arguments(table, calib, rate, reads_per_frame)
     data = robot_data.load(data)
