@@ -176,15 +176,16 @@ def test_ctrl_c_stops_identify_at_a_frame_boundary_and_writes_nothing(tmp_path, 
 
 @pytest.mark.parametrize("gain", [7.0, 20.0])
 def test_identify_recovers_the_hidden_gain_and_latency(tmp_path, hung, gain, capsys):
-    """With noise (1 µs) and a 2 µs read-back resolution, two joints, two repeats each: the
-    gain within ±15 %, the latency within ±10 ms; the file it writes is robot data."""
+    """With noise (1 µs) and a 2 µs read-back resolution, two joints, three repeats each (a
+    joint's figure is the median of its repeats: one repeat the loaded host stalled does not
+    move it): the gain within ±15 %, the latency within ±10 ms; the file it writes is robot data."""
     latency = 0.025
     out = tmp_path / "my-servos.toml"
     ps = physical(hung, gain=gain, latency=latency, noise=1.0, quantum=2.0, seed=int(gain))
     with BusEmulator(ids=IDS, physics=ps) as em:
         # --max-late and --timeout: a machine shared with other jobs stalls the emulator's thread at times
         code = main(["identify", "--port", em.path, "--timeout", "1", "--joints", "l_knee,r_shoulder_pitch",
-                     "--repeats", "2", "--max-late", "5", "-o", str(out)])
+                     "--repeats", "3", "--max-late", "5", "-o", str(out)])
     err = capsys.readouterr().err
     assert code == 0, err
     data = robot_data.load(out)
@@ -193,9 +194,9 @@ def test_identify_recovers_the_hidden_gain_and_latency(tmp_path, hung, gain, cap
     assert data.servo.no_load_speed() == pytest.approx(ps.stall / ps.damping, rel=0.15)
     for joint in ("l_knee", "r_shoulder_pitch"):
         fig = data.identified[joint]
-        assert fig["position_gain"] == pytest.approx(gain, rel=0.25), joint  # one joint, two repeats
+        assert fig["position_gain"] == pytest.approx(gain, rel=0.25), joint  # one joint, three repeats
         assert fig["latency"] == pytest.approx(latency, abs=0.010), joint
-        assert fig["repeats"] == 2 and 0 < fig["rms_deg"] < 0.5
+        assert fig["repeats"] == 3 and 0 < fig["rms_deg"] < 0.5
     assert "RMS" in err and f"wrote {out}" in err
     # the Robot, and so every command, takes it
     assert robonova.load(robot_data=out).servo.position_gain == data.servo.position_gain
