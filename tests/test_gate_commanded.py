@@ -15,7 +15,6 @@ from robonova import table as gait_table
 from robonova.cli import main
 from robonova.errors import RobonovaError, UnsafeTable
 from robonova.joints import INDEX, NAMES
-from robonova.planners import params, plan
 from robonova.robot import calibration, load
 from robonova.servo import gate, sender
 from robonova.verdict import commanded
@@ -29,10 +28,8 @@ RIGHT = [INDEX["r_" + n[2:]] for n in NAMES if n.startswith("l_")]
 
 
 @pytest.fixture(scope="module")
-def walk():
-    # short, and balanced enough for the gate (test_send_gate's walk)
-    p = params.load_preset("default").replace(steps=0, step_time=0.8, double_support_time=0.48, step_length=0.02)
-    return plan.plan(p)
+def walk(gate_walk):
+    return gate_walk  # tests/conftest.py: short, and balanced enough for the gate
 
 
 def send(capsys, path, *flags):

@@ -213,11 +213,8 @@ def test_joints_must_be_joints():
 # --- read-back during a walk ----------------------------------------------------------------
 
 @pytest.fixture(scope="module")
-def short_walk():
-    from robonova.planners import params, plan
-
-    p = params.load_preset("default").replace(steps=0, step_time=0.8, double_support_time=0.48, step_length=0.02)
-    return plan.plan(p)
+def short_walk(gate_walk):
+    return gate_walk  # tests/conftest.py: short, and balanced enough for the gate
 
 
 def test_send_record_names_a_servo_that_departs_from_the_servo_model(tmp_path, short_walk, capsys):

@@ -22,10 +22,8 @@ IDS = sorted(CALIB.ids.values())
 
 
 @pytest.fixture(scope="module")
-def walk():
-    # short, and balanced enough for the gate (its ZMP 5.9 mm inside the support polygon)
-    p = params.load_preset("default").replace(steps=0, step_time=0.8, double_support_time=0.48, step_length=0.02)
-    return plan.plan(p)
+def walk(gate_walk):
+    return gate_walk  # tests/conftest.py: short, and balanced enough for the gate
 
 
 def write(tmp_path, table, name="walk.csv"):
