@@ -260,3 +260,18 @@ def test_a_row_with_an_index_of_thousands_of_digits_is_computed_again(tmp_path, 
     code, _, err = cli(capsys, ["sweep", "--steps", "0", "--param", "step_length=0.01:0.03:2", "-o", out])
     assert code == 0 and "Traceback" not in err and "already in" not in err
     assert "9" * 100 not in out.read_text(encoding="utf-8")
+
+
+def test_a_planned_row_without_a_torque_ratio_reads_back_as_finished():
+    # past the speed where a servo has no torque left there is no ratio: its cell is empty, and
+    # a resume must still read the row as a finished `fail`, not compute it again
+    r = SweepResult(3, {"step_length": 0.07}, "fail", margins={"zmp": 0.004, "joint_limit": 0.2, "singular": 0.02,
+                                                               "peak_joint_speed": 9.03, "peak_torque_ratio": None},
+                    bus_fits=True, failures=({"check": "torque"},))
+    row = r.csv_row(["step_length"])
+    assert row[2 + 5] == ""  # the peak_torque_ratio cell
+    back = SweepResult.from_csv(row, ["step_length"], {"step_length": 0.07})
+    assert back.status is r.status and back.margins == r.margins
+    # a planned row missing another margin is not one a sweep wrote
+    with pytest.raises(ValueError, match="without its margins"):
+        SweepResult.from_csv([*row[:3], "", *row[4:]], ["step_length"], {"step_length": 0.07})
