@@ -20,14 +20,20 @@ world (docs/gait.md, "Footsteps: walking in every direction"). A plan file is TO
     step_time = 1.2                # s, optional: the parameters' step_time
     double_support_time = 0.7      # s, optional
 
-The legs have no hip yaw, so a sole cannot turn relative to the torso: ``dtheta`` (rad) is
-part of a step's description but must be 0 (docs/gait.md, "Turning").
+A step's ``dtheta`` (rad, + = counter-clockwise seen from above) turns the robot during the step.
+The legs have no hip yaw, so a sole cannot turn relative to the torso: the robot turns by a
+**scissor** in the double support before the swing foot lifts, the swing sole sliding forward
+and the support sole back (or the reverse), both slipping on the floor, which turns the robot
+about the feet's midpoint by ``slip_ratio`` of the rigid turn the scissor would make
+(docs/gait.md, "Turning"); the swing foot then lands beside the support foot, parallel to it.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
+
+import numpy as np
 
 from .. import datafile
 from ..errors import ConfigError, ParameterError
@@ -36,6 +42,8 @@ SIGN = {"left": 1, "right": -1}
 STEP_KEYS = ("dx", "dy", "dtheta", "step_time", "double_support_time")
 #: the most steps a plan may hold (bounded before anything is planned)
 MAX_STEPS = 1000
+#: rad: the largest turn a step may ask for (its scissor must stay within the legs' reach)
+MAX_TURN = math.radians(20.0)
 
 
 @dataclass(frozen=True)
@@ -51,14 +59,17 @@ class Step:
 
     @property
     def closing(self) -> bool:
-        """Lands the feet side by side."""
-        return self.dx == 0 and self.dy == 0 and self.dtheta == 0
+        """Lands the feet side by side (a turning step may: it turns before the swing lifts)."""
+        return self.dx == 0 and self.dy == 0
 
 
 @dataclass(frozen=True)
 class Placed:
     """One step placed in the world: its support and swing sides, the support sole's world
-    position, the swing sole's start and landing relative to it (m), its start time and timing (s)."""
+    position at the step's start, the swing sole's start and landing relative to it (m, in the
+    support sole's frame), its start time and timing (s); the soles' yaw at the start, the turn
+    the step makes (rad) and its scissor (m: how far the swing sole slides forward relative to
+    the support sole, in contact, before it lifts; the support slides back as far)."""
 
     support: str
     swing: str
@@ -68,6 +79,9 @@ class Placed:
     support_xy: tuple[float, float]
     start: tuple[float, float]  # the swing sole at lift-off, relative to the support sole
     land: tuple[float, float]  # the swing sole at touch-down, relative to the support sole
+    yaw: float = 0.0  # rad: the soles' (and the torso's) yaw at the step's start
+    turn: float = 0.0  # rad: the step's dtheta
+    scissor: float = 0.0  # m: the swing sole's slide relative to the support sole (2 sigma)
 
 
 @dataclass(frozen=True)
@@ -82,21 +96,26 @@ class FootstepPlan:
         return replace(self, steps=self.steps + (Step(),))
 
     def place(self, p) -> list[Placed]:
-        """Each step in the world, for the gait parameters ``p`` (hip_half_width, timing)."""
+        """Each step in the world, for the gait parameters ``p`` (hip_half_width, slip_ratio, timing)."""
         lc = p.hip_half_width
-        feet = {"left": (0.0, lc), "right": (0.0, -lc)}
+        feet = {"left": np.array([0.0, lc]), "right": np.array([0.0, -lc])}
+        yaw = 0.0
         swing = self.first_foot
         t0 = 0.0
         out = []
         for s in self.closed().steps:
             support = "right" if swing == "left" else "left"
-            sx, sy = feet[support]
-            start = (feet[swing][0] - sx, feet[swing][1] - sy)
+            S = feet[support]
+            start = rotate(feet[swing] - S, -yaw)
             land = (s.dx, -SIGN[support] * 2 * lc + s.dy)
             tp = p.step_time if s.step_time is None else s.step_time
             tds = p.double_support_time if s.double_support_time is None else s.double_support_time
-            out.append(Placed(support, swing, t0, tp, tds, (sx, sy), start, land))
-            feet[swing] = (sx + land[0], sy + land[1])
+            cut = scissor(s.dtheta, swing, p)
+            out.append(Placed(support, swing, t0, tp, tds, (float(S[0]), float(S[1])), (float(start[0]), float(start[1])),
+                              land, yaw, s.dtheta, cut))
+            S1, yaw = support_after(S, start, yaw, s.dtheta, cut)
+            feet[support] = S1
+            feet[swing] = S1 + rotate(np.array(land), yaw)
             t0 += tp
             swing = support
         return out
@@ -107,9 +126,13 @@ class FootstepPlan:
     def displacement(self, p) -> tuple[float, float]:
         """The feet's midpoint at the end minus at the start (m): where the torso goes."""
         last = self.place(p)[-1]
-        x = last.support_xy[0] + last.land[0] / 2
-        y = last.support_xy[1] + last.land[1] / 2
-        return (x, y)
+        S1, yaw = support_after(np.array(last.support_xy), np.array(last.start), last.yaw, last.turn, last.scissor)
+        mid = S1 + rotate(np.array(last.land), yaw) / 2
+        return (float(mid[0]), float(mid[1]))
+
+    def turn(self) -> float:
+        """The plan's whole turn (rad, + = counter-clockwise)."""
+        return float(sum(s.dtheta for s in self.steps))
 
     def as_list(self) -> list[dict]:
         """The steps as the sidecar records them (``meta["footsteps"]``)."""
@@ -118,18 +141,45 @@ class FootstepPlan:
                 for s in self.closed().steps]
 
 
+def rotate(v, yaw: float) -> np.ndarray:
+    """The planar vector ``v`` turned by ``yaw`` (rad, counter-clockwise)."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    v = np.asarray(v, dtype=float)
+    return np.array([c * v[0] - s * v[1], s * v[0] + c * v[1]])
+
+
+def scissor(dtheta: float, swing: str, p) -> float:
+    """How far the swing sole slides forward relative to the support sole (m, 2 sigma) to turn
+    the robot by ``dtheta``: the rigid turn of a scissor of the feet ``2 l_c`` apart is
+    (x_l - x_r) / (2 l_c), of which the soles' slip realises ``slip_ratio`` (docs/gait.md, "Turning")."""
+    if dtheta == 0:
+        return 0.0
+    return SIGN[swing] * 2 * p.hip_half_width * dtheta / p.slip_ratio
+
+
+def support_after(S, start, yaw: float, turn: float, cut: float) -> tuple[np.ndarray, float]:
+    """The support sole's world position and the soles' yaw after a step's scissor: the feet turn
+    by ``turn`` about their midpoint (which stays), the support sliding back by half the cut."""
+    mid = np.asarray(S, dtype=float) + rotate(start, yaw) / 2
+    rel = -np.asarray(start, dtype=float) / 2 - np.array([cut / 2, 0.0])
+    return mid + rotate(rel, yaw + turn), yaw + turn
+
+
 def from_params(p) -> FootstepPlan:
     """The parametrized walk as a footstep plan: ``steps + 1`` steps of ``step_length`` (the
     foot on ``side_step``'s side landing 2 |side_step| out, the other closing up beside it)
     and the closing step."""
     m = getattr(p, "side_step", 0.0)
+    turn = getattr(p, "turn", 0.0)
     out = []
     swing = p.first_foot
     for _ in range(p.steps + 1):
         lead = m != 0 and SIGN[swing] == (1 if m > 0 else -1)
-        out.append(Step(dx=p.step_length, dy=2 * m if lead else 0.0))
+        out.append(Step(dx=p.step_length, dy=2 * m if lead else 0.0, dtheta=turn))
         swing = "right" if swing == "left" else "left"
-    return FootstepPlan(tuple(out), p.first_foot).closed()
+    if out[-1].closing:  # a turn in place: the closing step turns too
+        return FootstepPlan(tuple(out), p.first_foot)
+    return FootstepPlan(tuple(out) + (Step(dtheta=turn),), p.first_foot)
 
 
 def validate(plan: FootstepPlan, p) -> None:
@@ -152,16 +202,18 @@ def validate(plan: FootstepPlan, p) -> None:
             raise ParameterError(f"{where} dx", s.dx, "in [-0.12, 0.12] m")
         if abs(s.dy) > 0.1:
             raise ParameterError(f"{where} dy", s.dy, "in [-0.1, 0.1] m")
-        if s.dtheta != 0:
-            raise ParameterError(f"{where} dtheta", s.dtheta,
-                                 "0: the legs have no hip yaw, a sole cannot turn relative to the torso "
-                                 "(docs/gait.md, \"Turning\")")
+        if abs(s.dtheta) > MAX_TURN:
+            raise ParameterError(f"{where} dtheta", s.dtheta, f"in [-{MAX_TURN:.4g}, {MAX_TURN:.4g}] rad "
+                                 f"({math.degrees(MAX_TURN):.0f}° a step)")
         tp = p.step_time if s.step_time is None else s.step_time
         tds = p.double_support_time if s.double_support_time is None else s.double_support_time
         if not 0.1 <= tp <= 10:
             raise ParameterError(f"{where} step_time", tp, "in [0.1, 10] s")
         if not 0 <= tds < tp:
             raise ParameterError(f"{where} double_support_time", tds, f"in [0, step_time = {tp}) s")
+        if s.dtheta and not tds > 0:
+            raise ParameterError(f"{where} double_support_time", tds, "> 0 s for a turning step (its scissor takes the "
+                                 "first half of the double support)")
         n = tp / p.sample_period
         if abs(n - round(n)) > 1e-9 * n or round(n) < 4:
             raise ParameterError(f"{where} step_time", tp,

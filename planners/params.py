@@ -40,6 +40,11 @@ class GaitParams:
     side_step            how far sideways the torso moves a step (+ = left): the foot on that
                          side lands 2 side_step out, the other closes up beside it
                          (planners/footsteps.py).
+    turn                 how far the robot turns a step (rad, + = counter-clockwise seen from
+                         above), by a scissor of the soles in double support (docs/gait.md,
+                         "Turning"); the CLI's --turn takes degrees.
+    slip_ratio           the share of a scissor's rigid turn the soles' slip on the floor
+                         realises, measured in the simulator (docs/gait.md, "Turning").
     """
 
     step_length: float
@@ -56,6 +61,8 @@ class GaitParams:
     first_foot: str
     weight_shift_time: float | None = None
     side_step: float = 0.0
+    turn: float = 0.0
+    slip_ratio: float = 0.36
 
     def __post_init__(self):
         validate(self)
@@ -132,6 +139,10 @@ INFO: dict[str, ParamInfo] = {i.name: i for i in (
               0.0, 5.0, (0.05, 1.0)),
     ParamInfo("side_step", "", "m", "how far sideways the torso moves a step (+ = left): the foot on that side "
               "lands 2 side_step out, the other closes up beside it", -0.05, 0.05, (-0.03, 0.03)),
+    ParamInfo("turn", "", "rad", "how far the robot turns a step (+ = counter-clockwise), by a scissor of the soles "
+              "in double support", -math.radians(20.0), math.radians(20.0), (-0.2, 0.2)),
+    ParamInfo("slip_ratio", "", "", "the share of a scissor's rigid turn the soles' slip realises (measured in the "
+              "simulator)", 0.05, 1.0, (0.1, 0.6)),
 )}
 FLOAT_FIELDS = tuple(f.name for f in fields(GaitParams) if f.type in ("float", float))  # always set
 DEFAULT_PRESET = "default"

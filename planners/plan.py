@@ -60,17 +60,21 @@ def joint_motion(p: GaitParams, t: np.ndarray, footsteps=None) -> Motion:
     task = walk.evaluate(p, t, footsteps=footsteps)
     rate = walk.evaluate(p, t, 1, footsteps=footsteps)
     acc = walk.acceleration(p, t, footsteps=footsteps)
+    turning = bool(np.any(task.yaw != 0))
+    # the IK's input, the soles in the torso's frame: the walk unturned (the same as turned, without yaw)
+    local = [walk.evaluate(p, t, footsteps=footsteps, world=False), walk.evaluate(p, t, 1, footsteps=footsteps, world=False),
+             walk.acceleration(p, t, footsteps=footsteps, world=False)] if turning else [task, rate, acc]
     q, dq, ddq = (np.zeros((len(t), joints.COUNT)) for _ in range(3))
     for side in joints.SIDES:
-        rel = [(x.l_sole if side == "left" else x.r_sole) - x.base for x in (task, rate, acc)]
+        rel = [(x.l_sole if side == "left" else x.r_sole) - x.base for x in local]
         cols = joints.LEG_COLUMNS[side]
         try:
             q[:, cols], dq[:, cols], ddq[:, cols] = ik.leg_ik_motion(side, *rel)
         except Unreachable:
-            joints_from_task(task)  # raises OutOfReach, naming the side, the time and what to lower
+            joints_from_task(local[0])  # raises OutOfReach, naming the side, the time and what to lower
             raise
     return Motion(t=t, base=task.base, dbase=rate.base, ddbase=acc.base, q=q, dq=dq, ddq=ddq, phase=task.phase,
-                  l_sole=task.l_sole, r_sole=task.r_sole)
+                  l_sole=task.l_sole, r_sole=task.r_sole, yaw=task.yaw, dyaw=rate.yaw, ddyaw=acc.yaw)
 
 
 def build_table(robot_ff: Robot, motion: Motion, meta) -> GaitTable:
@@ -78,7 +82,7 @@ def build_table(robot_ff: Robot, motion: Motion, meta) -> GaitTable:
     com, zmp = com_and_zmp(robot_ff, motion)
     m = motion
     return GaitTable(t=m.t, phase=m.phase, base=m.base, l_sole=m.l_sole, r_sole=m.r_sole, com=com, zmp=zmp, joints=m.q,
-                     meta=meta)
+                     meta=meta, yaw=np.repeat(m.yaw[:, None], 3, axis=1))
 
 
 def plan_evaluated(p: GaitParams, robot_ff: Robot | None = None,

@@ -37,6 +37,9 @@ class Segment:
     double_support_time: float = 0.0  # s, its t_ds
     start: tuple[float, float] = (0.0, 0.0)  # the swing sole at lift-off, relative to the support sole, m
     land: tuple[float, float] = (0.0, 0.0)  # the swing sole at touch-down, relative to the support sole, m
+    yaw: float = 0.0  # rad: the soles' and the torso's yaw at the segment's start
+    turn: float = 0.0  # rad: the turn the segment's scissor makes
+    scissor: float = 0.0  # m: the swing sole's slide relative to the support sole before it lifts
 
 
 @dataclass(frozen=True)
@@ -49,6 +52,7 @@ class TaskSamples:
     r_sole: np.ndarray
     phase: np.ndarray  # "double", "left" or "right"
     support: np.ndarray  # the segment's support foot: "left" or "right"
+    yaw: np.ndarray | None = None  # (N,) rad: the torso's and the soles' yaw (or its d-th derivative)
 
 
 def segments(p, footsteps=None) -> list[Segment]:
@@ -59,7 +63,8 @@ def segments(p, footsteps=None) -> list[Segment]:
     out = []
     for k, s in enumerate(placed):
         kind = START if k == 0 else END if k == len(placed) - 1 else FULL
-        out.append(Segment(kind, s.support, s.t0, s.support_xy, s.step_time, s.double_support_time, s.start, s.land))
+        out.append(Segment(kind, s.support, s.t0, s.support_xy, s.step_time, s.double_support_time, s.start, s.land,
+                           s.yaw, s.turn, s.scissor))
     return out
 
 
@@ -137,21 +142,42 @@ class _Timed:
         return getattr(self._p, name)
 
 
-def relative_step(tau, sig, p, start, land, d: int = 0):
+def scissor_share(tau, p, d: int = 0):
+    """How much of a step's scissor is done at ``tau`` (0 to 1, or its d-th derivative): a smooth
+    step over the first half of the double support, before the swing foot lifts."""
+    return smooth_step(np.asarray(tau, dtype=float), p.double_support_time / 2, 0.0, 1.0, derivative=d)
+
+
+def _scissor_then_return(tau, p, d: int = 0):
+    """0 -> 1 with the scissor, then 1 -> 0 over the rest of the step (u (1 - v), d-th derivative)."""
+    h = p.double_support_time / 2
+    u = [scissor_share(tau, p, k) for k in range(d + 1)]
+    v = [smooth_step(tau - h, p.step_time - h, 0.0, 1.0, derivative=k) for k in range(d + 1)]
+    w = [1.0 - v[0]] + [-x for x in v[1:]]
+    binom = {0: (1,), 1: (1, 1), 2: (1, 2, 1)}[d]
+    return sum(c * u[k] * w[d - k] for k, c in enumerate(binom))
+
+
+def relative_step(tau, sig, p, start, land, d: int = 0, cut: float = 0.0):
     """``relative`` for one step of any direction: the swing sole from ``start`` to ``land``
     (relative to the support sole, (x, y) m), the torso from midway between the support sole
     and ``start`` to midway between it and ``land`` (docs/gait.md, "Footsteps: walking in every direction"); ``p`` gives
     the step's timing. With start = (-L_p, -2 l_c sig) and land = (L_p, -2 l_c sig) it is the
-    thesis's full step (and the half steps with 0 for the start's or the landing's x)."""
+    thesis's full step (and the half steps with 0 for the start's or the landing's x).
+    ``cut``: the scissor (m) the swing sole slides forward relative to the support sole before it
+    lifts (``footsteps.scissor``), the torso keeping midway between them while it does."""
     tau = np.asarray(tau, dtype=float)
+    lift = cut * (scissor_share(tau, p, d) - (0.0 if d else 1.0))  # the swing sole's x offset, 0 from lift-off on
+    back = cut / 2 * _scissor_then_return(tau, p, d)  # the torso's: midway, then back to the thesis's path
     body = np.stack([
-        isc(tau, p.step_time, start[0] / 2, land[0] / 2, derivative=d),
+        isc(tau, p.step_time, start[0] / 2, land[0] / 2, derivative=d) + back,
         _rise_hold_fall(tau, p, start[1] / 2, p.body_overshoot * sig, shift_time(p), d,
                         smooth=getattr(p, "weight_shift_time", None) is not None, end=land[1] / 2),
         _rise_hold_fall(tau, p, p.body_height, p.body_height + p.hip_rise, p.step_time / 2, d),
     ])
     swing = np.stack([
-        isc(tau - p.double_support_time / 2, p.step_time - p.double_support_time, start[0], land[0], derivative=d),
+        isc(tau - p.double_support_time / 2, p.step_time - p.double_support_time, start[0] + cut, land[0], derivative=d)
+        + lift,
         # the thesis's inward swing to d_p at mid-swing, on top of the sideways travel over single support
         isc(tau - p.double_support_time / 2, p.step_time - p.double_support_time, start[1], land[1], derivative=d)
         + _up_down(tau, p, 0.0, (2 * p.hip_half_width - p.foot_separation) * sig, d),
@@ -171,9 +197,33 @@ def sample_times(p, footsteps=None) -> np.ndarray:
     return np.arange(n + 1) * p.sample_period
 
 
-def evaluate(p, t=None, d: int = 0, footsteps=None) -> TaskSamples:
+def _turned(v, psi, d: int):
+    """The d-th time derivative of R(psi) v (planar rotation of the (N, 3) vector ``v`` about z),
+    from ``v``'s and ``psi``'s derivatives 0..d (lists of arrays)."""
+    c, s_ = np.cos(psi[0]), np.sin(psi[0])
+
+    def R(x):  # R(psi) x
+        return np.stack([c * x[:, 0] - s_ * x[:, 1], s_ * x[:, 0] + c * x[:, 1], x[:, 2]], axis=1)
+
+    def J(x):  # dR/dpsi x, without z
+        return np.stack([-s_ * x[:, 0] - c * x[:, 1], c * x[:, 0] - s_ * x[:, 1], 0 * x[:, 2]], axis=1)
+
+    if d == 0:
+        return R(v[0])
+    w1 = psi[1][:, None]
+    if d == 1:
+        return R(v[1]) + w1 * J(v[0])
+    flat = np.column_stack([v[0][:, :2], 0 * v[0][:, 2]])
+    return R(v[2]) + 2 * w1 * J(v[1]) + psi[2][:, None] * J(v[0]) - w1 ** 2 * R(flat)
+
+
+def evaluate(p, t=None, d: int = 0, footsteps=None, world: bool = True) -> TaskSamples:
     """Task positions (d = 0) or their d-th time derivatives at times ``t`` (default: samples)
-    of the walk of ``footsteps`` (default: the parametrized walk of ``p``)."""
+    of the walk of ``footsteps`` (default: the parametrized walk of ``p``), with the torso's and
+    the soles' yaw (all one: the legs have no hip yaw). A turning step's scissor turns the feet
+    about their midpoint, the support sole sliding (docs/gait.md, "Turning"). ``world=False``:
+    the positions unturned (each sole minus the torso is then the sole in the torso's frame, the
+    IK's input), the yaw as it is."""
     segs = segments(p, footsteps)
     t = sample_times(p, footsteps) if t is None else np.asarray(t, dtype=float)
     t0 = np.array([s.t0 for s in segs])
@@ -181,33 +231,48 @@ def evaluate(p, t=None, d: int = 0, footsteps=None) -> TaskSamples:
     # rounded so that a sample on a phase boundary is exactly on it (a resting foot at z = 0)
     tau = np.round(t - t0[k], 12)
     support = np.array([s.support for s in segs])[k]
-    S = np.array([(*s.support_xy, 0.0) for s in segs])[k] * (1 if d == 0 else 0)
-    body = np.zeros((len(t), 3))
-    swing = np.zeros((len(t), 3))
-    single = np.zeros(len(t), dtype=bool)
+    n = len(t)
+    # world = mid + R(psi) (sup + rel): mid the feet's midpoint at the step's start (it stays while
+    # they turn), sup the support sole from it in the support sole's frame, rel what relative_step gives
+    mid = np.zeros((n, 3))
+    sup = [np.zeros((n, 3)) for _ in range(d + 1)]
+    body = [np.zeros((n, 3)) for _ in range(d + 1)]
+    swing = [np.zeros((n, 3)) for _ in range(d + 1)]
+    psi = [np.zeros(n) for _ in range(d + 1)]
+    single = np.zeros(n, dtype=bool)
     for j in np.unique(k):
         s, m = segs[j], k == j
         timed = _Timed(p, s.step_time, s.double_support_time)
-        b, w = relative_step(tau[m], float(SIGN[s.support]), timed, s.start, s.land, d)
-        body[m], swing[m] = b.T, w.T
+        start = np.array(s.start)
+        c, sn = np.cos(s.yaw), np.sin(s.yaw)
+        mid[m, :2] = np.array(s.support_xy) + np.array([c * start[0] - sn * start[1], sn * start[0] + c * start[1]]) / 2
+        for e in range(d + 1):
+            b, w = relative_step(tau[m], float(SIGN[s.support]), timed, s.start, s.land, e, s.scissor)
+            body[e][m], swing[e][m] = b.T, w.T
+            u = scissor_share(tau[m], timed, e) if s.scissor else 0.0 * tau[m]
+            sup[e][m, 0] = (-start[0] / 2 if e == 0 else 0.0) - s.scissor / 2 * u
+            sup[e][m, 1] = -start[1] / 2 if e == 0 else 0.0
+            psi[e][m] = (s.yaw if e == 0 else 0.0) + s.turn * u
         tds2 = s.double_support_time / 2
         single[m] = (tau[m] > tds2 + 1e-12) & (tau[m] < s.step_time - tds2 - 1e-12)
-    base = S + body
-    swing_w = S + swing
+    turn = psi if world else [np.zeros(n) for _ in psi]
+    S = _turned(sup, turn, d) + (mid if d == 0 else 0.0)
+    base = _turned([sup[e] + body[e] for e in range(d + 1)], turn, d) + (mid if d == 0 else 0.0)
+    swing_w = _turned([sup[e] + swing[e] for e in range(d + 1)], turn, d) + (mid if d == 0 else 0.0)
     left_support = (support == "left")[:, None]
     l_sole = np.where(left_support, S, swing_w)
     r_sole = np.where(left_support, swing_w, S)
     phase = np.where(single, support, "double")
-    return TaskSamples(t, base, l_sole, r_sole, phase, support)
+    return TaskSamples(t, base, l_sole, r_sole, phase, support, psi[d])
 
 
-def acceleration(p, t, footsteps=None) -> TaskSamples:
+def acceleration(p, t, footsteps=None, world: bool = True) -> TaskSamples:
     """Task accelerations at times ``t``: the splines' second derivatives, and where one steps
     (a phase change, a segment's ends; before the walk and after it the robot is at rest) the
     mean of its two sides, what central differences of the positions give there. ``phase``
     and ``support`` are those just after each time."""
     t = np.asarray(t, dtype=float)
     n = len(t)
-    both = evaluate(p, np.concatenate([t - SIDE, t + SIDE]), d=2, footsteps=footsteps)
-    base, l_sole, r_sole = ((x[:n] + x[n:]) / 2 for x in (both.base, both.l_sole, both.r_sole))
-    return TaskSamples(t, base, l_sole, r_sole, both.phase[n:], both.support[n:])
+    both = evaluate(p, np.concatenate([t - SIDE, t + SIDE]), d=2, footsteps=footsteps, world=world)
+    base, l_sole, r_sole, yaw = ((x[:n] + x[n:]) / 2 for x in (both.base, both.l_sole, both.r_sole, both.yaw))
+    return TaskSamples(t, base, l_sole, r_sole, both.phase[n:], both.support[n:], yaw)

@@ -32,16 +32,21 @@ MAX_SAMPLES = 200_000
 #: the longest walk a table may hold (s): what is sent, simulated or previewed is bounded by it
 MAX_DURATION = 3600.0
 FORMAT = "robonova-gait-table"
-VERSION = 3  # 2: the target_ columns; 3: the summary's torque peak may be null, with the speed it needs
-READABLE_VERSIONS = (2, 3)  # a version-2 sidecar reads as it is (its summary has no speed fields)
+VERSION = 4  # 2: the target_ columns; 3: the summary's torque peak may be null, with the speed it needs; 4: the yaw columns
+READABLE_VERSIONS = (2, 3, 4)  # a version-2 sidecar reads as it is (its summary has no speed fields); 2 and 3 have no yaw
 PHASES = ("double", "left", "right")
 XYZ = ("x", "y", "z")
 TASK_COLUMNS = (
     ["base_" + a for a in XYZ] + ["l_sole_" + a for a in XYZ] + ["r_sole_" + a for a in XYZ]
     + ["com_" + a for a in XYZ] + ["zmp_x", "zmp_y"]
 )
+#: rad: the torso's and the soles' yaw in the world (+ = counter-clockwise seen from above); the
+#: legs have no hip yaw, so the three are one (docs/gait.md, "Turning")
+YAW_COLUMNS = ("base_yaw", "l_sole_yaw", "r_sole_yaw")
 TARGET_COLUMNS = tuple("target_" + j for j in JOINT_NAMES)
-COLUMNS = ("t", "phase", *TASK_COLUMNS, *JOINT_NAMES, *TARGET_COLUMNS)
+COLUMNS = ("t", "phase", *TASK_COLUMNS, *YAW_COLUMNS, *JOINT_NAMES, *TARGET_COLUMNS)
+#: versions 2 and 3: no yaw columns (a walk that does not turn)
+COLUMNS_V3 = ("t", "phase", *TASK_COLUMNS, *JOINT_NAMES, *TARGET_COLUMNS)
 
 
 @dataclass
@@ -57,6 +62,7 @@ class GaitTable:
     meta: dict[str, Any] = field(default_factory=dict)
     summary: Summary | None = None  # what the table is worth (the sidecar's "summary")
     targets: np.ndarray | None = None  # (N, 18) rad: what the servos are told (None: the joints)
+    yaw: np.ndarray | None = None  # (N, 3) rad: the torso's, the left and the right sole's yaw (None: 0)
 
     def __len__(self) -> int:
         return len(self.t)
@@ -77,6 +83,16 @@ class GaitTable:
     def sole(self, side: str) -> np.ndarray:
         return self.l_sole if side == "left" else self.r_sole
 
+    @property
+    def yaws(self) -> np.ndarray:
+        """(N, 3) rad: the torso's, the left and the right sole's yaw (zeros for a table without)."""
+        return np.zeros((len(self.t), 3)) if self.yaw is None else np.asarray(self.yaw, dtype=float)
+
+    @property
+    def base_yaw(self) -> np.ndarray:
+        """(N,) rad: the torso's yaw."""
+        return self.yaws[:, 0]
+
     def with_meta(self, **items) -> GaitTable:
         return replace(self, meta={**self.meta, **items})
 
@@ -86,7 +102,7 @@ class GaitTable:
     def motion(self) -> Motion:
         """The table's ``Motion``: its samples, their rates and accelerations from the clamped
         cubic spline through them (``Motion.from_samples``), the curve ``send`` resamples with."""
-        return Motion.from_samples(self.t, self.base, self.joints, self.phase, self.l_sole, self.r_sole)
+        return Motion.from_samples(self.t, self.base, self.joints, self.phase, self.l_sole, self.r_sole, self.base_yaw)
 
     @property
     def commanded(self) -> np.ndarray:
@@ -97,7 +113,7 @@ class GaitTable:
         buf = io.StringIO()
         w = csv.writer(buf, lineterminator="\n")
         w.writerow(COLUMNS)
-        task = np.column_stack([self.base, self.l_sole, self.r_sole, self.com, self.zmp])
+        task = np.column_stack([self.base, self.l_sole, self.r_sole, self.com, self.zmp, self.yaws])
         for i in range(len(self.t)):
             w.writerow([f"{self.t[i]:.9f}", self.phase[i]] + [f"{v:.10g}" for v in task[i]]
                        + [f"{v:.12g}" for v in self.joints[i]] + [f"{v:.12g}" for v in self.commanded[i]])
@@ -161,6 +177,8 @@ def _check_table(table: GaitTable) -> None:
         array(name, getattr(table, name), width)
     if table.targets is not None:
         array("targets", table.targets, len(JOINT_NAMES))
+    if table.yaw is not None:
+        array("yaw", table.yaw, 3)
     phase = list(np.asarray(table.phase, dtype=object).ravel()) if table.phase is not None else []
     if len(phase) != n:
         raise InvalidInput(f"table.phase must have {n} entries (one per sample), not {len(phase)}")
@@ -217,23 +235,24 @@ def read(path, model_hash: str | None = None, require_meta: bool = True) -> Gait
     if tuple(header) == COLUMNS[:len(COLUMNS) - len(TARGET_COLUMNS)]:
         raise TableError(path, "a gait table of format version 1 (no target_ columns, planned for an earlier model): "
                          "re-plan it", line=1)
-    missing = [c for c in COLUMNS if c not in header]
+    missing = [c for c in COLUMNS if c not in header and c not in YAW_COLUMNS]
     if missing:
         which = "joint" if set(missing) & set(JOINT_NAMES + TARGET_COLUMNS) else "column"
         raise TableError(path, f"missing {which}{'s' if len(missing) > 1 else ''} {', '.join(missing)} "
                          f"(is it a gait table of this robot?)", line=1)
-    if tuple(header) != COLUMNS:
+    columns = COLUMNS if set(YAW_COLUMNS) & set(header) else COLUMNS_V3
+    if tuple(header) != columns:
         raise TableError(path, f"unexpected columns {[c for c in header if c not in COLUMNS]} or order", line=1)
     body = rows[1:]
     if len(body) < 2:
         raise TableError(path, "a gait table needs at least two samples", line=len(rows) + 1)
     n = len(body)
-    values = np.empty((n, len(COLUMNS) - 1))
+    values = np.empty((n, len(columns) - 1))
     phase = np.empty(n, dtype=object)
     for i, row in enumerate(body):
         line = i + 2
-        if len(row) != len(COLUMNS):
-            raise TableError(path, f"{len(row)} cells, expected {len(COLUMNS)}", line=line)
+        if len(row) != len(columns):
+            raise TableError(path, f"{len(row)} cells, expected {len(columns)}", line=line)
         if row[1] not in PHASES:
             raise TableError(path, f"phase {row[1]!r} is not one of {', '.join(PHASES)}", line=line, column="phase")
         phase[i] = row[1]
@@ -244,9 +263,9 @@ def read(path, model_hash: str | None = None, require_meta: bool = True) -> Gait
             try:
                 v = float(cell)
             except ValueError:
-                raise TableError(path, f"{cell!r} is not a number", line=line, column=COLUMNS[j]) from None
+                raise TableError(path, f"{cell!r} is not a number", line=line, column=columns[j]) from None
             if not np.isfinite(v):
-                raise TableError(path, f"{cell!r} is not a finite number", line=line, column=COLUMNS[j])
+                raise TableError(path, f"{cell!r} is not a finite number", line=line, column=columns[j])
             values[i, k] = v
     t = values[:, 0]
     dt = np.diff(t)
@@ -275,6 +294,9 @@ def read(path, model_hash: str | None = None, require_meta: bool = True) -> Gait
             raise TableError(side, f"format {meta.get('format')!r} is not {FORMAT!r}")
         if meta.get("version") not in READABLE_VERSIONS:
             raise TableError(side, f"version {meta.get('version')!r} is not {VERSION} (re-plan it)")
+        if (meta["version"] >= 4) != (columns is COLUMNS):
+            raise TableError(side, f"version {meta['version']} does not match the CSV's columns (version 4 has "
+                             f"{', '.join(YAW_COLUMNS)}; 2 and 3 have not)")
     elif require_meta:
         raise TableError(side, f"missing: a gait table's metadata lies beside it ({side.name})")
     if meta and "csv_sha256" in meta and meta["csv_sha256"] != _sha256(text):
@@ -291,6 +313,14 @@ def read(path, model_hash: str | None = None, require_meta: bool = True) -> Gait
     if "summary" in meta:
         summary = Summary.from_json(meta.pop("summary"), f"{side}: summary")
     cells = values[:, 1:]
+    yaw = None
+    if columns is COLUMNS:
+        yaw, cells = cells[:, 14:17], np.delete(cells, np.s_[14:17], axis=1)
+        spread = np.abs(yaw - yaw[:, :1]).max(axis=1)
+        if spread.max() > 1e-6:
+            i = int(np.argmax(spread))
+            raise TableError(path, f"the soles' yaw differs from the torso's by {spread[i]:.3g} rad: the legs have no hip "
+                             "yaw, the three are one", line=i + 2, column="l_sole_yaw")
     return GaitTable(t=t, phase=phase.astype(str), base=cells[:, 0:3], l_sole=cells[:, 3:6], r_sole=cells[:, 6:9],
                      com=cells[:, 9:12], zmp=cells[:, 12:14], joints=cells[:, 14:32], meta=meta, summary=summary,
-                     targets=cells[:, 32:50])
+                     targets=cells[:, 32:50], yaw=yaw)

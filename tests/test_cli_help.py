@@ -69,7 +69,9 @@ def test_gait_flags_name_meaning_symbol_unit_and_the_default_preset(command):
             assert f"[{info.symbol}" in h, name
         if info.unit in ("m", "s"):
             assert a.metavar == info.unit.upper() and f"{info.unit}]" in h, (name, h)  # "[L_p, m]", "[s]"
-        if info.lo is not None:
+        if name == "turn":  # the one flag in degrees
+            assert a.metavar == "DEG" and "in degrees" in h and "range -20 to 20" in h, h
+        elif info.lo is not None:
             assert f"range {info.lo:g} to {info.hi:g}" in h, name
 
 

@@ -111,7 +111,8 @@ def test_footstep_file_and_its_errors(tmp_path):
     plan_ = fs.load(good, DEFAULT)
     assert plan_.first_foot == "right" and plan_.steps[1] == fs.Step(0.02, 0.0, step_time=1.5)
     for text, needle in (('[[step]]\ndz = 0.1\n', "unknown key 'dz'"),
-                         ('[[step]]\ndtheta = 0.2\n', "no hip yaw"),
+                         ('[[step]]\ndtheta = 0.5\n', "step 1 dtheta"),
+                         ('[[step]]\ndtheta = 0.1\ndouble_support_time = 0.0\n', "step 1 double_support_time"),
                          ('[[step]]\ndx = 0.5\n', "step 1 dx"),
                          ('[[step]]\ndx = 0.01\n[[step]]\nstep_time = 1.03\n', "step 2 step_time"),
                          ('[[step]]\ndouble_support_time = 1.5\n', "step 1 double_support_time"),

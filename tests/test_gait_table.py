@@ -38,7 +38,7 @@ def _edit(path, line, col, value):
 
 @pytest.mark.parametrize("line,col,value,needle", [
     (5, 3, "abc", "line 5, column 'base_y': 'abc' is not a number"),
-    (7, 20, "nan", "line 7, column 'l_elbow': 'nan' is not a finite number"),
+    (7, 23, "nan", "line 7, column 'l_elbow': 'nan' is not a finite number"),
     (4, 1, "flying", "line 4, column 'phase': phase 'flying'"),
     (6, 0, "0.2", "line 7, column 't': time does not increase (0.2 then 0.125)"),
     (9, 0, "0.1999", "line 9, column 't': time step"),

@@ -90,6 +90,11 @@ def add_gait_arguments(p) -> None:
             g.add_argument(_flag(name), type=int, dest=name, metavar="N", help=h)
         elif name == "first_foot":
             g.add_argument(_flag(name), choices=("left", "right"), dest=name, help=h)
+        elif name == "turn":  # the one flag in degrees: the users' unit for a turn (SI inside)
+            i = INFO[name]
+            g.add_argument(_flag(name), type=float, dest=name, metavar="DEG",
+                           help=f"{i.meaning}, in degrees (docs/gait.md, \"Turning\"). Default preset: "
+                                f"{math.degrees(defaults[name]):g}; range {math.degrees(i.lo):g} to {math.degrees(i.hi):g}")
         else:
             g.add_argument(_flag(name), type=float, dest=name, metavar=INFO[name].unit.upper(),
                            help=h)
@@ -103,6 +108,8 @@ def gait_params(args):
     if args.config:
         p = params.load_config(args.config, p)
     overrides = {n: getattr(args, n) for n in params.NAMES if getattr(args, n, None) is not None}
+    if "turn" in overrides:  # --turn is in degrees (SI inside)
+        overrides["turn"] = math.radians(overrides["turn"])
     return (p.replace(**overrides) if overrides else p), preset
 
 

@@ -36,11 +36,23 @@ def convex_hull(points) -> np.ndarray:
     return np.array(lower[:-1] + upper[:-1])
 
 
-def support_points(phase, l_sole_xy, r_sole_xy, l_rect, r_rect) -> np.ndarray:
-    """(N, 8, 2) points whose convex hull is each sample's support polygon."""
+def corners(sole_xy, rect, yaw=None) -> np.ndarray:
+    """(N, K, 2) world corners of a sole rectangle ``rect`` (K, 2; its own frame) placed at
+    ``sole_xy`` (N, 2) and turned by ``yaw`` ((N,) rad; None: 0)."""
+    sole_xy = np.asarray(sole_xy, dtype=float)
+    if yaw is None:
+        return sole_xy[:, None, :] + rect[None]
+    c, s = np.cos(yaw)[:, None], np.sin(yaw)[:, None]
+    x, y = rect[None, :, 0], rect[None, :, 1]
+    return sole_xy[:, None, :] + np.stack([c * x - s * y, s * x + c * y], axis=-1)
+
+
+def support_points(phase, l_sole_xy, r_sole_xy, l_rect, r_rect, yaw=None) -> np.ndarray:
+    """(N, 8, 2) points whose convex hull is each sample's support polygon (the soles turned by
+    the torso's ``yaw``, (N,) rad, the soles' too: the legs have no hip yaw)."""
     phase = np.asarray(phase)
-    left = l_sole_xy[:, None, :] + l_rect[None]
-    right = r_sole_xy[:, None, :] + r_rect[None]
+    left = corners(l_sole_xy, l_rect, yaw)
+    right = corners(r_sole_xy, r_rect, yaw)
     unknown = ~np.isin(phase, ("double", "left", "right"))
     if np.any(unknown):
         raise InvalidInput(f"unknown phase {phase[np.argmax(unknown)]!r}: expected double, left or right")
@@ -97,14 +109,14 @@ def polygon_margin(vertices: np.ndarray, p: np.ndarray) -> np.ndarray:
     return np.where(inside, d_in, -d_out)
 
 
-def zmp_margin(zmp_xy, phase, l_sole_xy, r_sole_xy, l_rect, r_rect) -> np.ndarray:
+def zmp_margin(zmp_xy, phase, l_sole_xy, r_sole_xy, l_rect, r_rect, yaw=None) -> np.ndarray:
     """(N,) signed distance (m) of the ZMP to the support polygon of each sample.
 
     A walk's support polygon stays the same over each phase (the swing foot is not part of
     it): each run of equal polygons is hulled once, then every sample is measured against
-    its own polygon.
+    its own polygon. ``yaw``: the soles' (N,) rad (None: 0).
     """
-    points = support_points(phase, l_sole_xy, r_sole_xy, l_rect, r_rect)
+    points = support_points(phase, l_sole_xy, r_sole_xy, l_rect, r_rect, yaw)
     zmp_xy = np.asarray(zmp_xy, dtype=float)
     flat = points.reshape(len(points), -1)
     new_run = np.r_[True, np.any(flat[1:] != flat[:-1], axis=1)]
@@ -118,14 +130,14 @@ def zmp_margin(zmp_xy, phase, l_sole_xy, r_sole_xy, l_rect, r_rect) -> np.ndarra
     return polygon_margin(np.array(hulls)[np.cumsum(new_run) - 1], zmp_xy)
 
 
-def distinct_polygons(phase, l_sole_xy, r_sole_xy, l_rect, r_rect):
+def distinct_polygons(phase, l_sole_xy, r_sole_xy, l_rect, r_rect, yaw=None):
     """The distinct support polygons of a walk and which one each sample stands on.
 
     Returns (hulls, phases, index): hull vertices (counter-clockwise) of each distinct
     polygon, the phase it belongs to ("double", "left", "right"), and per sample the index
-    of its polygon.
+    of its polygon. ``yaw``: the soles' (N,) rad (None: 0).
     """
-    points = support_points(phase, l_sole_xy, r_sole_xy, l_rect, r_rect)
+    points = support_points(phase, l_sole_xy, r_sole_xy, l_rect, r_rect, yaw)
     keys, hulls, phases = {}, [], []
     index = np.empty(len(points), dtype=int)
     for i, pts in enumerate(points):

@@ -36,7 +36,7 @@ import numpy as np
 from .. import joints, optional
 from ..errors import InvalidInput, ModelError
 from ..files import to_json
-from ..motion import Motion
+from ..motion import Motion, yaw_frame
 from ..robot import Robot, kk
 from ..robot.robot_data import load
 from .contact import DEFAULT_MU, contact_cone, cross, least_torque_split, transport
@@ -115,6 +115,9 @@ def torque_profile(robot: Robot, motion: Motion, servo=None, mu: float = DEFAULT
     servo = servo or robot.servo  # the robot's data (docs/model.md, "Robot data")
     if not mu > 0:
         raise InvalidInput(f"the friction coefficient mu must be > 0, not {mu}")
+    # in each sample's yaw frame (the torso's yaw rate included); the CoPs turned back to the world
+    frame = yaw_frame(motion)
+    motion = frame.local
     t, phase, base, q, dq = motion.t, motion.phase, motion.base, motion.q, motion.dq
     n = len(t)
     model = pin.Model(robot.model)  # a copy: the caller's model keeps its armature
@@ -122,7 +125,7 @@ def torque_profile(robot: Robot, motion: Motion, servo=None, mu: float = DEFAULT
     if armature:
         model.armature[robot._vidx] = servo.armature
     data = model.createData()
-    Q, V, A = robot.q(q, base), robot.v(dq, motion.dbase), robot.v(motion.ddq, motion.ddbase)
+    Q, V, A = robot.q(q, base), robot.v(dq, motion.dbase, frame.omega), robot.v(motion.ddq, frame.spatial, frame.domega)
     tau0 = np.empty((n, model.nv))
     for i in range(n):
         tau0[i] = pin.rnea(model, data, Q[i], V[i], A[i])
@@ -167,8 +170,8 @@ def torque_profile(robot: Robot, motion: Motion, servo=None, mu: float = DEFAULT
     with np.errstate(divide="ignore"):
         ratio = np.where(avail > 0, np.abs(tau) / np.where(avail > 0, avail, 1.0), np.inf)
     with np.errstate(divide="ignore", invalid="ignore"):  # CoP = centre + (-m_y, m_x) / f_z
-        cop = {s: np.where(w[s][:, 2:3] > 0, centre[s][:, :2] + w[s][:, [4, 3]] * [-1, 1] / w[s][:, 2:3], np.nan)
-               for s in SIDES}
+        cop = {s: frame.to_world(np.where(w[s][:, 2:3] > 0, centre[s][:, :2] + w[s][:, [4, 3]] * [-1, 1] / w[s][:, 2:3],
+                                          np.nan)) for s in SIDES}
     at_sole = {s: transport(w[s], centre[s] - sole[s]) for s in SIDES}
     return TorqueProfile(t, phase, tau, avail, ratio, servo.stall_torque(), at_sole, cop,
                          violation > 1e-6, violation, servo=servo)
@@ -178,7 +181,7 @@ def table_motion(table) -> Motion:
     """The ``Motion`` of a gait table (what ``GaitTable.motion()`` returns; this layer takes any
     object with a table's columns): the rates and accelerations of the clamped cubic spline
     through its samples (at rest at both ends), the curve ``robonova send`` resamples it with."""
-    return Motion.from_samples(table.t, table.base, table.joints, table.phase, table.l_sole, table.r_sole)
+    return table.motion()
 
 
 def torque_profile_from_table(robot: Robot, table, servo=None, mu: float = DEFAULT_MU,

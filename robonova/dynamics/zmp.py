@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import PlanningError
-from ..motion import Motion
+from ..motion import Motion, yaw_frame
 from ..robot import GRAVITY, Robot
 
 
@@ -33,10 +33,12 @@ def zmp_from_rates(com: np.ndarray, dh: np.ndarray, mass: float) -> np.ndarray:
 
 
 def com_and_zmp(robot: Robot, motion: Motion):
-    """CoM (N, 3) and ZMP (N, 2) of an upright-torso ``Motion``."""
-    m = motion
-    com, dh = robot.centroidal_rate(m.q, m.dq, m.ddq, m.base, m.dbase, m.ddbase)
-    return com, zmp_from_rates(com, dh, robot.mass)
+    """CoM (N, 3) and ZMP (N, 2) of an upright-torso ``Motion`` (world frame), computed in each
+    sample's yaw frame (``motion.yaw_frame``: the torso's yaw rate included) and turned back."""
+    f = yaw_frame(motion)
+    m = f.local
+    com, dh = robot.centroidal_rate(m.q, m.dq, m.ddq, m.base, m.dbase, f.spatial, f.omega, f.domega)
+    return f.to_world(com), f.to_world(zmp_from_rates(com, dh, robot.mass))
 
 
 def finite_differences(t: np.ndarray, x: np.ndarray):

@@ -133,13 +133,17 @@ class Robot:
                                        f"{joints.shape}") from None
         return q
 
-    def v(self, joint_velocities, base_velocity=None) -> np.ndarray:
-        """Pinocchio velocities (or accelerations) from joint rates; the torso upright."""
+    def v(self, joint_velocities, base_velocity=None, base_angular=None) -> np.ndarray:
+        """Pinocchio velocities (or accelerations) from joint rates; the torso upright (its
+        LOCAL axes the world's, or those of a frame turned with it: ``motion.yaw_frame``),
+        ``base_angular`` its angular velocity (or acceleration), default 0."""
         dq = _numbers(joint_velocities, "joint velocities", len(self.joint_names))
         v = np.zeros(dq.shape[:-1] + (self.model.nv,))
         v[..., self._vidx] = dq
         if self.free_flyer and base_velocity is not None:
             v[..., :3] = base_velocity  # LOCAL = world axes for an upright torso
+        if self.free_flyer and base_angular is not None:
+            v[..., 3:6] = base_angular
         return v
 
     def joints_of(self, q) -> np.ndarray:
@@ -194,17 +198,20 @@ class Robot:
 
     # --- dynamics -----------------------------------------------------------------------
 
-    def centroidal_rate(self, joints, dq, ddq, base_position, base_velocity, base_acceleration):
+    def centroidal_rate(self, joints, dq, ddq, base_position, base_velocity, base_acceleration,
+                        base_angular_velocity=None, base_angular_acceleration=None):
         """CoM (N, 3) and the rate of centroidal momentum (N, 6: linear, angular about the CoM).
 
-        Needs a free-flyer robot. Inputs are sample arrays (N, ...) of an upright torso.
+        Needs a free-flyer robot. Inputs are sample arrays (N, ...) of an upright torso (in the
+        world, or in a frame turned with it, ``motion.yaw_frame``: then the base's acceleration is
+        the frame's ``spatial`` one and its angular rates are given).
         """
         if not self.free_flyer:
             raise ModelError("centroidal dynamics need a free-flyer robot: load(free_flyer=True)")
         pin = _pin()
         q = np.atleast_2d(self.q(joints, base_position))
-        v = np.atleast_2d(self.v(dq, base_velocity))
-        a = np.atleast_2d(self.v(ddq, base_acceleration))
+        v = np.atleast_2d(self.v(dq, base_velocity, base_angular_velocity))
+        a = np.atleast_2d(self.v(ddq, base_acceleration, base_angular_acceleration))
         com = np.empty((len(q), 3))
         dh = np.empty((len(q), 6))
         for i in range(len(q)):

@@ -10,8 +10,9 @@
   planned base displacement from the planned x and y travel (a table that moves the base less
   than ``min_planned_distance``, 1 cm: within ``max_drift``, 3 cm; a walk forward, backward,
   sideways or in place is judged against its own plan); at the end the torso's yaw is within
-  ``max_yaw`` (10°) and its lateral position within ``max_drift`` (3 cm, or the 20 % if
-  larger: a sideways plan shorter than 15 cm is held to 3 cm in y) of the plan.
+  ``max_yaw`` (10°) of the table's planned turn, or within 1 - ``min_distance_ratio`` (20 %) of
+  it if that is larger (a turn of 50° or more), and its lateral position within ``max_drift``
+  (3 cm, or the 20 % if larger: a sideways plan shorter than 15 cm is held to 3 cm in y) of the plan.
 - **loaded**: a sole whose contact normal forces sum to more than ``load_fraction`` (5 %)
   of the robot's weight (≈ 0.8 N).
 - **feet flat**: from the table's first row on, the CoP of all contact forces
@@ -99,6 +100,7 @@ class RunResult:
     params: dict
     side_distance: float = 0.0  # m, torso y travel (+ = left)
     planned_side_distance: float = 0.0  # m, the table's base y travel
+    planned_yaw: float = 0.0  # rad, the table's turn (its base_yaw's last row minus its first)
 
     def to_json(self) -> dict:
         d = asdict(self)
@@ -194,8 +196,12 @@ def judge_run(trace: Trace, table, rectangles: dict, mass: float, criteria: Crit
     tolerance = (1 - c.min_distance_ratio) * length if moves else c.max_drift
     if abs(distance - planned) > tolerance:
         reasons.append(f"covered {distance * 100:.1f} of {planned * 100:.1f} cm in x (tolerance ±{tolerance * 100:.1f} cm)")
-    if abs(yaw) > c.max_yaw:
-        reasons.append(f"yaw {np.degrees(yaw):+.1f}° at the end")
+    yaws = getattr(table, "base_yaw", np.zeros(len(table.t)))
+    planned_yaw = float(yaws[-1] - yaws[0])
+    yaw_tolerance = max(c.max_yaw, (1 - c.min_distance_ratio) * abs(planned_yaw))
+    if abs(yaw - planned_yaw) > yaw_tolerance:
+        reasons.append(f"yaw {np.degrees(yaw):+.1f}° at the end" + (
+            f" (planned {np.degrees(planned_yaw):+.1f}°, tolerance ±{np.degrees(yaw_tolerance):.1f}°)" if planned_yaw else ""))
     if abs(drift) > max(c.max_drift, tolerance):
         reasons.append(f"lateral drift {drift * 100:+.1f} cm at the end (covered {side_travel * 100:.1f} of "
                        f"{planned_side * 100:.1f} cm in y)")
@@ -243,7 +249,7 @@ def judge_run(trace: Trace, table, rectangles: dict, mass: float, criteria: Crit
     return RunResult(
         walked=walked, feet_flat=feet_flat, fell=fell, fall_time=fall_time, fall_cause=fall_cause,
         peak_tilt=float(tilt[k]), peak_tilt_time=float(t[k]), peak_tilt_direction=_lean(R[k]),
-        distance=distance, planned_distance=planned, yaw=yaw, lateral_drift=drift, foot_slip=slip,
+        distance=distance, planned_distance=planned, yaw=yaw, planned_yaw=planned_yaw, lateral_drift=drift, foot_slip=slip,
         clamp_share=clamp_share, cop_rms=rms, cop_rms_best=best, cop_lag=lag,
         support_margin=sup, support_margin_time=sup_t,
         min_cop_margin=float(min_margin) if np.isfinite(min_margin) else -1.0,

@@ -55,6 +55,7 @@ class CommandedMotion:
     dq: np.ndarray
     ddq: np.ndarray
     soles: dict  # side -> (N, 3) m, the joints' FK from the base
+    yaw: np.ndarray  # (N,) rad: the torso's (and the soles') yaw, the table's
     phase: np.ndarray  # (N,) double / left / right / none, from the soles' heights
     com: np.ndarray  # (N, 3)
     zmp: np.ndarray  # (N, 2) or NaN where no ZMP exists (the robot would leave the ground)
@@ -85,12 +86,16 @@ def _rates(t, x):
     return cs(t, 1), cs(t, 2)
 
 
-def _soles(base, q):
+def _soles(base, q, yaw):
+    """The soles' world points (the joints' FK from the base, turned by the torso's yaw) and
+    whether each is flat relative to the torso (the torso is upright)."""
     qd = {name: q[:, j] for j, name in enumerate(J.NAMES)}
+    c, s = np.cos(yaw), np.sin(yaw)
     soles, flat = {}, {}
     for side in J.SIDES:
         T = kk.fk(f"{side[0]}_sole", qd)
-        soles[side] = base + T[:, :3, 3]
+        p = T[:, :3, 3]
+        soles[side] = base + np.column_stack([c * p[:, 0] - s * p[:, 1], s * p[:, 0] + c * p[:, 1], p[:, 2]])
         flat[side] = np.abs(T[:, :3, :3] - np.eye(3)).max(axis=(1, 2)) <= FLAT
     return soles, flat
 
@@ -101,19 +106,23 @@ def _phase(soles, flat) -> np.ndarray:
                     np.where(on["left"], "left", np.where(on["right"], "right", "none")))
 
 
-def _dynamics(robot, t, base, db, ddb, q, servo, rates=None):
-    """Rates, soles, phase, CoM, ZMP and torques of joints ``q`` from ``base``; a sample with no
-    foot down (judged a failure by its phase) has its torques as if both feet were down.
-    ``rates``: the joints' (dq, ddq) when already known."""
+def _dynamics(robot, t, base, db, ddb, q, servo, yaw, rates=None):
+    """Rates, soles, phase, CoM, ZMP and torques of joints ``q`` from ``base`` turned by ``yaw``
+    (the torso's: (N,) and its two rates); a sample with no foot down (judged a failure by its
+    phase) has its torques as if both feet were down. ``rates``: the joints' (dq, ddq) when
+    already known."""
     dq, ddq = _rates(t, q) if rates is None else rates
-    soles, flat = _soles(base, q)
+    soles, flat = _soles(base, q, yaw[0])
     phase = _phase(soles, flat)
     motion = Motion(t=t, base=base, dbase=db, ddbase=ddb, q=q, dq=dq, ddq=ddq, phase=_support(phase),
-                    l_sole=soles["left"], r_sole=soles["right"])
+                    l_sole=soles["left"], r_sole=soles["right"], yaw=yaw[0], dyaw=yaw[1], ddyaw=yaw[2])
     try:
         com, zmp = com_and_zmp(robot, motion)
     except PlanningError:  # a sample the ground cannot hold: no ZMP there
-        com = robot.centroidal_rate(q, dq, ddq, base, db, ddb)[0]
+        com = robot.com(q, base)
+        c, s = np.cos(yaw[0]), np.sin(yaw[0])
+        com = base + np.column_stack([c * (com - base)[:, 0] - s * (com - base)[:, 1],
+                                      s * (com - base)[:, 0] + c * (com - base)[:, 1], (com - base)[:, 2]])
         zmp = np.full((len(t), 2), np.nan)
     tau = torque_profile(robot, motion, servo, strict=False)
     return dq, ddq, soles, phase, com, zmp, tau
@@ -136,20 +145,22 @@ def derive(robot: Robot, table, servo=None, target_tolerance: float = TARGET_TOL
         raise InvalidInput(f"target_tolerance must be a number > 0 (rad), not {target_tolerance!r}")
     servo = robot.servo if servo is None else servo  # the robot's data (docs/model.md, "Robot data")
     t, base, q = np.asarray(table.t, float), np.asarray(table.base, float), np.asarray(table.joints, float)
-    # one spline through the torso and the joints (its columns are independent: bit for bit the
-    # rates of two fits, at half the cost)
-    dx, ddx = _rates(t, np.hstack([base, q]))
+    psi = np.asarray(getattr(table, "base_yaw", np.zeros(len(t))), float)
+    # one spline through the torso, its yaw and the joints (its columns are independent: bit for
+    # bit the rates of separate fits, at a fraction of the cost)
+    dx, ddx = _rates(t, np.hstack([base, psi[:, None], q]))
     db, ddb = dx[:, :3], ddx[:, :3]
-    dq, ddq, soles, phase, com, zmp, tau = _dynamics(robot, t, base, db, ddb, q, servo, (dx[:, 3:], ddx[:, 3:]))
+    yaw = (psi, dx[:, 3], ddx[:, 3])
+    dq, ddq, soles, phase, com, zmp, tau = _dynamics(robot, t, base, db, ddb, q, servo, yaw, (dx[:, 4:], ddx[:, 4:]))
     model = commanded_targets(tau, q, dq, servo)
     # a table without targets (being planned) is judged as planned; what streams one commands its
     # joints, and gives it them as targets first (``servo.gate``)
     targets = model if table.targets is None else np.asarray(table.targets, float)
     if np.abs(targets - model).max() <= target_tolerance:
-        return CommandedMotion(t, base, q, dq, ddq, soles, phase, com, zmp, tau, targets, model, False)
+        return CommandedMotion(t, base, q, dq, ddq, soles, psi, phase, com, zmp, tau, targets, model, False)
     r = reached(targets, q, model)
-    dq, ddq, soles, phase, com, zmp, tau = _dynamics(robot, t, base, db, ddb, r, servo)
-    return CommandedMotion(t, base, r, dq, ddq, soles, phase, com, zmp, tau, targets, model, True)
+    dq, ddq, soles, phase, com, zmp, tau = _dynamics(robot, t, base, db, ddb, r, servo, yaw)
+    return CommandedMotion(t, base, r, dq, ddq, soles, psi, phase, com, zmp, tau, targets, model, True)
 
 
 def reached(targets, planned, model_targets) -> np.ndarray:

@@ -106,7 +106,9 @@ def sole_fk_error(table: GaitTable) -> float:
     q = {j: table.joints[:, i] for i, j in enumerate(joints.NAMES)}
     for side, frame in (("left", "l_sole"), ("right", "r_sole")):
         T = kk.fk(frame, q)
-        rel = table.sole(side) - table.base
+        d = table.sole(side) - table.base  # in the world: turned back by the torso's yaw
+        c, s = np.cos(table.base_yaw), np.sin(table.base_yaw)
+        rel = np.column_stack([c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1], d[:, 2]])
         err = max(err, float(np.abs(T[:, :3, 3] - rel).max()))
     return err
 
@@ -128,7 +130,8 @@ def evaluate(robot: Robot, table: GaitTable, bus_commands_per_s: float | None = 
     # the soles' xy to the nanometre: a foot that stands still keeps one support polygon
     soles = {s: np.round(motion.soles[s][:, :2], 9) for s in joints.SIDES}
     zmp = np.where(unsupported[:, None], 0.0, motion.zmp)
-    zm = zmp_margin(zmp, phase, soles["left"], soles["right"], *rects)
+    yaw = np.round(motion.yaw, 12)  # a foot that stands still keeps one support polygon
+    zm = zmp_margin(zmp, phase, soles["left"], soles["right"], *rects, yaw=yaw)
     zm = np.where(unsupported, np.nan, zm)
     m = _margins.margins(q, robot.lower, robot.upper)
     # the limit margin of the planned joints and of those judged (the targets' reach), the smaller
@@ -146,4 +149,4 @@ def evaluate(robot: Robot, table: GaitTable, bus_commands_per_s: float | None = 
                       table.sample_period, moving, motion.fk_error(table), capacity, motion.torque, unsupported, motion,
                       float(target_tolerance), servo.no_load_speed(),
                       servo.no_load_speed() * (1 - servo.friction_loss / servo.stall_torque()),
-                      feet_clearance(motion.soles["left"], motion.soles["right"], *rects))
+                      feet_clearance(motion.soles["left"], motion.soles["right"], *rects, yaw=yaw))
