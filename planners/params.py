@@ -62,7 +62,7 @@ class GaitParams:
     weight_shift_time: float | None = None
     side_step: float = 0.0
     turn: float = 0.0
-    slip_ratio: float = 0.36
+    slip_ratio: float = 0.305
 
     def __post_init__(self):
         validate(self)

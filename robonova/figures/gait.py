@@ -16,7 +16,7 @@ from .base import check_output, pyplot, save
 def support_outlines(robot, table: GaitTable):
     """(phase, closed outline (K, 2)) of every distinct footprint and support polygon."""
     hulls, phases, _ = distinct_polygons(table.phase, table.l_sole[:, :2], table.r_sole[:, :2],
-                                         robot.sole_rectangle("left"), robot.sole_rectangle("right"))
+                                         robot.sole_rectangle("left"), robot.sole_rectangle("right"), table.base_yaw)
     return [(ph, np.vstack([h, h[:1]])) for h, ph in zip(hulls, phases)]
 
 

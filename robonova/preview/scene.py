@@ -15,6 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 from .. import optional
+from ..dynamics.support import corners as support_corners
 from ..dynamics.support import distinct_polygons
 from ..errors import PreviewError
 from ..table import GaitTable
@@ -110,16 +111,17 @@ class Preview:
         return out
 
     def footprints(self, table: GaitTable) -> dict[str, np.ndarray]:
-        """Each side's distinct sole positions on the ground (k, 2)."""
+        """Each side's distinct sole placements on the ground (k, 3): x, y (m) and yaw (rad)."""
         out = {}
         for side, sole in (("left", table.l_sole), ("right", table.r_sole)):
-            out[side] = np.unique(np.round(sole[sole[:, 2] == 0, :2], 6), axis=0)
+            on = sole[:, 2] == 0
+            out[side] = np.unique(np.round(np.column_stack([sole[on, :2], table.base_yaw[on]]), 6), axis=0)
         return out
 
     def ground_box(self, table: GaitTable) -> camera.Box:
         """The walk's ground area: every footprint's rectangle."""
-        corners = [self.robot.sole_rectangle(side)[None, :, :] + xy[:, None, :] for side, xy in self.footprints(table).items()
-                   if len(xy)]
+        corners = [support_corners(xy[:, :2], self.robot.sole_rectangle(side), xy[:, 2])
+                   for side, xy in self.footprints(table).items() if len(xy)]
         return camera.Box.around(np.concatenate([c.reshape(-1, 2) for c in corners] + [table.zmp]))
 
     def add_overlays(self, table: GaitTable):
@@ -146,15 +148,9 @@ class Preview:
                        loop=False)
         if "footprints" in self.overlays:
             rects = self.robot.sole_rectangle("left"), self.robot.sole_rectangle("right")
-            seen = set()
-            for side, rect, sole in (("left", rects[0], table.l_sole), ("right", rects[1], table.r_sole)):
-                on_ground = sole[:, 2] == 0
-                for k, xy in enumerate(np.unique(np.round(sole[on_ground, :2], 6), axis=0)):
-                    if (side, *xy) in seen:
-                        continue
-                    seen.add((side, *xy))
-                    pts = np.column_stack([rect + xy, np.full(4, z)])
-                    self._line(f"/overlays/footprints/{side}_{k}", pts, 0x2E7D32)
+            for (side, placed), rect in zip(self.footprints(table).items(), rects):
+                for k, corners in enumerate(support_corners(placed[:, :2], rect, placed[:, 2])):
+                    self._line(f"/overlays/footprints/{side}_{k}", np.column_stack([corners, np.full(4, z)]), 0x2E7D32)
         if "trails" in self.overlays:
             for side, sole, color in (("left", table.l_sole, 0xE65100), ("right", table.r_sole, 0x1565C0)):
                 self._line(f"/overlays/trails/{side}", sole + [0, 0, z], color, loop=False)
@@ -163,7 +159,8 @@ class Preview:
         """Distinct support polygons (hull vertices) and, per sample, which one is current."""
 
         hulls, _, index = distinct_polygons(table.phase, table.l_sole[:, :2], table.r_sole[:, :2],
-                                            self.robot.sole_rectangle("left"), self.robot.sole_rectangle("right"))
+                                            self.robot.sole_rectangle("left"), self.robot.sole_rectangle("right"),
+                                            table.base_yaw)
         return hulls, index
 
     # --- content --------------------------------------------------------------------------
@@ -200,7 +197,7 @@ class Preview:
             for i in range(len(table)):
                 with anim.at_frame(self.vis, i) as frame:
                     self.viz.viewer = frame  # Pinocchio writes its placements into the frame
-                    self.viz.display(self.robot.q(table.joints[i], table.base[i]))
+                    self.viz.display(self.robot.q(table.joints[i], table.base[i], table.base_yaw[i]))
                     c, zmp = table.com[i], table.zmp[i]
                     if "com" in show:
                         frame["/overlays/com/point"].set_transform(self.tf.translation_matrix(c))
@@ -212,7 +209,7 @@ class Preview:
                             frame[f"/overlays/support/polygon_{k}"].set_property("visible", "boolean", bool(k == current[i]))
         finally:
             self.viz.viewer = viewer
-        self.viz.display(self.robot.q(table.joints[0], table.base[0]))
+        self.viz.display(self.robot.q(table.joints[0], table.base[0], table.base_yaw[0]))
         self._frame_views(self.ground_box(table), float(table.base[0, 0]))
         # the follow view: the scene moves under the camera with the torso (camera.py: meshcat's
         # camera looks at the origin); its own clips, so the page can switch them off

@@ -45,7 +45,7 @@ def _planned_at(table, t):
     base = np.column_stack([np.interp(t, tt, table.base[:, i]) for i in range(3)])
     joints = np.column_stack([np.interp(t, tt, table.joints[:, i]) for i in range(len(JOINT_NAMES))])
     zmp = np.column_stack([np.interp(t, tt, table.zmp[:, i]) for i in range(2)])
-    return base, joints, zmp
+    return base, joints, zmp, np.interp(t, tt, table.base_yaw)
 
 
 def verdict_line(result) -> tuple[str, bool]:
@@ -120,7 +120,7 @@ def _scene(trace, table, robot_ff, from_time, loop, view):
 
     times = np.arange(max(from_time, trace.t[0]), trace.t[-1], 1.0 / FPS)
     idx = np.clip(np.searchsorted(trace.t, times), 0, len(trace.t) - 1)
-    base, joints, zmp = _planned_at(table, times)
+    base, joints, zmp, yaw = _planned_at(table, times)
     beside = np.array([0.0, GHOST_OFFSET, 0.0])
     anim = Animation(default_framerate=FPS)
     sim_viewer, plan_viewer = p.viz.viewer, planned.viewer
@@ -131,7 +131,7 @@ def _scene(trace, table, robot_ff, from_time, loop, view):
                 p.viz.viewer = frame
                 p.viz.display(pin_configuration(robot_ff, trace.joints[i], qpos[0:3], qpos[3:7]))
                 planned.viewer = frame
-                planned.display(robot_ff.q(joints[f], base[f] + beside))
+                planned.display(robot_ff.q(joints[f], base[f] + beside, yaw[f]))
                 cop = trace.cop[i]
                 visible = bool(np.all(np.isfinite(cop)))
                 frame["/overlays/cop"].set_property("visible", "boolean", visible)
@@ -142,7 +142,7 @@ def _scene(trace, table, robot_ff, from_time, loop, view):
         p.viz.viewer, planned.viewer = sim_viewer, plan_viewer
     q0 = trace.qpos[idx[0]]
     p.viz.display(pin_configuration(robot_ff, trace.joints[idx[0]], q0[0:3], q0[3:7]))
-    planned.display(robot_ff.q(joints[0], base[0] + beside))
+    planned.display(robot_ff.q(joints[0], base[0] + beside, yaw[0]))
     # the front and top views frame both robots' ground (the footprints, and the same beside
     # them); the side and follow views look at the simulated robot, the plan behind it
     ground = p.ground_box(table)

@@ -114,10 +114,11 @@ class Robot:
 
     # --- configurations -----------------------------------------------------------------
 
-    def q(self, joints, base_position=None) -> np.ndarray:
+    def q(self, joints, base_position=None, base_yaw=None) -> np.ndarray:
         """Pinocchio configuration(s) from joint values in contract order, shape (..., 18).
 
-        With a free-flyer, ``base_position`` (..., 3) places the upright torso in the world.
+        With a free-flyer, ``base_position`` (..., 3) places the upright torso in the world,
+        turned by ``base_yaw`` (rad, (...,); default 0) about the vertical.
         """
         joints = _numbers(joints, "joint values", len(self.joint_names))
         q = np.zeros(joints.shape[:-1] + (self.model.nq,))
@@ -131,6 +132,9 @@ class Robot:
                 except ValueError:
                     raise InvalidInput(f"base_position of shape {b.shape} does not match joint values of shape "
                                        f"{joints.shape}") from None
+            if base_yaw is not None:
+                half = np.asarray(base_yaw, dtype=float) / 2
+                q[..., 5], q[..., 6] = np.sin(half), np.cos(half)
         return q
 
     def v(self, joint_velocities, base_velocity=None, base_angular=None) -> np.ndarray:

@@ -69,7 +69,7 @@ class Scene:
         pin = self._pin
         out = np.empty((len(table), len(self.paths), 16), dtype=np.float32)
         for i in range(len(table)):
-            pin.forwardKinematics(self._model, self._data, self.robot.q(table.joints[i], table.base[i]))
+            pin.forwardKinematics(self._model, self._data, self.robot.q(table.joints[i], table.base[i], table.base_yaw[i]))
             pin.updateGeometryPlacements(self._model, self._data, self._geom, self._geom_data)
             m = np.stack([x.homogeneous for x in self._geom_data.oMg])  # (G, 4, 4)
             for g, s in self._scaled:
