@@ -1,4 +1,5 @@
-"""Can the Robonova-I turn without hip yaw? The yaw its arms' swing achieves in MuJoCo.
+"""Can the Robonova-I turn without hip yaw? The yaw its arms' swing achieves in MuJoCo, and the
+yaw the planner's scissor of the soles achieves over drawn runs.
 
 The legs have no hip yaw (docs/gait.md, "Turning"): the torso and both soles keep one yaw, and
 the robot can turn only if its soles rotate on the floor. The largest free motion the robot has
@@ -11,11 +12,19 @@ it plays each table with its rows themselves (``ideal``: no bus limits, the best
 friction 0.5, 0.75 and 1.0 and prints the torso's yaw at the end and per single support, whether
 it fell, and the feet's slip.
 
-    python bench/turn.py            # about a minute: 2 patterns x 3 frictions
+Then the scissor (docs/gait.md, "Turning"): the presets turn-left and turn-right, as ``send``
+streams them, over ``--runs`` drawn runs (seed 0; friction 0.5-1.0, servo gain, voltage, latency,
+torso mass, contact): the achieved turn against the planned, per step and as a share of the
+plan, how many runs walked (the simulator's verdict: no fall, travel and the final yaw within
+10° or 20 % of the plan) and how many turned within 20 %, by friction.
+
+    python bench/turn.py            # arms (about a minute), then 100 drawn runs of each turn preset
+    python bench/turn.py --runs 20 --no-arms
 """
 
 from __future__ import annotations
 
+import argparse
 import math
 import time
 from dataclasses import replace
@@ -23,9 +32,11 @@ from dataclasses import replace
 import numpy as np
 
 from robonova import joints
+from robonova.planners import footsteps as fs
 from robonova.planners import params, plan
 from robonova.planners.spline import smooth_step
 from robonova.sim import SimParams, simulate
+from robonova.sim.robust import run_many
 
 AMPLITUDE = 1.5  # rad of shoulder pitch either side (the limit is 1.66)
 
@@ -54,7 +65,44 @@ def arm_ratchet(table, sign_right: float, amplitude: float = AMPLITUDE):
     return replace(table, joints=q, targets=targets), int(len(starts))
 
 
+def scissor(runs: int) -> None:
+    for name in ("turn-left", "turn-right"):
+        p = params.load_preset(name)
+        table = plan.plan(p, preset=name)
+        planned = float(table.base_yaw[-1])
+        steps = len(fs.from_params(p).steps)
+        t0 = time.perf_counter()
+        rr = run_many(table, runs, 0)
+        share = np.array([r.yaw / planned for r in rr.runs])
+        mu = np.array([r.params["friction"] for r in rr.runs])
+        walked = sum(r.walked for r in rr.runs)
+        within = int(np.sum(np.abs(share - 1) <= 0.2))
+        print(f"{name}: planned {math.degrees(planned):+.1f}° in {steps} steps ({math.degrees(planned) / steps:+.2f}° a step), "
+              f"check {'passes' if table.summary.ok else 'FAILS'}; {runs} drawn runs [{time.perf_counter() - t0:.0f} s]")
+        lo, hi = np.degrees(planned) * np.percentile(share, [5, 95])
+        print(f"  achieved: {lo:+.1f}° .. {hi:+.1f}° "
+              f"(5th..95th percentile), mean {share.mean():.3f} of the plan (sd {share.std():.3f}); "
+              f"a step {np.degrees(planned) / steps * share.mean():+.2f}° on average")
+        print(f"  walked {walked}/{runs} (feet flat {sum(r.walked and r.feet_flat for r in rr.runs)}); "
+              f"turned within 20 % of the plan {within}/{runs}")
+        for lo, hi in ((0.5, 0.75), (0.75, 1.0001)):
+            m = (mu >= lo) & (mu < hi)
+            if m.any():
+                print(f"  friction {lo:.2f}-{min(hi, 1.0):.2f}: {share[m].mean():.3f} of the plan on average, "
+                      f"within 20 % {int(np.sum(np.abs(share[m] - 1) <= 0.2))}/{int(m.sum())}")
+
+
 def main() -> None:
+    ap = argparse.ArgumentParser(description="The yaw the arms' swing and the soles' scissor achieve in MuJoCo.")
+    ap.add_argument("--runs", type=int, default=100, help="drawn runs of each turn preset (default 100)")
+    ap.add_argument("--no-arms", action="store_true", help="skip the arms' ratchet")
+    args = ap.parse_args()
+    if not args.no_arms:
+        arms()
+    scissor(args.runs)
+
+
+def arms() -> None:
     p = params.load_preset("default").replace(step_length=0.0, steps=6)
     base = plan.plan(p)
     print(f"stepping in place, {p.steps + 2} steps of {p.step_time} s; shoulders ±{AMPLITUDE} rad, fast in single "

@@ -22,10 +22,11 @@ world (docs/gait.md, "Footsteps: walking in every direction"). A plan file is TO
 
 A step's ``dtheta`` (rad, + = counter-clockwise seen from above) turns the robot during the step.
 The legs have no hip yaw, so a sole cannot turn relative to the torso: the robot turns by a
-**scissor** in the double support before the swing foot lifts, the swing sole sliding forward
-and the support sole back (or the reverse), both slipping on the floor, which turns the robot
-about the feet's midpoint by ``slip_ratio`` of the rigid turn the scissor would make
-(docs/gait.md, "Turning"); the swing foot then lands beside the support foot, parallel to it.
+**scissor** before the step (``scissor_time`` of double support, the torso midway between the
+feet), the swing sole sliding forward and the support sole back (or the reverse), both slipping
+on the floor, which turns the robot about the feet's midpoint by ``slip_ratio`` of the rigid
+turn the scissor would make (docs/gait.md, "Turning"); the step then lifts the swing foot and
+lands it beside the support foot, parallel to it.
 """
 
 from __future__ import annotations
@@ -67,9 +68,10 @@ class Step:
 class Placed:
     """One step placed in the world: its support and swing sides, the support sole's world
     position at the step's start, the swing sole's start and landing relative to it (m, in the
-    support sole's frame), its start time and timing (s); the soles' yaw at the start, the turn
-    the step makes (rad) and its scissor (m: how far the swing sole slides forward relative to
-    the support sole, in contact, before it lifts; the support slides back as far)."""
+    support sole's frame), its start time and timing (s: ``step_time`` includes the scissor's
+    ``pre``); the soles' yaw at the start, the turn the step makes (rad) and its scissor (m: how
+    far the swing sole slides forward relative to the support sole, in contact, over the first
+    ``pre`` s; the support slides back as far)."""
 
     support: str
     swing: str
@@ -82,6 +84,7 @@ class Placed:
     yaw: float = 0.0  # rad: the soles' (and the torso's) yaw at the step's start
     turn: float = 0.0  # rad: the step's dtheta
     scissor: float = 0.0  # m: the swing sole's slide relative to the support sole (2 sigma)
+    pre: float = 0.0  # s: the scissor's time, before the step proper
 
 
 @dataclass(frozen=True)
@@ -111,8 +114,10 @@ class FootstepPlan:
             tp = p.step_time if s.step_time is None else s.step_time
             tds = p.double_support_time if s.double_support_time is None else s.double_support_time
             cut = scissor(s.dtheta, swing, p)
+            pre = p.scissor_time if s.dtheta else 0.0
+            tp += pre
             out.append(Placed(support, swing, t0, tp, tds, (float(S[0]), float(S[1])), (float(start[0]), float(start[1])),
-                              land, yaw, s.dtheta, cut))
+                              land, yaw, s.dtheta, cut, pre))
             S1, yaw = support_after(S, start, yaw, s.dtheta, cut)
             feet[support] = S1
             feet[swing] = S1 + rotate(np.array(land), yaw)
@@ -202,6 +207,11 @@ def validate(plan: FootstepPlan, p) -> None:
             raise ParameterError(f"{where} dx", s.dx, "in [-0.12, 0.12] m")
         if abs(s.dy) > 0.1:
             raise ParameterError(f"{where} dy", s.dy, "in [-0.1, 0.1] m")
+        if s.dtheta:
+            k = p.scissor_time / p.sample_period
+            if abs(k - round(k)) > 1e-9 * k:
+                raise ParameterError(f"{where} dtheta", s.dtheta, f"a scissor_time ({p.scissor_time} s) that is a whole "
+                                     f"multiple of sample_period = {p.sample_period} s, for a turning step")
         if abs(s.dtheta) > MAX_TURN:
             raise ParameterError(f"{where} dtheta", s.dtheta, f"in [-{MAX_TURN:.4g}, {MAX_TURN:.4g}] rad "
                                  f"({math.degrees(MAX_TURN):.0f}° a step)")
@@ -211,9 +221,6 @@ def validate(plan: FootstepPlan, p) -> None:
             raise ParameterError(f"{where} step_time", tp, "in [0.1, 10] s")
         if not 0 <= tds < tp:
             raise ParameterError(f"{where} double_support_time", tds, f"in [0, step_time = {tp}) s")
-        if s.dtheta and not tds > 0:
-            raise ParameterError(f"{where} double_support_time", tds, "> 0 s for a turning step (its scissor takes the "
-                                 "first half of the double support)")
         n = tp / p.sample_period
         if abs(n - round(n)) > 1e-9 * n or round(n) < 4:
             raise ParameterError(f"{where} step_time", tp,

@@ -45,6 +45,8 @@ class GaitParams:
                          "Turning"); the CLI's --turn takes degrees.
     slip_ratio           the share of a scissor's rigid turn the soles' slip on the floor
                          realises, measured in the simulator (docs/gait.md, "Turning").
+    scissor_time         how long a turning step's scissor takes: a double support of its own
+                         before the step, the torso midway between the feet.
     """
 
     step_length: float
@@ -62,7 +64,8 @@ class GaitParams:
     weight_shift_time: float | None = None
     side_step: float = 0.0
     turn: float = 0.0
-    slip_ratio: float = 0.305
+    slip_ratio: float = 0.353
+    scissor_time: float = 1.0
 
     def __post_init__(self):
         validate(self)
@@ -84,7 +87,8 @@ class GaitParams:
 
     @property
     def duration(self) -> float:
-        return self.segments * self.step_time
+        """The walk's duration (s): its steps' times, a turning step's scissor included."""
+        return from_params(self).duration(self)
 
     @property
     def displacement(self) -> tuple[float, float]:
@@ -143,6 +147,8 @@ INFO: dict[str, ParamInfo] = {i.name: i for i in (
               "in double support", -math.radians(20.0), math.radians(20.0), (-0.2, 0.2)),
     ParamInfo("slip_ratio", "", "", "the share of a scissor's rigid turn the soles' slip realises (measured in the "
               "simulator)", 0.05, 1.0, (0.1, 0.6)),
+    ParamInfo("scissor_time", "", "s", "how long a turning step's scissor of the soles takes, in double support before "
+              "the step (a whole multiple of sample_period)", 0.05, 5.0, (0.2, 1.5)),
 )}
 FLOAT_FIELDS = tuple(f.name for f in fields(GaitParams) if f.type in ("float", float))  # always set
 DEFAULT_PRESET = "default"
@@ -226,6 +232,10 @@ def validate(p: GaitParams) -> None:
         raise ParameterError("sample_period", p.sample_period,
                              f">= {p.duration / (MAX_SAMPLES - 1):.4g} s: {p.segments} steps of {p.step_time} s would "
                              f"be {samples:.0f} samples, more than a table holds ({MAX_SAMPLES})")
+    k = p.scissor_time / p.sample_period
+    if p.turn and abs(k - round(k)) > 1e-9 * k:
+        raise ParameterError("scissor_time", p.scissor_time,
+                             f"a whole multiple of sample_period = {p.sample_period} s (for a walk that turns)")
     if p.weight_shift_time is not None and not 0 < p.weight_shift_time <= p.step_time / 2:
         raise ParameterError("weight_shift_time", p.weight_shift_time,
                              f"in (0, step_time / 2 = {p.step_time / 2}] s (or unset)")

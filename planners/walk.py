@@ -39,7 +39,8 @@ class Segment:
     land: tuple[float, float] = (0.0, 0.0)  # the swing sole at touch-down, relative to the support sole, m
     yaw: float = 0.0  # rad: the soles' and the torso's yaw at the segment's start
     turn: float = 0.0  # rad: the turn the segment's scissor makes
-    scissor: float = 0.0  # m: the swing sole's slide relative to the support sole before it lifts
+    scissor: float = 0.0  # m: the swing sole's slide relative to the support sole before the step
+    pre: float = 0.0  # s: the scissor's time, at the segment's start (step_time includes it)
 
 
 @dataclass(frozen=True)
@@ -64,7 +65,7 @@ def segments(p, footsteps=None) -> list[Segment]:
     for k, s in enumerate(placed):
         kind = START if k == 0 else END if k == len(placed) - 1 else FULL
         out.append(Segment(kind, s.support, s.t0, s.support_xy, s.step_time, s.double_support_time, s.start, s.land,
-                           s.yaw, s.turn, s.scissor))
+                           s.yaw, s.turn, s.scissor, s.pre))
     return out
 
 
@@ -142,33 +143,29 @@ class _Timed:
         return getattr(self._p, name)
 
 
-def scissor_share(tau, p, d: int = 0):
+def scissor_share(tau, pre: float, d: int = 0):
     """How much of a step's scissor is done at ``tau`` (0 to 1, or its d-th derivative): a smooth
-    step over the first half of the double support, before the swing foot lifts."""
-    return smooth_step(np.asarray(tau, dtype=float), p.double_support_time / 2, 0.0, 1.0, derivative=d)
+    step over the ``pre`` s before the step proper (1 from then on; 0 without a scissor)."""
+    tau = np.asarray(tau, dtype=float)
+    if not pre > 0:
+        return 0.0 * tau
+    return smooth_step(tau, pre, 0.0, 1.0, derivative=d)
 
 
-def _scissor_then_return(tau, p, d: int = 0):
-    """0 -> 1 with the scissor, then 1 -> 0 over the rest of the step (u (1 - v), d-th derivative)."""
-    h = p.double_support_time / 2
-    u = [scissor_share(tau, p, k) for k in range(d + 1)]
-    v = [smooth_step(tau - h, p.step_time - h, 0.0, 1.0, derivative=k) for k in range(d + 1)]
-    w = [1.0 - v[0]] + [-x for x in v[1:]]
-    binom = {0: (1,), 1: (1, 1), 2: (1, 2, 1)}[d]
-    return sum(c * u[k] * w[d - k] for k, c in enumerate(binom))
-
-
-def relative_step(tau, sig, p, start, land, d: int = 0, cut: float = 0.0):
+def relative_step(tau, sig, p, start, land, d: int = 0, cut: float = 0.0, pre: float = 0.0):
     """``relative`` for one step of any direction: the swing sole from ``start`` to ``land``
     (relative to the support sole, (x, y) m), the torso from midway between the support sole
     and ``start`` to midway between it and ``land`` (docs/gait.md, "Footsteps: walking in every direction"); ``p`` gives
     the step's timing. With start = (-L_p, -2 l_c sig) and land = (L_p, -2 l_c sig) it is the
     thesis's full step (and the half steps with 0 for the start's or the landing's x).
-    ``cut``: the scissor (m) the swing sole slides forward relative to the support sole before it
-    lifts (``footsteps.scissor``), the torso keeping midway between them while it does."""
+    ``cut``: the scissor (m) the swing sole slides forward relative to the support sole over the
+    first ``pre`` s (``footsteps.scissor``), the torso midway between them, before the step
+    proper starts (from start + cut, over ``p``'s step time)."""
     tau = np.asarray(tau, dtype=float)
-    lift = cut * (scissor_share(tau, p, d) - (0.0 if d else 1.0))  # the swing sole's x offset, 0 from lift-off on
-    back = cut / 2 * _scissor_then_return(tau, p, d)  # the torso's: midway, then back to the thesis's path
+    u = scissor_share(tau, pre, d) - (0.0 if d or not pre > 0 else 1.0)
+    lift, back = cut * u, cut / 2 * u  # the swing sole's and the torso's x offsets, 0 once the scissor is done
+    start = (start[0] + cut, start[1])
+    tau = tau - pre
     body = np.stack([
         isc(tau, p.step_time, start[0] / 2, land[0] / 2, derivative=d) + back,
         _rise_hold_fall(tau, p, start[1] / 2, p.body_overshoot * sig, shift_time(p), d,
@@ -176,7 +173,7 @@ def relative_step(tau, sig, p, start, land, d: int = 0, cut: float = 0.0):
         _rise_hold_fall(tau, p, p.body_height, p.body_height + p.hip_rise, p.step_time / 2, d),
     ])
     swing = np.stack([
-        isc(tau - p.double_support_time / 2, p.step_time - p.double_support_time, start[0] + cut, land[0], derivative=d)
+        isc(tau - p.double_support_time / 2, p.step_time - p.double_support_time, start[0], land[0], derivative=d)
         + lift,
         # the thesis's inward swing to d_p at mid-swing, on top of the sideways travel over single support
         isc(tau - p.double_support_time / 2, p.step_time - p.double_support_time, start[1], land[1], derivative=d)
@@ -242,19 +239,19 @@ def evaluate(p, t=None, d: int = 0, footsteps=None, world: bool = True) -> TaskS
     single = np.zeros(n, dtype=bool)
     for j in np.unique(k):
         s, m = segs[j], k == j
-        timed = _Timed(p, s.step_time, s.double_support_time)
+        timed = _Timed(p, s.step_time - s.pre, s.double_support_time)
         start = np.array(s.start)
         c, sn = np.cos(s.yaw), np.sin(s.yaw)
         mid[m, :2] = np.array(s.support_xy) + np.array([c * start[0] - sn * start[1], sn * start[0] + c * start[1]]) / 2
         for e in range(d + 1):
-            b, w = relative_step(tau[m], float(SIGN[s.support]), timed, s.start, s.land, e, s.scissor)
+            b, w = relative_step(tau[m], float(SIGN[s.support]), timed, s.start, s.land, e, s.scissor, s.pre)
             body[e][m], swing[e][m] = b.T, w.T
-            u = scissor_share(tau[m], timed, e) if s.scissor else 0.0 * tau[m]
+            u = scissor_share(tau[m], s.pre, e)
             sup[e][m, 0] = (-start[0] / 2 if e == 0 else 0.0) - s.scissor / 2 * u
             sup[e][m, 1] = -start[1] / 2 if e == 0 else 0.0
             psi[e][m] = (s.yaw if e == 0 else 0.0) + s.turn * u
-        tds2 = s.double_support_time / 2
-        single[m] = (tau[m] > tds2 + 1e-12) & (tau[m] < s.step_time - tds2 - 1e-12)
+        tds2, tn = s.double_support_time / 2, tau[m] - s.pre
+        single[m] = (tn > tds2 + 1e-12) & (tn < s.step_time - s.pre - tds2 - 1e-12)
     turn = psi if world else [np.zeros(n) for _ in psi]
     S = _turned(sup, turn, d) + (mid if d == 0 else 0.0)
     base = _turned([sup[e] + body[e] for e in range(d + 1)], turn, d) + (mid if d == 0 else 0.0)

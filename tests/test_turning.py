@@ -183,3 +183,17 @@ def test_turn_flag_is_in_degrees_and_bounded(tmp_path, capsys):
     assert main(["plan", "--turn", "30", "-o", str(tmp_path / "u.csv")]) != 0
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "turn" in err[0] and "Traceback" not in err[0]
+
+
+def test_the_footstep_example_walks_forward_sidesteps_and_turns_in_one_table(robot_ff):
+    root = __import__("pathlib").Path(__file__).resolve().parents[1]
+    steps = fs.load(root / "examples" / "footsteps-turn.toml", TURN)
+    table = plan.plan(TURN, robot_ff, footsteps=steps)
+    assert table.summary.ok, table.summary
+    kinds = {("forward" if s.dx > 0 else "side" if s.dy else "turn" if s.dtheta else "close") for s in steps.steps}
+    assert {"forward", "side", "turn"} <= kinds
+    np.testing.assert_allclose(table.base_yaw[-1], steps.turn(), atol=1e-12)
+    assert math.degrees(steps.turn()) == pytest.approx(26.0, abs=0.01)
+    # the forward steps move x, the side steps y, before any turn (the yaw is 0 until the first turning step)
+    first_turn = int(np.argmax(table.base_yaw > 1e-9))
+    assert table.base[first_turn, 0] > 0.05 and table.base[first_turn, 1] > 0.07

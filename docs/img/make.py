@@ -29,7 +29,11 @@ PICTURES = {
     "simulate.png": "robonova simulate --html: the simulated robot, the plan beside it, the verdict",
     "tune.png": "robonova tune: sliders, the 3-D walk, check's figures, the buttons",
     "record.png": "robonova plot of a send --record to the emulator: desired vs measured",
+    "directions.png": "robonova preview --html --view top of the presets backward, side-left, side-right, turn-left "
+                      "and turn-right, each at its end: the footprints",
 }
+#: the walks of directions.png, in its order
+DIRECTIONS = ("backward", "side-left", "side-right", "turn-left", "turn-right")
 
 
 def small(src: Path, dst: Path) -> Path:
@@ -67,6 +71,29 @@ def _tuner(browser, work: Path, shot: Path) -> None:
         page.close()
 
 
+def _tiles(shots: list[tuple[str, Path]], dst: Path) -> Path:
+    """The screenshots side by side, three a row, each labelled: one picture WIDTH px wide."""
+    from PIL import Image, ImageDraw
+
+    cols, band = 3, 18
+    w = WIDTH // cols
+    imgs = []
+    for label, p in shots:
+        shot = Image.open(p).convert("RGB")
+        shot = shot.resize((w, round(shot.height * w / shot.width)), Image.LANCZOS)
+        img = Image.new("RGB", (w, shot.height + band), "white")
+        img.paste(shot, (0, band))
+        ImageDraw.Draw(img).text((6, 3), label, fill=(0, 0, 0))
+        imgs.append(img)
+    h = max(i.height for i in imgs)
+    rows = -(-len(imgs) // cols)
+    sheet = Image.new("RGB", (WIDTH, rows * h), "white")
+    for k, img in enumerate(imgs):
+        sheet.paste(img, ((k % cols) * w, (k // cols) * h))
+    sheet.save(dst)
+    return dst
+
+
 def make(out: Path) -> list[Path]:
     from playwright.sync_api import sync_playwright
 
@@ -81,6 +108,9 @@ def make(out: Path) -> list[Path]:
         steps = [["plan", "-o", str(walk)], ["plot", str(walk), "-o", str(work / "first.png")],
                  ["preview", str(walk), "--html", str(work / "first-preview.html"), "--view", "side"],
                  ["simulate", str(walk), "--html", str(work / "first-sim.html")]]
+        for name in DIRECTIONS:
+            steps += [["plan", "--preset", name, "-o", str(work / f"{name}.csv")],
+                      ["preview", str(work / f"{name}.csv"), "--html", str(work / f"{name}.html"), "--view", "top"]]
         for argv in steps:
             if main(argv) not in (0, 1):  # simulate exits 1 for a walk that falls: still a picture
                 raise SystemExit(f"robonova {' '.join(argv)} failed")
@@ -96,9 +126,12 @@ def make(out: Path) -> list[Path]:
                 _page(browser, (work / "first-preview.html").as_uri(), work / "preview.png", 2.6)
                 _page(browser, (work / "first-sim.html").as_uri(), work / "simulate.png", 2.6)
                 _tuner(browser, work, work / "tune.png")
+                for name in DIRECTIONS:
+                    _page(browser, (work / f"{name}.html").as_uri(), work / f"{name}.png", 1e6, size=(500, 500))
             finally:
                 browser.close()
-        written += [small(work / n, out / n) for n in ("preview.png", "simulate.png", "tune.png")]
+        _tiles([(name, work / f"{name}.png") for name in DIRECTIONS], work / "directions.png")
+        written += [small(work / n, out / n) for n in ("preview.png", "simulate.png", "tune.png", "directions.png")]
     return written
 
 

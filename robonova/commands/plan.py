@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import sys
 from pathlib import Path
 
@@ -41,8 +42,10 @@ def print_summary(table, out, file=None) -> None:
     file = file or sys.stdout
     s = table.summary
     z, lim, sg, sp, bus = s.min_zmp_margin, s.min_joint_limit_margin, s.min_singular_margin, s.peak_joint_speed, s.bus
+    turn = float(table.base_yaw[-1] - table.base_yaw[0])
     print(f"wrote {out} and {Path(out).with_suffix('.json').name}: {len(table)} samples, "
-          f"{s.duration:.2f} s, {s.distance * 100:.1f} cm", file=file)
+          f"{s.duration:.2f} s, {s.distance * 100:.1f} cm" + (f", turning {math.degrees(turn):+.1f}°" if turn else ""),
+          file=file)
     print(f"  min ZMP margin        {z.value * 1000:7.1f} mm   at t = {z.t:.3f} s", file=file)
     print(f"  min joint-limit margin{lim.value:8.3f} rad  {lim.joint} at t = {lim.t:.3f} s", file=file)
     print(f"  min singular margin   {sg.value:8.4f} m/rad {sg.limb} at t = {sg.t:.3f} s ({sg.condition})", file=file)

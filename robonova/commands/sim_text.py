@@ -51,7 +51,9 @@ def print_result(r, file, flat_margin: float, indent: str = "  ") -> None:
               file=file)
     print(f"{indent}peak tilt            {_deg(r.peak_tilt):.1f}° ({r.peak_tilt_direction}) at t = {r.peak_tilt_time:.2f} s",
           file=file)
-    print(f"{indent}at the end           yaw {_deg(r.yaw):+.1f}°, lateral drift {r.lateral_drift * 100:+.1f} cm", file=file)
+    planned = f" of {_deg(r.planned_yaw):+.1f}° planned" if r.planned_yaw else ""
+    print(f"{indent}at the end           yaw {_deg(r.yaw):+.1f}°{planned}, lateral drift {r.lateral_drift * 100:+.1f} cm",
+          file=file)
     print(f"{indent}feet flat            {flat_text(r, flat_margin)}", file=file)
     if r.min_cop_margin_side is not None:
         print(f"{indent}each sole's own CoP  closest {_mm(max(0.0, r.min_cop_margin))} to its edge ({r.min_cop_margin_side} "

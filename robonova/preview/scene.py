@@ -111,11 +111,17 @@ class Preview:
         return out
 
     def footprints(self, table: GaitTable) -> dict[str, np.ndarray]:
-        """Each side's distinct sole placements on the ground (k, 3): x, y (m) and yaw (rad)."""
+        """Each side's distinct sole placements on the ground (k, 3): x, y (m) and yaw (rad),
+        where a sole rests (not while it slides in a turning step's scissor)."""
         out = {}
         for side, sole in (("left", table.l_sole), ("right", table.r_sole)):
-            on = sole[:, 2] == 0
-            out[side] = np.unique(np.round(np.column_stack([sole[on, :2], table.base_yaw[on]]), 6), axis=0)
+            placed = np.round(np.column_stack([sole[:, :2], table.base_yaw]), 6)
+            still = np.zeros(len(sole), dtype=bool)
+            same = np.all(placed[1:] == placed[:-1], axis=1)
+            still[1:] |= same
+            still[:-1] |= same
+            rest = (sole[:, 2] == 0) & (still | (len(sole) == 1))
+            out[side] = np.unique(placed[rest], axis=0)
         return out
 
     def ground_box(self, table: GaitTable) -> camera.Box:
