@@ -1,7 +1,7 @@
 """The walk as one differentiable CasADi graph: parameters -> ZMP, CoM, joints, joint rates.
 
-parameters -> task splines (``planners.walk.relative``, the planner's own formulas on
-CasADi symbols) -> the analytic leg IK (``robonova.ik.leg_ik_expr``, the same formulas as
+parameters -> task splines (``planners.walk.relative_step``, the planner's own formulas on
+CasADi symbols, for a step of any direction) -> the analytic leg IK (``robonova.ik.leg_ik_expr``, the same formulas as
 ``robonova.ik``) -> each link's CoM by the K-K chains (``robonova.robot.kk``), with masses and
 CoMs read from the robot's URDF (Pinocchio) -> CoM -> its exact time derivatives (forward
 mode: the task splines' analytic rates pushed through the kinematics with ``jtimes``) ->
@@ -135,24 +135,23 @@ class SymbolicParams:
         self.__dict__.update(symbols)
 
 
-def task_at(p, kind, sig, support_x, tau, ops=None):
-    """World task of one instant of a segment: [(base, l_sole, r_sole) for d = 0, 1, 2].
+def task_at(p, sig, start, land, tau, ops=None):
+    """World task of one instant of a step: [(base, l_sole, r_sole) for d = 0, 1, 2], the
+    support sole at the origin (``walk.relative_step``, the planner's own formulas).
 
-    ``kind`` (START/FULL/END) and ``sig`` (+1: left support) may be symbols: one graph then
-    serves every instant. The support sole is at (support_x, sig * l_c, 0).
+    ``sig`` (+1: left support), ``start`` and ``land`` (the swing sole's (x, y) at lift-off and
+    touch-down relative to the support sole) and ``tau`` may be symbols: one graph then serves
+    every instant of every step; ``p`` gives the step's timing.
     """
     ca = optional.load("casadi")
 
     ops = ops or casadi()
-    S = ca.vertcat(support_x, sig * p.hip_half_width, 0)
     out = []
     for d in (0, 1, 2):
-        body, swing = walk.relative(tau, kind, sig, p, d, ops)
-        base = (S if d == 0 else 0) + body
-        sw = (S if d == 0 else 0) + swing
-        sup = S if d == 0 else ca.DM.zeros(3)
+        body, swing = walk.relative_step(tau, sig, p, start, land, d, ops)
+        sup = ca.DM.zeros(3)
         left = sig > 0
-        out.append((base, ops.where(left, sup, sw), ops.where(left, sw, sup)))
+        out.append((body, ops.where(left, sup, swing), ops.where(left, swing, sup)))
     return out
 
 

@@ -41,6 +41,7 @@ from .. import optional
 from ..errors import InvalidInput, OptimizationError, OutOfReach, ParameterError
 from ..verdict.check import Thresholds
 from . import codegen, problem
+from . import footsteps as fs
 from . import plan as planner
 from .casadi_model import SampleModel, point_masses, sample_model
 from .params import GaitParams
@@ -142,27 +143,32 @@ class Optimizer:
 
     # --- the problem --------------------------------------------------------------------
 
-    def _graph(self, p0: GaitParams, names, objective: str = "margin") -> problem.Graph:
-        """The constraint graph of walks like ``p0`` (``planners.problem.build``)."""
+    def _graph(self, p0: GaitParams, names, objective: str = "margin", footsteps=None) -> problem.Graph:
+        """The constraint graph of walks like ``p0`` (``planners.problem.build``), or of the
+        footstep plan ``footsteps``."""
         return problem.build(self.robot, self.model.F, self.servo, self.rect, self.limit_margin, p0, names,
                              compile=self.compile, notify=self.notify,
-                             lagged=self.lag_margin is not None and objective != "margin")
+                             lagged=self.lag_margin is not None and objective != "margin", footsteps=footsteps)
 
-    def _build(self, p0: GaitParams, objective: str) -> problem.Problem:
-        key = (objective, p0.first_foot, p0.steps > 0, p0.steps % 2, p0.hip_half_width)  # what shapes the graph
+    def _build(self, p0: GaitParams, objective: str, footsteps=None) -> problem.Problem:
+        plan = footsteps.closed() if footsteps is not None else None
+        # what shapes the graph: the modelled steps (the parametrized walk's in units of its
+        # step length, so one problem serves every step length and number of steps)
+        key = (objective, p0.hip_half_width, plan, tuple(m.motion for m in problem.segments(p0, plan)))
         if key in self._problems:
             return self._problems[key]
         names = SHAPE + (TIMING if objective == "speed" else ())
-        graph = self._graph(p0, names, objective)
+        graph = self._graph(p0, names, objective, plan)
+        own = problem.own_times(plan)
         prob = problem.assemble(graph, names, p0, objective, lambda tp: self._boxes(p0, tp),
-                                self.bounds.min_single_support, REACH_BUFFER)
+                                self.bounds.min_single_support, REACH_BUFFER, own=own)
         self._problems[key] = prob
         return prob
 
-    def prepare(self, p0: GaitParams, objective: str = "margin") -> None:
-        """Build the problem of walks like ``p0`` now (compiling it on first use), not at the
-        first ``solve``."""
-        self._build(p0, objective)
+    def prepare(self, p0: GaitParams, objective: str = "margin", footsteps=None) -> None:
+        """Build the problem of walks like ``p0`` (or of the footstep plan ``footsteps``) now
+        (compiling it on first use), not at the first ``solve``."""
+        self._build(p0, objective, footsteps)
 
     def _solver(self, prob: problem.Problem, verbose: bool, warm: bool, max_iter: int):
         """The IPOPT solver of a mode, created once (creating one costs a good part of a solve)."""
@@ -183,8 +189,14 @@ class Optimizer:
     # --- solving ------------------------------------------------------------------------
 
     def solve(self, p0: GaitParams, objective: str = "margin", zmp_margin: float | None = None, verbose: bool = False,
-              keep_best: bool = False, warm: bool = True, max_iter: int = 200) -> Result:
+              keep_best: bool = False, warm: bool = True, max_iter: int = 200, footsteps=None) -> Result:
         """The best walk for ``objective`` from ``p0``, planned and verified on its final table.
+
+        The walk is the parametrized walk of ``p0`` (forward, backward or sideways), or the
+        footstep plan ``footsteps`` (a ``footsteps.FootstepPlan``) with ``p0``'s shape and
+        timing. Its steps (their dx, dy and their own times) are held; ``margin`` and ``effort``
+        free the shape (``SHAPE``), ``speed`` the step length and time too, so it takes only a
+        walk straight ahead (docs/optimizer.md, "Walks in every direction").
 
         Cold (``warm=False``, or no earlier solve), the problem is solved from two starts,
         ``REFERENCE_SHAPE`` and the given parameters (the solver is local: with the torque rows,
@@ -206,20 +218,23 @@ class Optimizer:
         _finite("zmp_margin", zmp_margin, -0.05, 0.05)
         if not isinstance(p0, GaitParams):
             raise InvalidInput(f"p0 must be GaitParams, not {type(p0).__name__}")
-        if p0.side_step != 0 or p0.step_length < 0:
-            # the model (walk.relative) walks straight ahead: a backward start would be clipped into
-            # its forward bounds, a side step verified on a table the model never saw
-            raise ParameterError("p0", f"step_length = {p0.step_length} m, side_step = {p0.side_step} m",
-                                 "a walk straight ahead (step_length >= 0, side_step = 0): the optimiser's model "
-                                 "walks straight ahead")
-        prob = self._build(p0, objective)
+        _refuse_speed(p0, objective, footsteps)
+        if footsteps is not None:
+            if not isinstance(footsteps, fs.FootstepPlan):
+                raise InvalidInput(f"footsteps must be a footsteps.FootstepPlan, not {type(footsteps).__name__}")
+            fs.validate(footsteps, p0)
+            turning = [i for i, s in enumerate(footsteps.steps, 1) if s.dtheta != 0]
+            if turning:  # the model's soles keep the torso's heading (docs/optimizer.md)
+                raise ParameterError(f"step {turning[0]} dtheta", footsteps.steps[turning[0] - 1].dtheta,
+                                     "0 for --optimize: the optimiser's model has no yaw")
+        prob = self._build(p0, objective, footsteps)
         guess = self._last.get(id(prob)) if warm else None
         start = {n: getattr(p0, n) for n in prob.names}
         if start["weight_shift_time"] is None:
             start["weight_shift_time"] = p0.step_time / 2
-        starts = [self._inside_bounds(start, p0)]
+        starts = [self._inside_bounds(start, p0, prob.own)]
         if guess is None:
-            ref = self._inside_bounds({**start, **{n: f(p0) for n, f in REFERENCE_SHAPE.items()}}, p0)
+            ref = self._inside_bounds({**start, **{n: f(p0) for n, f in REFERENCE_SHAPE.items()}}, p0, prob.own)
             if max(abs(ref[n] - starts[0][n]) for n in ref) > 1e-6:
                 starts.insert(0, ref)  # first: it converges in a few iterations
         best: Result | None = None
@@ -241,7 +256,8 @@ class Optimizer:
             if result.success:  # the other start gets a few times the iterations this one took
                 budget = min(max_iter, max(SECOND_START_MIN, SECOND_START_SHARE * result.iterations))
         if best is None:
-            raise OptimizationError(f"no feasible {objective} walk for {_asked(p0, objective)}: {infeasible[0]}")
+            raise OptimizationError(f"no feasible {objective} walk for {_asked(p0, objective, footsteps)}: "
+                                    f"{infeasible[0]}")
         if not best.success and not keep_best:
             raise OptimizationError(f"no {objective} walk found ({best.status}, {best.iterations} iterations): "
                                     f"{best.blocking}")
@@ -275,9 +291,9 @@ class Optimizer:
                             f"{found.margin * 1000:.1f} mm (solver's model), {zmp_margin * 1000:.1f} mm were "
                             "requested; free the step length and time with --objective speed, or ask for less")
             elif not ok:
-                blocking = self._blocking(a.value, zmp_margin)
-            params, table, evaluation = self._plan(p0, found.values, a)
-            active = self._active(prob, a.value, found.values, params) if ok else []
+                blocking = self._blocking(a.value, zmp_margin, zmp_free=objective == "margin")
+            params, table, evaluation = self._plan(p0, found.values, a, prob)
+            active = self._active(prob, a.value, found.values, params, prob.own) if ok else []
             summary = table.summary
             assert summary is not None  # plan_evaluated always summarises (an invariant, not an input check)
             result = Result(table, params, p0, objective, status, ok, total_iter, total_time, found.margin,
@@ -290,12 +306,13 @@ class Optimizer:
             guess, start = found, None
         return result
 
-    def _plan(self, p0: GaitParams, values: dict, a: Attempt):
-        """The point's parameters, planned and evaluated; ``Infeasible`` (one line, which bound)
-        when it lies outside the planner's own bounds."""
+    def _plan(self, p0: GaitParams, values: dict, a: Attempt, prob: problem.Problem | None = None):
+        """The point's parameters, planned (the walk of ``prob``: its footstep plan, if any) and
+        evaluated; ``Infeasible`` (one line, which bound) when it lies outside the planner's own bounds."""
+        footsteps, own = (prob.footsteps, prob.own) if prob is not None else (None, ())
         try:
-            params = p0.replace(**values, sample_period=self._period(p0, values))
-            return (params, *planner.plan_evaluated(params, self.robot, preset=None))
+            params = p0.replace(**values, sample_period=self._period(p0, values, own))
+            return (params, *planner.plan_evaluated(params, self.robot, preset=None, footsteps=footsteps))
         except ParameterError as e:
             value = e.value if isinstance(e.value, (int, float)) else float("nan")
             why = f"{e.name} {value:.4g} must be {e.bound}"
@@ -303,7 +320,7 @@ class Optimizer:
             excess = f" by {e.excess * 1000:.2f} mm" if isinstance(e.excess, (int, float)) else ""
             why = f"the {e.side} leg would be out of reach{excess} (lower step_length or body_height)"
         state = "the solver's best point" if not a.ok else "the solver's optimum"
-        bounds = [str(x) for x in self._active(None, None, values, p0)]
+        bounds = [str(x) for x in self._active(None, None, values, p0, own)]
         at = f" (at {', '.join(bounds)})" if bounds else ""
         raise Infeasible(f"{state}{at} is outside the planner's bounds: {why}")
 
@@ -328,7 +345,7 @@ class Optimizer:
         if stats.get("return_status") == "User_Requested_Stop":  # IPOPT caught a Ctrl-C: pass it on
             raise KeyboardInterrupt
         x = np.asarray(res["x"]).ravel()
-        values = self._inside_bounds({n: float(x[i]) for i, n in enumerate(names)}, p0)  # IPOPT's tolerance
+        values = self._inside_bounds({n: float(x[i]) for i, n in enumerate(names)}, p0, prob.own)  # IPOPT's tolerance
         point = Point(values, float(x[len(names)]), np.asarray(res["lam_g"]).ravel(), float(res["f"]))
         out = prob.groups(x, p)
         value: dict[str, Any] = {k: np.asarray(v).ravel() for k, v in zip(GROUPS, out)}
@@ -337,57 +354,80 @@ class Optimizer:
         return Attempt(bool(stats.get("success", False)), str(stats.get("return_status", "unknown")),
                        int(stats.get("iter_count", -1)), solve_time, point, value)
 
-    def _boxes(self, p0, tp) -> dict:
-        """Each decision variable's (lower, upper) bound, for a step time tp."""
+    def _boxes(self, p0, tp, own=()) -> dict:
+        """Each decision variable's (lower, upper) bound, for a step time tp (and the footstep
+        plan's own step times ``own``, ``problem.own_times``: the timing variables' bounds then
+        hold for each step time they are used with)."""
         bd = self.bounds
         width = float(np.ptp(self.rect["left"][:, 1]))
-        return {"body_height": bd.body_height, "hip_rise": bd.hip_rise, "foot_height": bd.foot_height,
-                "foot_separation": (width + 0.002, 2 * p0.hip_half_width + 0.02), "body_overshoot": bd.body_overshoot,
-                "double_support_time": tuple(f * tp for f in bd.double_support_fraction),
-                "weight_shift_time": tuple(f * tp for f in bd.weight_shift_fraction),
-                "step_length": bd.step_length, "step_time": bd.step_time}
+        out = {"body_height": bd.body_height, "hip_rise": bd.hip_rise, "foot_height": bd.foot_height,
+               "foot_separation": (width + 0.002, 2 * p0.hip_half_width + 0.02), "body_overshoot": bd.body_overshoot,
+               "double_support_time": tuple(f * tp for f in bd.double_support_fraction),
+               "weight_shift_time": tuple(f * tp for f in bd.weight_shift_fraction),
+               "step_length": bd.step_length, "step_time": bd.step_time}
+        for tp_k, shared_tds in own:
+            for n, fractions in (("weight_shift_time", bd.weight_shift_fraction),
+                                 ("double_support_time", bd.double_support_fraction)):
+                if n == "weight_shift_time" or shared_tds:
+                    lo, hi = out[n]
+                    out[n] = (max(lo, fractions[0] * tp_k), min(hi, fractions[1] * tp_k))
+        return out
 
-    def _inside_bounds(self, start, p0):
+    def _inside_bounds(self, start, p0, own=()):
         """Values moved just inside the bounds (the thesis's d_p sits on one; IPOPT may step
         a hair past)."""
         tp = start.get("step_time", p0.step_time)
         if "step_time" in start:  # the step time first: the phases' bounds are fractions of it
             tp = float(np.clip(tp, *self.bounds.step_time))
-        box = self._boxes(p0, tp)
+        box = self._boxes(p0, tp, own)
         out = {n: float(np.clip(v, *box[n])) for n, v in start.items()}
         if "step_time" in out:
             out["step_time"] = tp
         return out
 
-    def _period(self, p0, found) -> float:
+    def _period(self, p0, found, own=()) -> float:
         """The user's sample period if the bus carries it within send's share, else the shortest
-        whole fraction of the step that it does (10 leg servos a sample): send then streams the
-        table at its own rate, without resampling it."""
+        whole fraction of the step that it does (10 leg servos a sample), and of every step time
+        of a footstep plan (``own``): send then streams the table at its own rate, without
+        resampling it."""
         tp = found.get("step_time", p0.step_time)
+        times = [tp] + [t for t, _ in own]
         shortest = send_period(self.robot.bus)  # the ten leg servos move every sample, at send's share of the bus
-        n = round(tp / p0.sample_period)
-        if abs(n * p0.sample_period - tp) < 1e-9 and p0.sample_period >= shortest:
-            return p0.sample_period
-        n = max(4, math.floor(tp / shortest))
-        return tp / n
 
-    def _blocking(self, value, zmp_margin) -> str:
+        def whole(period: float) -> bool:
+            return all(abs(round(t / period) * period - t) < 1e-9 and round(t / period) >= 4 for t in times)
+
+        if whole(p0.sample_period) and p0.sample_period >= shortest:
+            return p0.sample_period
+        for n in range(max(4, math.floor(tp / shortest)), 3, -1):
+            if whole(tp / n):
+                return tp / n
+        raise OptimizationError(f"no sample period of at least {shortest:.4f} s (the bus's) is a whole fraction of "
+                                f"every step time ({', '.join(f'{t:g}' for t in sorted(set(times)))} s): give the "
+                                "steps step times with a common fraction")
+
+    def _blocking(self, value, zmp_margin, zmp_free: bool = False) -> str:
+        """The constraint group that stops a solve that did not converge, in words. ``zmp_free``:
+        the margin had no floor (the margin objective), so the ZMP rows cannot be what is
+        infeasible: the tightest other group is named."""
         g = {k: value[k] for k in GROUPS if value[k].size}  # "lag" is empty without its rows
         worst = min(g, key=lambda k: g[k].min())
         margin = value["margin"]
-        if g["zmp"].min() < -1e-6 or margin < zmp_margin:
+        if zmp_free:
+            worst = min((k for k in g if k != "zmp"), key=lambda k: g[k].min())
+        elif g["zmp"].min() < -1e-6 or margin < zmp_margin:
             best = margin + g["zmp"].min()
             return (f"the ZMP margin is the blocking constraint: the best point found keeps the ZMP "
                     f"{best * 1000:.1f} mm inside the support polygon, {zmp_margin * 1000:.1f} mm were requested")
         names = {"limits": "a joint limit", "speed": "the servos' speed", "reach": "the legs' reach",
-                 "lag": "the servo-lag-aware ZMP"}
+                 "lag": "the servo-lag-aware ZMP", "torque": "the torque a servo has"}
         if worst == "lag":
             return f"the servo-lag-aware ZMP is the blocking constraint (violated by {-g['lag'].min() * 1000:.1f} mm)"
         row = int(np.argmin(g[worst]))
-        return (f"{names.get(worst, worst)} is the blocking constraint ({problem.row_joint(worst, row)}, "
-                f"violated by {-g[worst].min():.4g})")
+        by = f"violated by {-g[worst].min():.4g}" if g[worst].min() < -1e-6 else "at its bound"
+        return f"{names.get(worst, worst)} is the blocking constraint ({problem.row_joint(worst, row)}, {by})"
 
-    def _active(self, prob: problem.Problem | None, value, found, params: GaitParams) -> list[Active]:
+    def _active(self, prob: problem.Problem | None, value, found, params: GaitParams, own=()) -> list[Active]:
         """The constraints at their bound at the solver's point: each folded row (its joint and
         its worst instant's table time), the ZMP rows (the instant's time), the variables' bounds."""
         tol = 1e-5
@@ -417,7 +457,7 @@ class Optimizer:
                        and abs(u.t - x.t) < 1e-6 for u in unique):
                 unique.append(x)
         out = unique
-        box = self._boxes(params, found.get("step_time", params.step_time))
+        box = self._boxes(params, found.get("step_time", params.step_time), own)
         for n in found:
             lo, hi = box[n]
             if min(abs(found[n] - lo), abs(found[n] - hi)) < 1e-6:
@@ -460,11 +500,26 @@ def tightened(zmp_floor: float, ratio: float, short_zmp: float, over: float) -> 
     return zmp_floor + max(0.0, short_zmp) + VERIFY_BUFFER, ratio - (max(0.0, over) + 0.01)
 
 
-def _asked(p0: GaitParams, objective: str) -> str:
+def _asked(p0: GaitParams, objective: str, footsteps=None) -> str:
     """The walk asked for, in a few words (the variables the objective does not free)."""
     if objective == "speed":
         return f"{p0.steps} steps"
-    return f"step_length {p0.step_length * 1000:.1f} mm and step_time {p0.step_time:.2f} s"
+    if footsteps is not None:
+        return f"the footstep plan's {len(footsteps.steps)} steps and step_time {p0.step_time:.2f} s"
+    side = f", side_step {p0.side_step * 1000:.1f} mm" if p0.side_step else ""
+    return f"step_length {p0.step_length * 1000:.1f} mm{side} and step_time {p0.step_time:.2f} s"
+
+
+def _refuse_speed(p0: GaitParams, objective: str, footsteps) -> None:
+    """The speed objective frees the step length (within its forward bounds): a walk backward,
+    sideways or of a footstep plan, whose steps are held, is refused in one line."""
+    if objective != "speed":
+        return
+    walk = ("a footstep plan" if footsteps is not None else "a walk backward" if p0.step_length < 0
+            else "side steps" if p0.side_step != 0 else None)
+    if walk is not None:
+        raise ParameterError("objective", "speed", f"margin or effort for {walk}: speed frees step_length and "
+                             "step_time (a walk straight ahead only), the others hold each step's dx and dy")
 
 
 def _zmp(v) -> float:

@@ -24,7 +24,8 @@ import numpy as np
 
 from .. import optional
 from ..robot import robot_data
-from . import codegen, walk
+from . import codegen
+from . import footsteps as fs
 from .casadi_model import LEG, SymbolicParams, support_margins, task_at
 from .casadi_torque import torque_margins
 from .reach import reach_margins
@@ -72,61 +73,144 @@ def phase_instants() -> list[tuple[int, float]]:
     return out
 
 
-def segments(p0) -> list[tuple[int, str]]:
-    """(kind, support side) of the modelled segments. Each is modelled around its own support
-    foot at the origin: margins, limits and speeds do not change with where on the floor a
-    step is taken."""
-    first_support = "right" if p0.first_foot == "left" else "left"
-    other = "left" if first_support == "right" else "right"
-    segs = [(walk.START, first_support)]
-    if p0.steps > 0:  # a full step on each support side (the others repeat them)
-        segs += [(walk.FULL, other), (walk.FULL, first_support)]
-    segs.append((walk.END, other if p0.steps % 2 == 0 else first_support))
-    return segs
+class _UnitStep:
+    """The gait parameters with a step length of 1 m: the parametrized walk's steps placed in
+    units of step_length (each x offset is a multiple of it)."""
+
+    step_length = 1.0
+
+    def __init__(self, p):
+        self._p = p
+
+    def __getattr__(self, name):
+        return getattr(self._p, name)
+
+
+@dataclass(frozen=True)
+class Modelled:
+    """One modelled step: a step of the walk, and every later step that is the same motion
+    relative to its support foot. ``index``: the first step of the walk it stands for;
+    ``start``, ``land``: the swing sole's (x, x per step_length, y) at lift-off and touch-down
+    relative to the support sole (m, m/m, m); its own step and double-support times (s; None:
+    the parameters', variables of the solver)."""
+
+    support: str
+    index: int
+    start: tuple[float, float, float]
+    land: tuple[float, float, float]
+    step_time: float | None = None
+    double_support_time: float | None = None
+
+    @property
+    def motion(self) -> tuple:
+        """What the graph holds of it: all but ``index`` (where in the walk it first comes)."""
+        return (self.support, self.start, self.land, self.step_time, self.double_support_time)
+
+
+def _m(v: float) -> float:
+    """A placed offset rounded to 1e-12 m: the same step placed after others compares equal."""
+    return round(float(v), 12) + 0.0
+
+
+def segments(p0, footsteps=None) -> list[Modelled]:
+    """The modelled steps of the walk of ``footsteps`` (a ``footsteps.FootstepPlan``; None: the
+    parametrized walk of ``p0``, ``footsteps.from_params``), each once: every step that is the
+    same motion relative to its support foot as an earlier one (its side, lift-off, landing and
+    timing) repeats it. Each is modelled around its own support foot at the origin: margins,
+    limits and speeds do not change with where on the floor a step is taken. The parametrized
+    walk's x offsets are multiples of step_length (an input of the graph: one problem serves
+    every step length); a footstep plan's are its own."""
+    if footsteps is None:
+        plan, per_length = fs.from_params(p0), True
+        placed = fs.from_params(_UnitStep(p0)).place(p0)
+    else:
+        plan, per_length = footsteps.closed(), False
+        placed = plan.place(p0)
+    out, seen = [], set()
+    for i, (s, step) in enumerate(zip(placed, plan.closed().steps)):
+        def offset(xy):
+            return (0.0, _m(xy[0]), _m(xy[1])) if per_length else (_m(xy[0]), 0.0, _m(xy[1]))
+
+        m = Modelled(s.support, i, offset(s.start), offset(s.land), step.step_time, step.double_support_time)
+        if m.motion not in seen:
+            seen.add(m.motion)
+            out.append(m)
+    return out
+
+
+def own_times(footsteps) -> tuple[tuple[float, bool], ...]:
+    """(step time, whether its double support is the parameters') of each distinct step time a
+    footstep plan's steps set themselves (the optimiser bounds the timing variables by each)."""
+    if footsteps is None:
+        return ()
+    out = {(s.step_time, s.double_support_time is None) for s in footsteps.closed().steps if s.step_time is not None}
+    return tuple(sorted(out))
+
+
+#: the rows of an instant's coefficients (``walk_instant``'s c): the support side's sign; the
+#: swing sole's lift-off and landing (x, x per step_length, y); the step's times as
+#: (per parameter, own) pairs; the phase's start and length (coefficients of the step and
+#: double-support times); the fraction in the phase; 1 for the motion ``zmp_lag`` earlier
+COEFFICIENTS = ("sig", "start_x", "start_x_per_length", "start_y", "land_x", "land_x_per_length", "land_y",
+                "step_time_per", "step_time_own", "double_support_per", "double_support_own",
+                "a0", "a1", "b0", "b1", "frac", "lagged")
+_LAGGED = COEFFICIENTS.index("lagged")
 
 
 @dataclass(frozen=True)
 class Instants:
-    """The collocation instants of a problem: coefficients (8, n) of ``walk_instant``, each
-    instant's support ("left", "right" or "double") and contact flags (2, n)."""
+    """The collocation instants of a problem: coefficients (``COEFFICIENTS``, n) of
+    ``walk_instant``, each instant's support ("left", "right" or "double") and contact flags
+    (2, n), and the footstep plan they are of (None: the parametrized walk)."""
 
     coefficients: np.ndarray
     support: tuple[str, ...]
     contact: np.ndarray
+    footsteps: Any = None
 
     @property
     def n(self) -> int:
         return len(self.support)
 
 
-def instants(p0) -> Instants:
+def instants(p0, footsteps=None) -> Instants:
     C, support, contact = [], [], []
-    for kind, side in segments(p0):
-        sig = 1.0 if side == "left" else -1.0
+    for m in segments(p0, footsteps):
+        sig = 1.0 if m.support == "left" else -1.0
+        tp = (1.0, 0.0) if m.step_time is None else (0.0, m.step_time)
+        tds = (1.0, 0.0) if m.double_support_time is None else (0.0, m.double_support_time)
         for ph, frac in phase_instants():
-            C.append([kind, sig, *_PHASE[ph], frac, 0.0])
-            support.append(side if ph == 1 else "double")
-            contact.append([1.0, 1.0] if ph != 1 else [float(side == "left"), float(side == "right")])
-    return Instants(np.array(C).T, tuple(support), np.array(contact).T)
+            C.append([sig, *m.start, *m.land, *tp, *tds, *_PHASE[ph], frac, 0.0])
+            support.append(m.support if ph == 1 else "double")
+            contact.append([1.0, 1.0] if ph != 1 else [float(m.support == "left"), float(m.support == "right")])
+    return Instants(np.array(C).T, tuple(support), np.array(contact).T, footsteps)
 
 
 def task_function(p0, names):
     """``walk_instant``(theta, fixed, c) -> (x, xd, xdd, base, base_dd, l_sole_xy, r_sole_xy):
-    one instant of a segment, c = (kind, side sign, phase start and length coefficients,
-    fraction in the phase, 1 for the motion ``zmp_lag`` earlier). Returns the function and the
+    one instant of a step, c its ``COEFFICIENTS`` (the step's geometry and timing, the phase,
+    the fraction in it, 1 for the motion ``zmp_lag`` earlier). Returns the function and the
     fixed inputs' names."""
     ca = optional.load("casadi")
 
     theta = {n: ca.SX.sym(n) for n in names}
     fixed = {n: ca.SX.sym(n) for n in TIMING + ("margin", "torque_ratio", "zmp_lag", "lag_margin", "ankle_share")
              if n not in theta}
-    p = SymbolicParams(p0, **theta, **{k: v for k, v in fixed.items() if k in TIMING})
-    c = ca.SX.sym("c", 8)
-    kind, sig, a0, a1, b0, b1, frac, lagged = (c[i] for i in range(8))
-    tp, tds = p.step_time, p.double_support_time
-    # a lagged instant (c[7] = 1) is the motion zmp_lag earlier (never before its segment's start)
-    tau = ca.fmax(a0 * tp + a1 * tds + frac * (b0 * tp + b1 * tds) - lagged * fixed["zmp_lag"], 0.0)
-    (b, ls, rs), (bd, lsd, rsd), (bdd, lsdd, rsdd) = task_at(p, kind, sig, 0.0, tau)
+    shared = {**theta, **{k: v for k, v in fixed.items() if k in TIMING}}
+    p = SymbolicParams(p0, **shared)
+    c = ca.SX.sym("c", len(COEFFICIENTS))
+    k = {name: c[i] for i, name in enumerate(COEFFICIENTS)}
+    # the step's own times, or the parameters' (which may be variables)
+    tp = k["step_time_per"] * p.step_time + k["step_time_own"]
+    tds = k["double_support_per"] * p.double_support_time + k["double_support_own"]
+    step = SymbolicParams(p0, **{**shared, "step_time": tp, "double_support_time": tds})
+    L = p.step_length
+    start = (k["start_x"] + k["start_x_per_length"] * L, k["start_y"])
+    land = (k["land_x"] + k["land_x_per_length"] * L, k["land_y"])
+    # a lagged instant is the motion zmp_lag earlier (never before its step's start)
+    tau = ca.fmax(k["a0"] * tp + k["a1"] * tds + k["frac"] * (k["b0"] * tp + k["b1"] * tds)
+                  - k["lagged"] * fixed["zmp_lag"], 0.0)
+    (b, ls, rs), (bd, lsd, rsd), (bdd, lsdd, rsdd) = task_at(step, k["sig"], start, land, tau)
     th_in, fx_in = ca.vertcat(*theta.values()), ca.vertcat(*fixed.values())
     f = ca.Function("walk_instant", [th_in, fx_in, c],
                     [ca.vertcat(ls - b, rs - b), ca.vertcat(lsd - bd, rsd - bd), ca.vertcat(lsdd - bdd, rsdd - bdd),
@@ -221,16 +305,14 @@ def slack_row(group: str, row: int) -> int:
 
 
 def instant_time(p, at: Instants, k: int) -> float:
-    """The table time (s) of instant ``k`` of ``at`` for the walk ``p``: its segment's start
-    plus its place in the segment (the modelled segments stand for the walk's first half step,
-    its first two full steps and its last half step)."""
+    """The table time (s) of instant ``k`` of ``at`` for the walk ``p``: the start of the first
+    step its modelled step stands for, plus its place in that step."""
     per = sum(POINTS)
-    seg = k // per
-    kinds = [kind for kind, _ in segments(p)]
-    index = 0 if seg == 0 else (p.steps + 1 if kinds[seg] == walk.END else seg)
-    kind, sig, a0, a1, b0, b1, frac, _ = at.coefficients[:, k]
-    tp, tds = float(p.step_time), float(p.double_support_time)
-    return index * tp + a0 * tp + a1 * tds + frac * (b0 * tp + b1 * tds)
+    m = segments(p, at.footsteps)[k // per]
+    placed = (at.footsteps.closed() if at.footsteps is not None else fs.from_params(p)).place(p)[m.index]
+    c = dict(zip(COEFFICIENTS, at.coefficients[:, k]))
+    tp, tds = placed.step_time, placed.double_support_time
+    return placed.t0 + c["a0"] * tp + c["a1"] * tds + c["frac"] * (c["b0"] * tp + c["b1"] * tds)
 
 
 @dataclass
@@ -248,15 +330,22 @@ class Problem:
     ng: int
     objective: str = "margin"
     solvers: dict = field(default_factory=dict)
+    own: tuple = ()  # the footstep plan's own step times (``own_times``)
+
+    @property
+    def footsteps(self):
+        """The footstep plan the problem is of (None: the parametrized walk)."""
+        return self.graph.instants.footsteps
 
 
 def build(robot, model_F, servo, rect, limit_margin: float, p0, names, compile: bool = True, notify=None,
-          lagged: bool = False) -> Graph:
-    """The constraint graph of walks like ``p0`` (``Graph``); ``lagged``: with the rows of the
+          lagged: bool = False, footsteps=None) -> Graph:
+    """The constraint graph of walks like ``p0`` (``Graph``), or of the footstep plan
+    ``footsteps`` with ``p0``'s shape and timing; ``lagged``: with the rows of the
     servo-lag-aware ZMP (else its output is empty)."""
     ca = optional.load("casadi")
 
-    at = instants(p0)
+    at = instants(p0, footsteps)
     n = at.n
     task, fixed_names = task_function(p0, names)
     lo = np.array([robot.lower[robot.joint_names.index(j)] for j in _LEGS])
@@ -304,7 +393,7 @@ def build(robot, model_F, servo, rect, limit_margin: float, p0, names, compile: 
         if not idx:
             continue
         C = at.coefficients[:, idx].copy()
-        C[7, :] = 1.0
+        C[_LAGGED, :] = 1.0
         xl, xdl, xddl, bl, bddl, _, _ = task.map(len(idx))(ca.repmat(th, 1, len(idx)), ca.repmat(fx, 1, len(idx)),
                                                            ca.DM(C))
         zl = (F.map(len(idx)) if compile else F.map(len(idx), "thread", 2))(xl, xdl, xddl, bl, bddl,
@@ -323,12 +412,15 @@ def build(robot, model_F, servo, rect, limit_margin: float, p0, names, compile: 
     return Graph(G, fixed_names, at, zmp_instant, np.array(lag_instant))
 
 
-def assemble(graph: Graph, names, p0, objective: str, boxes, min_single_support: float, reach_buffer: float) -> Problem:
+def assemble(graph: Graph, names, p0, objective: str, boxes, min_single_support: float, reach_buffer: float,
+             own=()) -> Problem:
     """The NLP of ``objective`` over the variables ``names`` (then the smallest ZMP margin):
     every row of ``graph``, the parameters' reach bounds (``planners.reach``, ``reach_buffer``
     inside), the variables' bounds (``boxes``(step time) -> {name: (lower, upper)}), single
     support at least ``min_single_support``, the margin at least its floor, and the objective
-    with its small pull towards the start (docs/optimizer.md, "Objectives")."""
+    with its small pull towards the start (docs/optimizer.md, "Objectives"). ``own``: the
+    footstep plan's own step times (``own_times``): the timing variables' bounds and single
+    support hold for each step time they are used with."""
     ca = optional.load("casadi")
 
     fixed_names = graph.fixed_names
@@ -351,6 +443,12 @@ def assemble(graph: Graph, names, p0, objective: str, boxes, min_single_support:
         if n in var:
             rows += [var[n] - lo, hi - var[n]]
     rows.append(tp - var["double_support_time"] - min_single_support)
+    for tp_k, shared_tds in own:  # a footstep plan's steps with their own step time
+        for n, (lo, hi) in boxes(tp_k).items():
+            if n == "weight_shift_time" or (n == "double_support_time" and shared_tds):
+                rows += [var[n] - lo, hi - var[n]]
+        if shared_tds:
+            rows.append(tp_k - var["double_support_time"] - min_single_support)
     rows.append(margin - par["zmp_margin"])
     scale = {n: (0.1 if n in ("double_support_time", "weight_shift_time", "step_time") else 0.01) for n in names}
     reg = sum(((var[n] - par[f"ref_{n}"]) / scale[n]) ** 2 for n in names) * 1e-4
@@ -363,7 +461,8 @@ def assemble(graph: Graph, names, p0, objective: str, boxes, min_single_support:
     g = ca.vertcat(*rows)
     return Problem(nlp=ca.Function("robonova_nlp", [X, P], [J, g], ["x", "p"], ["f", "g"]),
                    groups=ca.Function("groups", [X, P], [g_zmp, g_lim, g_spd, g_rch, g_trq, g_lag, slacks]),
-                   graph=graph, names=names, par_names=par_names, ng=g.shape[0], objective=objective)
+                   graph=graph, names=names, par_names=par_names, ng=g.shape[0], objective=objective,
+                   own=tuple(own))
 
 
 class _Sym:

@@ -54,10 +54,11 @@ def reach_margins(p, sqrt=math.sqrt, hypot=math.hypot) -> list:
     shortest = L["l7"] + L["l10"] + abs(L["l8"] - L["l9"])
     ry_swing = L["l6"] - p.body_overshoot - p.foot_separation
     highest = p.body_height + p.hip_rise - L["l11"] - sqrt(shortest * shortest - ry_swing * ry_swing)
-    ry_end = p.hip_half_width - L["l6"]
+    # as check_reach: a step backward is as long as forward, a side step widens the stance
+    ry_end = p.hip_half_width + abs(getattr(p, "side_step", 0.0)) - L["l6"]
     r = hypot(ry_end, p.body_height - L["l11"]) - L["l7"] - L["l10"]
     half = sqrt(REACH * REACH - r * r)
-    return [top - (p.body_height + p.hip_rise), highest - p.foot_height, half - p.step_length / 2]
+    return [top - (p.body_height + p.hip_rise), highest - p.foot_height, half - abs(p.step_length) / 2]
 
 
 def check_reach(p) -> None:

@@ -137,25 +137,30 @@ class _Timed:
         return getattr(self._p, name)
 
 
-def relative_step(tau, sig, p, start, land, d: int = 0):
+def relative_step(tau, sig, p, start, land, d: int = 0, ops=NUMPY):
     """``relative`` for one step of any direction: the swing sole from ``start`` to ``land``
     (relative to the support sole, (x, y) m), the torso from midway between the support sole
     and ``start`` to midway between it and ``land`` (docs/gait.md, "Footsteps: walking in every direction"); ``p`` gives
     the step's timing. With start = (-L_p, -2 l_c sig) and land = (L_p, -2 l_c sig) it is the
-    thesis's full step (and the half steps with 0 for the start's or the landing's x)."""
-    tau = np.asarray(tau, dtype=float)
-    body = np.stack([
-        isc(tau, p.step_time, start[0] / 2, land[0] / 2, derivative=d),
-        _rise_hold_fall(tau, p, start[1] / 2, p.body_overshoot * sig, shift_time(p), d,
+    thesis's full step (and the half steps with 0 for the start's or the landing's x).
+    ``ops=CASADI``: ``tau``, ``sig``, ``start``, ``land`` and ``p``'s fields may be symbols
+    (the optimiser's model, docs/optimizer.md); the result is then two column vectors."""
+    if ops is NUMPY:
+        tau = np.asarray(tau, dtype=float)
+    stack = (lambda rows: np.stack(rows)) if ops is NUMPY else ops.stack  # noqa: E731
+    tp, tds = p.step_time, p.double_support_time
+    body = stack([
+        isc(tau, tp, start[0] / 2, land[0] / 2, derivative=d, ops=ops),
+        _rise_hold_fall(tau, p, start[1] / 2, p.body_overshoot * sig, shift_time(p), d, ops,
                         smooth=getattr(p, "weight_shift_time", None) is not None, end=land[1] / 2),
-        _rise_hold_fall(tau, p, p.body_height, p.body_height + p.hip_rise, p.step_time / 2, d),
+        _rise_hold_fall(tau, p, p.body_height, p.body_height + p.hip_rise, tp / 2, d, ops),
     ])
-    swing = np.stack([
-        isc(tau - p.double_support_time / 2, p.step_time - p.double_support_time, start[0], land[0], derivative=d),
+    swing = stack([
+        isc(tau - tds / 2, tp - tds, start[0], land[0], derivative=d, ops=ops),
         # the thesis's inward swing to d_p at mid-swing, on top of the sideways travel over single support
-        isc(tau - p.double_support_time / 2, p.step_time - p.double_support_time, start[1], land[1], derivative=d)
-        + _up_down(tau, p, 0.0, (2 * p.hip_half_width - p.foot_separation) * sig, d),
-        _up_down(tau, p, 0.0, p.foot_height, d),
+        isc(tau - tds / 2, tp - tds, start[1], land[1], derivative=d, ops=ops)
+        + _up_down(tau, p, 0.0, (2 * p.hip_half_width - p.foot_separation) * sig, d, ops),
+        _up_down(tau, p, 0.0, p.foot_height, d, ops),
     ])
     return body, swing
 

@@ -191,12 +191,12 @@ def test_cli_plans_side_steps_and_footstep_files(tmp_path):
         out.unlink()
         out.with_suffix(".json").unlink()
     assert meta["footsteps"]["steps"][-1] == {"dx": 0.0, "dy": 0.0, "dtheta": 0.0}  # the closing step added
+    # the speed objective frees the step length: a footstep plan's steps are held (tests/test_optimize_steps.py)
     bad = subprocess.run([sys.executable, "-m", "robonova", "plan", "--footsteps", str(steps), "--optimize",
-                          "-o", str(tmp_path / "x.csv")], capture_output=True, text=True, cwd=tmp_path)
-    assert bad.returncode != 0 and "Traceback" not in bad.stderr and "--optimize" in bad.stderr
-    back = subprocess.run([sys.executable, "-m", "robonova", "plan", "--preset", "backward", "--optimize",
-                           "-o", str(tmp_path / "x.csv")], capture_output=True, text=True, cwd=tmp_path)
-    assert back.returncode == 2 and "walks straight ahead" in back.stderr and len(back.stderr.splitlines()) == 1
+                          "--objective", "speed", "-o", str(tmp_path / "x.csv")], capture_output=True, text=True,
+                         cwd=tmp_path)
+    assert bad.returncode == 2 and "Traceback" not in bad.stderr and "a footstep plan" in bad.stderr
+    assert len(bad.stderr.splitlines()) == 1 and not (tmp_path / "x.csv").exists()
 
 
 def _still_with_planned_travel(table, dx, dy):
@@ -370,16 +370,16 @@ def test_a_footstep_out_of_reach_is_named_by_its_step(robot_ff):
         plan.plan_evaluated(DEFAULT.replace(step_length=0.11, body_height=0.175), robot_ff)
 
 
-def test_the_optimiser_refuses_walks_it_does_not_model(robot_ff):
-    """``Optimizer.solve`` (not only the CLI) refuses a backward or sideways start: its model
-    walks straight ahead (a backward start was clipped into its forward bounds, a side step
-    verified on a table the model never saw)."""
+def test_the_optimisers_speed_objective_refuses_walks_whose_steps_it_holds(robot_ff):
+    """``Optimizer.solve`` (not only the CLI) refuses the speed objective on a backward or
+    sideways start: speed frees the step length within its forward bounds (a backward start
+    would be clipped into them), the other objectives hold the steps (tests/test_optimize_steps.py)."""
     from robonova.planners.optimize import Optimizer
 
     opt = Optimizer(robot_ff)
     for p in (params.load_preset("backward"), params.load_preset("side-left")):
-        with pytest.raises(ParameterError, match="straight ahead"):
-            opt.solve(p)
+        with pytest.raises(ParameterError, match="speed frees step_length"):
+            opt.solve(p, objective="speed")
 
 
 def test_a_footstep_plans_summary_counts_steps_as_the_parametrized_walk(robot_ff):

@@ -42,7 +42,8 @@ def test_shipped_preset(robot_ff, name):
     assert robust.share_walked == 1.0, [r.reasons for r in robust.runs]
 
 
-#: the optimiser's model walks straight ahead: presets that step backward or sideways are not optimised
+#: the presets optimised here under every objective (speed takes only a walk straight ahead); the
+#: backward and side presets' optimised walks are checked in tests/test_optimize_steps.py
 STRAIGHT = sorted(n for n in params.presets() if params.load_preset(n).side_step == 0
                   and params.load_preset(n).step_length >= 0)
 

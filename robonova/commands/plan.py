@@ -99,17 +99,16 @@ def params_text(new, old) -> str:
     return ", ".join(out)
 
 
-def run_optimize(args, p, robot, preset):
+def run_optimize(args, p, robot, preset, steps=None):
+    """``--optimize``: the walk of ``p`` (or the footstep plan ``steps``), its steps held and
+    its shape optimised (docs/optimizer.md); ``--objective speed`` refuses a walk backward,
+    sideways or of a footstep plan in one line (``Optimizer.solve``)."""
     zmp_margin = default_zmp_margin(args.objective) if args.zmp_margin is None else args.zmp_margin
     if zmp_margin < 0:
         raise ParameterError("--zmp-margin", zmp_margin, ">= 0 m")
-    if p.side_step != 0 or p.step_length < 0 or getattr(args, "footsteps", None):
-        raise ParameterError("--optimize", "with backward or side steps or --footsteps",
-                             "used on a walk straight ahead (step_length >= 0, side_step = 0, no --footsteps): "
-                             "the optimiser's model walks straight ahead")
     opt = Optimizer(robot, limit_margin=args.limit_margin, max_torque_ratio=args.torque_ratio)
     result = opt.solve(p, objective=args.objective, zmp_margin=zmp_margin, verbose=args.verbose,
-                       keep_best=args.keep_best)
+                       keep_best=args.keep_best, footsteps=steps)
     v = result.verified
     if args.keep_best and (not result.success or v.min_zmp_margin.value < zmp_margin):
         print(f"warning: keeping the best point found ({result.status}; verified ZMP margin "
@@ -141,7 +140,7 @@ def plan(args) -> int:
         steps = footsteps.load(args.footsteps, p)
     robot = load_robot(args)
     if getattr(args, "optimize", False):
-        table = run_optimize(args, p, robot, preset)
+        table = run_optimize(args, p, robot, preset, steps)
     else:
         table = planner.plan(p, robot, preset=preset, footsteps=steps)
     gait_table.write(table, out)
