@@ -67,6 +67,11 @@ TORQUE_BUFFER = 0.03  # of the torque ratio kept in hand for the verification (t
 REACH_BUFFER = 1e-4  # m inside the parameters' reach bounds
 VERIFY_BUFFER = 0.0005  # m of ZMP margin kept in hand for the verification
 TIGHTEN = 3  # re-solves with the bounds tightened by what the verification found short
+#: a verified torque ratio over the request by more than this share of it is an absolute error
+#: of the solver's torque where the servo has little left (a swing joint near its no-load speed):
+#: the re-solve keeps that torque, plus TORQUE_FLOOR_STEP (N·m), in hand in every torque row
+ABSOLUTE_EXCESS = 0.5
+TORQUE_FLOOR_STEP = 0.002
 #: the iterations the second start of a cold solve gets: this many times the first's, at
 #: least SECOND_START_MIN (the thesis's start runs out of 200 iterations otherwise: 20 s; a
 #: start that needs more than the reference took does not beat it in the shipped walks, and
@@ -276,11 +281,15 @@ class Optimizer:
         # "margin" maximises the margin with no floor, then compares; the others hold a floor
         zmp_floor = -1.0 if objective == "margin" else zmp_margin + VERIFY_BUFFER
         ratio = self.max_torque_ratio - TORQUE_BUFFER
+        torque_floor = 0.0  # N·m kept in hand in every torque row (raised by a re-solve only)
         total_time, total_iter = 0.0, 0
+        previous: Result | None = None  # the verified result a re-solve tightens
         for attempt in range(TIGHTEN + 1):
-            a = self._solve_once(prob, p0, start, guess, zmp_floor, ratio, verbose, max_iter)
+            a = self._solve_once(prob, p0, start, guess, zmp_floor, ratio, verbose, max_iter, torque_floor)
             if beaten and not a.ok:
                 raise Beaten
+            if previous is not None and not a.ok:  # a re-solve that fails: the verified result it tightened
+                return previous
             total_time += a.solve_time
             total_iter += a.iterations
             ok, status, found = a.ok, a.status, a.point
@@ -292,7 +301,12 @@ class Optimizer:
                             "requested; free the step length and time with --objective speed, or ask for less")
             elif not ok:
                 blocking = self._blocking(a.value, zmp_margin, zmp_free=objective == "margin")
-            params, table, evaluation = self._plan(p0, found.values, a, prob)
+            try:
+                params, table, evaluation = self._plan(p0, found.values, a, prob)
+            except Infeasible:
+                if previous is None:
+                    raise
+                return previous
             active = self._active(prob, a.value, found.values, params, prob.own) if ok else []
             summary = table.summary
             assert summary is not None  # plan_evaluated always summarises (an invariant, not an input check)
@@ -302,7 +316,18 @@ class Optimizer:
             over = float(summary.peak_torque_ratio.ratio) - self.max_torque_ratio
             if not ok or (short_zmp <= 0 and over <= 0) or attempt == TIGHTEN:
                 return result
+            peak = summary.peak_torque_ratio
+            if over > ABSOLUTE_EXCESS * self.max_torque_ratio:
+                # far over the ratio: no few-percent error of the solver's torques, but a small
+                # absolute one where the servo has little torque left (a swing joint near its
+                # no-load speed, docs/optimizer.md, "Solving"): that much torque is kept in hand
+                # there (the rows' floor is weighted by the speed share squared)
+                excess = abs(peak.torque) - self.max_torque_ratio * peak.available + TORQUE_FLOOR_STEP
+                share = 1 - (peak.available + self.servo.friction_loss) / peak.stall  # |q̇| / no-load speed there
+                torque_floor += excess / max(0.5, min(1.0, share)) ** 2
+                over = 0.0
             zmp_floor, ratio = tightened(zmp_floor, ratio, short_zmp, over)
+            previous = result
             guess, start = found, None
         return result
 
@@ -325,13 +350,13 @@ class Optimizer:
         raise Infeasible(f"{state}{at} is outside the planner's bounds: {why}")
 
     def _solve_once(self, prob: problem.Problem, p0, start, guess: Point | None, zmp_floor, ratio, verbose,
-                    max_iter) -> Attempt:
+                    max_iter, torque_floor: float = 0.0) -> Attempt:
         initial = guess.values if guess is not None else start
         names = prob.names
         lag_floor = -1.0 if self.lag_margin is None or prob.objective == "margin" else self.lag_margin
         fixed = {"steps": p0.steps, "zmp_margin": zmp_floor, "torque_ratio": ratio,
                  "zmp_lag": self.zmp_lag, "ankle_share": self.ankle_share,
-                 "lag_margin": lag_floor,
+                 "lag_margin": lag_floor, "torque_floor": torque_floor,
                  **{n: getattr(p0, n) for n in TIMING}, **{f"ref_{n}": initial[n] for n in names}}
         p = [fixed[n] for n in prob.par_names]
         x0 = [initial[n] for n in names] + [guess.margin if guess is not None else 0.0]
@@ -495,9 +520,11 @@ def default_zmp_margin(objective: str) -> float:
 
 def tightened(zmp_floor: float, ratio: float, short_zmp: float, over: float) -> tuple[float, float]:
     """The solver's ZMP floor and torque ratio after a verification that found the table short:
-    the floor up by the ZMP shortfall + ``VERIFY_BUFFER``, the ratio down by the excess + 0.01
-    (never looser than before)."""
-    return zmp_floor + max(0.0, short_zmp) + VERIFY_BUFFER, ratio - (max(0.0, over) + 0.01)
+    the floor up by the ZMP shortfall + ``VERIFY_BUFFER``, the ratio down by the excess + 0.01,
+    each only where the table is short (never looser than before: a walk at its torque bound whose
+    ZMP fell short keeps its ratio, docs/optimizer.md, "Solving")."""
+    floor = zmp_floor + short_zmp + VERIFY_BUFFER if short_zmp > 0 else zmp_floor
+    return floor, ratio - (over + 0.01) if over > 0 else ratio
 
 
 def _asked(p0: GaitParams, objective: str, footsteps=None) -> str:

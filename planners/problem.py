@@ -194,8 +194,8 @@ def task_function(p0, names):
     ca = optional.load("casadi")
 
     theta = {n: ca.SX.sym(n) for n in names}
-    fixed = {n: ca.SX.sym(n) for n in TIMING + ("margin", "torque_ratio", "zmp_lag", "lag_margin", "ankle_share")
-             if n not in theta}
+    fixed = {n: ca.SX.sym(n) for n in TIMING + ("margin", "torque_ratio", "zmp_lag", "lag_margin", "ankle_share",
+                                                "torque_floor") if n not in theta}
     shared = {**theta, **{k: v for k, v in fixed.items() if k in TIMING}}
     p = SymbolicParams(p0, **shared)
     c = ca.SX.sym("c", len(COEFFICIENTS))
@@ -235,18 +235,21 @@ def support_functions(rect: dict) -> dict:
 
 
 def slack_function(lower, upper, limit_margin: float, speed: float, servo, period: float | None = None):
-    """``joint_slacks``(q, qd, c6, tau, contact, ratio) -> the rows of one instant, each >= 0
-    where it holds: joint limits (20), speed (20), the knee bent (2), torque under the ratio of
-    what the servo has at that speed (20, x 0.25), the stance ankles (16: torque plus a frame's
+    """``joint_slacks``(q, qd, c6, tau, contact, ratio, ankle_share, torque_floor) -> the rows of
+    one instant, each >= 0 where it holds: joint limits (20), speed (20), the knee bent (2),
+    torque under the ratio of what the servo has at that speed, less ``torque_floor`` N·m times
+    (q̇ / no-load speed)² (kept in hand where the servo has little torque left; 0 unless a re-solve
+    raises it, docs/optimizer.md, "Solving") (20, x 0.25), the stance ankles (16: torque plus a frame's
     step of the target under ``ankle_share`` (``ANKLE_SHARE`` by default) of the stall torque, for each sign; +_MASKED where
     that foot is in the air) and the instant's sum of squared torque ratios (1)."""
     ca = optional.load("casadi")
 
     q, qd, tau = ca.SX.sym("q", 10), ca.SX.sym("qd", 10), ca.SX.sym("tau", 10)
     c6, contact, ratio = ca.SX.sym("c6", 2), ca.SX.sym("contact", 2), ca.SX.sym("ratio")
-    share = ca.SX.sym("ankle_share")
+    share, floor = ca.SX.sym("ankle_share"), ca.SX.sym("torque_floor")
+    w = (qd / servo.no_load_speed()) ** 2
     rows = [q - (np.asarray(lower) + limit_margin), (np.asarray(upper) - limit_margin) - q, speed - qd, speed + qd,
-            np.cos(KNEE_MIN) - c6, torque_margins(tau, qd, servo, ratio) * 0.25]
+            np.cos(KNEE_MIN) - c6, (torque_margins(tau, qd, servo, ratio) - floor * ca.vertcat(w, w)) * 0.25]
     cap, step = share * servo.stall_torque(), servo.position_gain * (send_period() if period is None else period)
     for k, side in enumerate(("left", "right")):
         for name in ("ankle_pitch", "ankle_roll"):
@@ -255,7 +258,7 @@ def slack_function(lower, upper, limit_margin: float, speed: float, servo, perio
                 for b in (1, -1):
                     rows.append(cap - a * tau[j] - b * step * qd[j] + (1 - contact[k]) * _MASKED)
     rows.append(ca.sumsqr(tau / servo.stall_torque()))
-    return ca.Function("joint_slacks", [q, qd, c6, tau, contact, ratio, share], [ca.vertcat(*rows)])
+    return ca.Function("joint_slacks", [q, qd, c6, tau, contact, ratio, share, floor], [ca.vertcat(*rows)])
 
 
 def worst_function(n: int):
@@ -401,8 +404,9 @@ def build(robot, model_F, servo, rect, limit_margin: float, p0, names, compile: 
         sole = (ls if side == "left" else rs)[:, idx]
         lag_parts.append(ca.vec(sup[side].map(len(idx))(zl, sole, ca.repmat(lag_margin, 1, len(idx)))))
         lag_instant += [k for k in idx for _ in range(4)]
-    share = fx[fixed_names.index("ankle_share")]
-    S = slacks.map(n)(q, qd, c6, tau, ca.DM(at.contact), ca.repmat(ratio, 1, n), ca.repmat(share, 1, n))
+    share, floor = fx[fixed_names.index("ankle_share")], fx[fixed_names.index("torque_floor")]
+    S = slacks.map(n)(q, qd, c6, tau, ca.DM(at.contact), ca.repmat(ratio, 1, n), ca.repmat(share, 1, n),
+                      ca.repmat(floor, 1, n))
     ks = worst.map(rows)(S[:rows, :].T).T
     effort = ca.sum2(S[rows, :]) / (n * 10)
     g_trq = ca.vertcat(ks[42:62], ks[62:78] * 0.25)

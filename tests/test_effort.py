@@ -20,10 +20,10 @@ def test_the_effort_row_is_the_sum_of_squared_torque_ratios(rng):
     for _ in range(5):
         q, qd, tau = rng.uniform(-1, 1, 10), rng.uniform(-3, 3, 10), rng.uniform(-0.7, 0.7, 10)
         c6, contact = rng.uniform(-1, 1, 2), np.array([1.0, 0.0])
-        rows = np.asarray(f(q, qd, c6, tau, contact, 0.8, problem.ANKLE_SHARE)).ravel()
+        rows = np.asarray(f(q, qd, c6, tau, contact, 0.8, problem.ANKLE_SHARE, 0.0)).ravel()
         assert rows[-1] == pytest.approx(np.sum((tau / servo.stall_torque()) ** 2), rel=1e-12)
         # and it does not depend on the speeds (it is not the old least-joint-speed objective)
-        rows2 = np.asarray(f(q, 2 * qd, c6, tau, contact, 0.8, problem.ANKLE_SHARE)).ravel()
+        rows2 = np.asarray(f(q, 2 * qd, c6, tau, contact, 0.8, problem.ANKLE_SHARE, 0.0)).ravel()
         assert rows2[-1] == pytest.approx(rows[-1], rel=1e-12)
 
 

@@ -97,8 +97,8 @@ def test_gradients_against_finite_differences(optimizer):
     J = ca.Function("J", [th, fx], [ca.jacobian(g, th)])
     gf = ca.Function("g", [th, fx], [g])
     th0 = np.array([0.168, 0.006, 0.021, 0.055, 0.003, 0.31, 0.42])  # away from phase knots
-    # step length and time, margin, torque ratio, lag, lag floor, ankle share
-    fx0 = [THESIS.step_length, THESIS.step_time, 0.0, 0.77, optimize.ZMP_LAG, -1.0, problem.ANKLE_SHARE]
+    # step length and time, margin, torque ratio, lag, lag floor, ankle share, torque floor
+    fx0 = [THESIS.step_length, THESIS.step_time, 0.0, 0.77, optimize.ZMP_LAG, -1.0, problem.ANKLE_SHARE, 0.0]
     Ja = np.array(J(th0, fx0))
     h = 1e-6
     for k in range(len(names)):

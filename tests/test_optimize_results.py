@@ -17,9 +17,11 @@ def test_tightening_never_loosens_the_solvers_bounds():
     floor, ratio = optimize.tightened(0.0155, 0.77, short_zmp=0.002, over=0.03)
     assert floor == pytest.approx(0.0155 + 0.002 + optimize.VERIFY_BUFFER, abs=1e-12)
     assert ratio == pytest.approx(0.77 - 0.03 - 0.01, abs=1e-12)
-    # nothing short: still a step tighter, never looser
-    floor, ratio = optimize.tightened(0.0155, 0.77, short_zmp=-0.004, over=-0.1)
-    assert floor > 0.0155 and ratio < 0.77
+    # only what is short moves, and never looser
+    floor, ratio = optimize.tightened(0.0155, 0.77, short_zmp=-0.004, over=0.02)
+    assert floor == 0.0155 and ratio == pytest.approx(0.77 - 0.02 - 0.01, abs=1e-12)
+    floor, ratio = optimize.tightened(0.0155, 0.77, short_zmp=0.001, over=-0.1)
+    assert floor == pytest.approx(0.0155 + 0.001 + optimize.VERIFY_BUFFER, abs=1e-12) and ratio == 0.77
 
 
 def test_a_table_over_the_torque_ratio_is_re_solved_tighter(robot_ff, monkeypatch):

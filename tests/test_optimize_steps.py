@@ -63,7 +63,7 @@ def test_the_casadi_model_is_the_numpy_planners_walk(robot_ff, instant_model, na
     placed = (steps.closed() if steps is not None else fs.from_params(p)).place(p)
     theta = [getattr(p, n) for n in names]
     fixed = {"step_length": p.step_length, "step_time": p.step_time, "margin": 0.0, "torque_ratio": 0.8,
-             "zmp_lag": optimize.ZMP_LAG, "lag_margin": -1.0, "ankle_share": problem.ANKLE_SHARE}
+             "zmp_lag": optimize.ZMP_LAG, "lag_margin": -1.0, "ankle_share": problem.ANKLE_SHARE, "torque_floor": 0.0}
     fx = [fixed[n] for n in fixed_names]
     per = sum(problem.POINTS)
     times = np.array([problem.instant_time(p, at, k) for k in range(at.n)])
@@ -163,6 +163,22 @@ def test_an_optimised_walk_in_any_direction_passes_check_and_beats_its_start(rob
     if steps is not None:
         assert r.table.meta["footsteps"]["steps"] == steps.as_list()
     assert r.params.step_length == p.step_length and r.params.side_step == p.side_step
+
+
+def _effort(table, ev) -> float:
+    """The verified torque effort: the mean squared torque ratio of the ten leg joints over the samples."""
+    return float(np.mean((ev.torque.tau[:, LEGS] / ev.torque.stall) ** 2))
+
+
+def test_the_effort_objective_lowers_a_side_walks_torque_effort(robot_ff, optimizer):
+    """The effort objective on side steps: it converges, passes check, keeps the 15 mm floor,
+    and lowers the torque effort (Pinocchio's torques on the final table) by at least 5 % from
+    the start's plain plan."""
+    r = optimizer.solve(SIDE, "effort", warm=False)
+    start, ev0 = plan.plan_evaluated(SIDE, robot_ff)
+    assert r.success and judge(evaluate(robot_ff, r.table), Thresholds()).ok
+    assert r.verified.min_zmp_margin.value >= optimize.ZMP_MARGIN
+    assert _effort(r.table, r.evaluation) < 0.95 * _effort(start, ev0)
 
 
 def test_a_plans_own_step_times_bound_the_timing_it_shares(robot_ff, optimizer):
