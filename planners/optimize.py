@@ -21,10 +21,12 @@ line, the stance ankles short of saturation; swing clearance,
 feet apart at mid-swing and a whole fraction of the step per sample within the bus
 budget, as bounds. The support foot is fixed by construction of the splines.
 
-Every full step is the same motion relative to its support foot, so the problem holds the
-first half step, one full step per support side and the last half step, whatever the
-number of steps. The graph is ``planners.problem``'s, compiled to C once and cached
-(``planners.codegen``). The result is always verified on the final uniform table with Pinocchio.
+The walk may go forward, backward or sideways, or be a footstep plan: its steps (dx, dy, their
+own times) are held, each step that is a new motion relative to its support foot modelled once
+(for a walk straight ahead: the first half step, one full step per support side and the last
+half step, whatever the number of steps; docs/optimizer.md, "Walks in every direction"). The
+graph is ``planners.problem``'s, compiled to C once and cached (``planners.codegen``). The
+result is always verified on the final uniform table with Pinocchio.
 """
 
 from __future__ import annotations

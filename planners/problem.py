@@ -10,9 +10,11 @@ stance ankles; mapped) -> each joint's worst instant as one smooth lower bound
 (``planners.codegen``); the graph between them holds no per-instant Python loops.
 
 The collocation instants sit at fixed fractions of every phase (an instant's phase, hence its
-support polygon, does not change with the parameters). Every full step is the same motion
-relative to its support foot, so the graph holds the first half step, one full step per
-support side and the last half step, whatever the number of steps (docs/optimizer.md).
+support polygon, does not change with the parameters). A step that is the same motion relative
+to its support foot as an earlier one repeats it, so the graph holds each new step once
+(``segments``: for a walk straight ahead the first half step, one full step per support side and
+the last half step, whatever the number of steps; a footstep plan's steps with their lift-off
+and landing as constants; docs/optimizer.md, "Walks in every direction").
 """
 
 from __future__ import annotations

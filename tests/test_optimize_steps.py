@@ -196,6 +196,22 @@ def test_a_plans_own_step_times_bound_the_timing_it_shares(robot_ff, optimizer):
     assert r.success and r.params.weight_shift_time <= 0.4 + 1e-9
     assert r.params.step_time - r.params.double_support_time >= 0.15 - 1e-9
     fs.validate(steps, r.params)  # the planner's own bounds
+    # the solver's own rows hold them (not only the clipping of its point afterwards): a row is
+    # 0.4 s - t_w and one 0.8 s - 0.15 s - t_ds
+    prob = optimizer._build(p, "margin", steps)
+    values = dict(r.found.values)
+    fixed = {"steps": p.steps, "zmp_margin": -1.0, "torque_ratio": 0.77, "zmp_lag": optimize.ZMP_LAG,
+             "ankle_share": problem.ANKLE_SHARE, "lag_margin": -1.0, "torque_floor": 0.0,
+             **{n: getattr(p, n) for n in problem.TIMING}, **{f"ref_{n}": values[n] for n in prob.names}}
+    P = [fixed[n] for n in prob.par_names]
+
+    def rows(**change):
+        x = [{**values, **change}[n] for n in prob.names] + [0.0]
+        return np.asarray(prob.nlp(x, P)[1]).ravel()
+
+    for name, bound in (("weight_shift_time", 0.4), ("double_support_time", 0.8 - 0.15)):
+        below, above = rows(**{name: bound - 0.01}), rows(**{name: bound + 0.01})
+        assert np.any((np.abs(below - 0.01) < 1e-9) & (np.abs(above + 0.01) < 1e-9)), name
 
 
 @pytest.mark.parametrize("args, why", [
