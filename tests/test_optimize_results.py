@@ -46,6 +46,33 @@ def test_a_table_over_the_torque_ratio_is_re_solved_tighter(robot_ff, monkeypatc
     assert all(b <= a for a, b in zip(ratios, ratios[1:]) if b != pytest.approx(0.74))
 
 
+def test_a_failed_re_solve_gives_back_the_verified_result_it_tightened(robot_ff, monkeypatch):
+    """The table over the requested torque ratio (as above) is re-solved tighter; a re-solve that
+    fails gives back the verified result it was tightening (converged, its shortfall said by the
+    verification), not the failed re-solve's point. Fails if the failed re-solve is returned."""
+    from dataclasses import replace
+
+    monkeypatch.setattr(optimize, "TORQUE_BUFFER", -0.04)  # the solver allowed 0.74 for a request of 0.7
+    opt = optimize.Optimizer(robot_ff, max_torque_ratio=0.7)
+    once = opt._solve_once
+    resolves = []
+
+    def failing_resolves(prob, p0, start, guess, *args):
+        a = once(prob, p0, start, guess, *args)
+        if guess is None:
+            return a
+        resolves.append(a)
+        return replace(a, ok=False, status="Maximum_Iterations_Exceeded")
+
+    monkeypatch.setattr(opt, "_solve_once", failing_resolves)
+    r = opt.solve(DEFAULT.replace(steps=2), warm=False, keep_best=True)
+    assert resolves  # the verification did find the table over the ratio
+    assert r.success and r.status == "Solve_Succeeded" and r.tightened == 0
+    assert r.verified.peak_torque_ratio.ratio > 0.7
+    with pytest.raises(optimize.OptimizationError, match="verification failed: .* of the torque its servo has"):
+        opt.solve(DEFAULT.replace(steps=2), warm=False)
+
+
 def test_a_point_outside_the_planners_bounds_is_refused_in_one_line(tmp_path, capsys, monkeypatch):
     """issue 23: at step length 0.07 the margin objective's point would rise above the straight
     leg; the optimiser says so, formatted, and writes nothing."""
