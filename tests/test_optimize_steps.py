@@ -269,3 +269,16 @@ def test_the_casadi_step_equals_the_numpy_step():
                 got_b, got_s = f(tt, s, a, b, 1.4, 0.7, 0.5)
                 np.testing.assert_allclose(np.asarray(got_b).ravel(), b_np[:, j], atol=1e-12)
                 np.testing.assert_allclose(np.asarray(got_s).ravel(), s_np[:, j], atol=1e-12)
+
+
+def test_a_margin_walk_that_no_point_makes_feasible_names_what_stops_it(tmp_path, capsys, monkeypatch):
+    """The footstep example with the default preset's timing (t_p 1 s, t_ds 0.6 s): its side steps
+    need more of the stance hip roll's torque than the servo has. The margin objective's margin has
+    no floor, so the ZMP cannot be what is infeasible: the one line names the torque, and nothing
+    is written."""
+    monkeypatch.chdir(tmp_path)
+    assert main(["plan", "--footsteps", str(EXAMPLE), "--optimize", "-o", "f.csv"]) == 1
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "Traceback" not in err
+    assert "the torque a servo has is the blocking constraint (l_hip_roll" in err and "ZMP" not in err
+    assert not (tmp_path / "f.csv").exists()
