@@ -42,7 +42,7 @@ import numpy as np
 from .. import optional
 from ..errors import InvalidInput, OptimizationError, OutOfReach, ParameterError
 from ..verdict.check import Thresholds
-from . import codegen, problem
+from . import codegen, collocation, problem
 from . import footsteps as fs
 from . import plan as planner
 from .casadi_model import SampleModel, point_masses, sample_model
@@ -161,12 +161,12 @@ class Optimizer:
         plan = footsteps.closed() if footsteps is not None else None
         # what shapes the graph: the modelled steps (the parametrized walk's in units of its
         # step length, so one problem serves every step length and number of steps)
-        key = (objective, p0.hip_half_width, plan, tuple(m.motion for m in problem.segments(p0, plan)))
+        key = (objective, p0.hip_half_width, plan, tuple(m.motion for m in collocation.segments(p0, plan)))
         if key in self._problems:
             return self._problems[key]
         names = SHAPE + (TIMING if objective == "speed" else ())
         graph = self._graph(p0, names, objective, plan)
-        own = problem.own_times(plan)
+        own = collocation.own_times(plan)
         prob = problem.assemble(graph, names, p0, objective, lambda tp: self._boxes(p0, tp),
                                 self.bounds.min_single_support, REACH_BUFFER, own=own)
         self._problems[key] = prob
@@ -383,7 +383,7 @@ class Optimizer:
 
     def _boxes(self, p0, tp, own=()) -> dict:
         """Each decision variable's (lower, upper) bound, for a step time tp (and the footstep
-        plan's own step times ``own``, ``problem.own_times``: the timing variables' bounds then
+        plan's own step times ``own``, ``collocation.own_times``: the timing variables' bounds then
         hold for each step time they are used with)."""
         bd = self.bounds
         width = float(np.ptp(self.rect["left"][:, 1]))
@@ -466,18 +466,18 @@ class Optimizer:
                 k = int(graph.zmp_instant[r])
                 if k not in seen:
                     seen.add(k)
-                    out.append(Active("zmp", "", problem.instant_time(params, graph.instants, k)))
+                    out.append(Active("zmp", "", collocation.instant_time(params, graph.instants, k)))
             for r in np.flatnonzero(value["lag"] < tol):
                 k = int(graph.lag_instant[r])
                 if k not in seen:
                     seen.add(k)
-                    out.append(Active("lagged zmp", "", problem.instant_time(params, graph.instants, k)))
+                    out.append(Active("lagged zmp", "", collocation.instant_time(params, graph.instants, k)))
             for group in ("limits", "speed", "reach", "torque"):
                 for r in np.flatnonzero(value[group] < tol):
                     k = int(np.argmin(value["slacks"][problem.slack_row(group, int(r))]))
                     name = "ankle" if group == "torque" and r >= 20 else group
                     out.append(Active(name, problem.row_joint(group, int(r)),
-                                      problem.instant_time(params, graph.instants, k)))
+                                      collocation.instant_time(params, graph.instants, k)))
         unique: list[Active] = []
         for x in out:  # the rows of both signs of one joint at one instant: once
             if not any(u.name == x.name and u.joint == x.joint and u.t is not None and x.t is not None

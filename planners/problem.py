@@ -12,7 +12,7 @@ stance ankles; mapped) -> each joint's worst instant as one smooth lower bound
 The collocation instants sit at fixed fractions of every phase (an instant's phase, hence its
 support polygon, does not change with the parameters). A step that is the same motion relative
 to its support foot as an earlier one repeats it, so the graph holds each new step once
-(``segments``: for a walk straight ahead the first half step, one full step per support side and
+(``planners.collocation``: for a walk straight ahead the first half step, one full step per support side and
 the last half step, whatever the number of steps; a footstep plan's steps with their lift-off
 and landing as constants; docs/optimizer.md, "Walks in every direction").
 """
@@ -27,14 +27,11 @@ import numpy as np
 from .. import optional
 from ..robot import robot_data
 from . import codegen
-from . import footsteps as fs
 from .casadi_model import LEG, SymbolicParams, support_margins, task_at
 from .casadi_torque import torque_margins
+from .collocation import _LAGGED, COEFFICIENTS, Instants, instants
 from .reach import reach_margins
 
-#: collocation instants per phase: (double, single, double)
-POINTS = (3, 10, 3)
-EDGE = 1e-3  # fraction of a phase kept away from its ends (accelerations jump there)
 SPEED_SHARE = 0.95  # of the servo's top speed
 #: the knee bent at least this (rad, 17°): the leg's smallest singular value is then about
 #: 6 mm/rad, above `robonova check`'s 5 mm/rad (docs/model.md, "Singularities"), and the IK's
@@ -59,133 +56,10 @@ SHAPE = ("body_height", "hip_rise", "foot_height", "foot_separation", "body_over
          "weight_shift_time")
 _LEGS = LEG["left"] + LEG["right"]  # the order of the instant model's q outputs
 _MASKED = 1e3  # added to the slack of an instant a row does not hold (exp(-KS_RHO 1e3) is 0)
-#: (start, length) of each phase of a segment, as coefficients of (step time, double support)
-_PHASE = {0: (0, 0, 0, 0.5), 1: (0, 0.5, 1, -1), 2: (1, -0.5, 0, 0.5)}
 #: a point inside the instant model's domain (both soles 17 cm under the hips, moving slowly),
 #: where a compiled library is checked against it
 _F_PROBE = ([0.0, 0.033, -0.17, 0.0, -0.033, -0.17], [0.01] * 6, [0.02] * 6, [0.0, 0.0, 0.19], [0.0, 0.0, 0.1],
             [1.0, 1.0])
-
-
-def phase_instants() -> list[tuple[int, float]]:
-    """(phase index 0/1/2, fraction in the phase) of every collocation instant of a segment."""
-    out = []
-    for ph, n in enumerate(POINTS):
-        out += [(ph, EDGE + (1 - 2 * EDGE) * k / (n - 1)) for k in range(n)]
-    return out
-
-
-class _UnitStep:
-    """The gait parameters with a step length of 1 m: the parametrized walk's steps placed in
-    units of step_length (each x offset is a multiple of it)."""
-
-    step_length = 1.0
-
-    def __init__(self, p):
-        self._p = p
-
-    def __getattr__(self, name):
-        return getattr(self._p, name)
-
-
-@dataclass(frozen=True)
-class Modelled:
-    """One modelled step: a step of the walk, and every later step that is the same motion
-    relative to its support foot. ``index``: the first step of the walk it stands for;
-    ``start``, ``land``: the swing sole's (x, x per step_length, y) at lift-off and touch-down
-    relative to the support sole (m, m/m, m); its own step and double-support times (s; None:
-    the parameters', variables of the solver)."""
-
-    support: str
-    index: int
-    start: tuple[float, float, float]
-    land: tuple[float, float, float]
-    step_time: float | None = None
-    double_support_time: float | None = None
-
-    @property
-    def motion(self) -> tuple:
-        """What the graph holds of it: all but ``index`` (where in the walk it first comes)."""
-        return (self.support, self.start, self.land, self.step_time, self.double_support_time)
-
-
-def _m(v: float) -> float:
-    """A placed offset rounded to 1e-12 m: the same step placed after others compares equal."""
-    return round(float(v), 12) + 0.0
-
-
-def segments(p0, footsteps=None) -> list[Modelled]:
-    """The modelled steps of the walk of ``footsteps`` (a ``footsteps.FootstepPlan``; None: the
-    parametrized walk of ``p0``, ``footsteps.from_params``), each once: every step that is the
-    same motion relative to its support foot as an earlier one (its side, lift-off, landing and
-    timing) repeats it. Each is modelled around its own support foot at the origin: margins,
-    limits and speeds do not change with where on the floor a step is taken. The parametrized
-    walk's x offsets are multiples of step_length (an input of the graph: one problem serves
-    every step length); a footstep plan's are its own."""
-    if footsteps is None:
-        plan, per_length = fs.from_params(p0), True
-        placed = fs.from_params(_UnitStep(p0)).place(p0)
-    else:
-        plan, per_length = footsteps.closed(), False
-        placed = plan.place(p0)
-    out, seen = [], set()
-    for i, (s, step) in enumerate(zip(placed, plan.closed().steps)):
-        def offset(xy):
-            return (0.0, _m(xy[0]), _m(xy[1])) if per_length else (_m(xy[0]), 0.0, _m(xy[1]))
-
-        m = Modelled(s.support, i, offset(s.start), offset(s.land), step.step_time, step.double_support_time)
-        if m.motion not in seen:
-            seen.add(m.motion)
-            out.append(m)
-    return out
-
-
-def own_times(footsteps) -> tuple[tuple[float, bool], ...]:
-    """(step time, whether its double support is the parameters') of each distinct step time a
-    footstep plan's steps set themselves (the optimiser bounds the timing variables by each)."""
-    if footsteps is None:
-        return ()
-    out = {(s.step_time, s.double_support_time is None) for s in footsteps.closed().steps if s.step_time is not None}
-    return tuple(sorted(out))
-
-
-#: the rows of an instant's coefficients (``walk_instant``'s c): the support side's sign; the
-#: swing sole's lift-off and landing (x, x per step_length, y); the step's times as
-#: (per parameter, own) pairs; the phase's start and length (coefficients of the step and
-#: double-support times); the fraction in the phase; 1 for the motion ``zmp_lag`` earlier
-COEFFICIENTS = ("sig", "start_x", "start_x_per_length", "start_y", "land_x", "land_x_per_length", "land_y",
-                "step_time_per", "step_time_own", "double_support_per", "double_support_own",
-                "a0", "a1", "b0", "b1", "frac", "lagged")
-_LAGGED = COEFFICIENTS.index("lagged")
-
-
-@dataclass(frozen=True)
-class Instants:
-    """The collocation instants of a problem: coefficients (``COEFFICIENTS``, n) of
-    ``walk_instant``, each instant's support ("left", "right" or "double") and contact flags
-    (2, n), and the footstep plan they are of (None: the parametrized walk)."""
-
-    coefficients: np.ndarray
-    support: tuple[str, ...]
-    contact: np.ndarray
-    footsteps: Any = None
-
-    @property
-    def n(self) -> int:
-        return len(self.support)
-
-
-def instants(p0, footsteps=None) -> Instants:
-    C, support, contact = [], [], []
-    for m in segments(p0, footsteps):
-        sig = 1.0 if m.support == "left" else -1.0
-        tp = (1.0, 0.0) if m.step_time is None else (0.0, m.step_time)
-        tds = (1.0, 0.0) if m.double_support_time is None else (0.0, m.double_support_time)
-        for ph, frac in phase_instants():
-            C.append([sig, *m.start, *m.land, *tp, *tds, *_PHASE[ph], frac, 0.0])
-            support.append(m.support if ph == 1 else "double")
-            contact.append([1.0, 1.0] if ph != 1 else [float(m.support == "left"), float(m.support == "right")])
-    return Instants(np.array(C).T, tuple(support), np.array(contact).T, footsteps)
 
 
 def task_function(p0, names):
@@ -309,17 +183,6 @@ def slack_row(group: str, row: int) -> int:
     return first + row
 
 
-def instant_time(p, at: Instants, k: int) -> float:
-    """The table time (s) of instant ``k`` of ``at`` for the walk ``p``: the start of the first
-    step its modelled step stands for, plus its place in that step."""
-    per = sum(POINTS)
-    m = segments(p, at.footsteps)[k // per]
-    placed = (at.footsteps.closed() if at.footsteps is not None else fs.from_params(p)).place(p)[m.index]
-    c = dict(zip(COEFFICIENTS, at.coefficients[:, k]))
-    tp, tds = placed.step_time, placed.double_support_time
-    return placed.t0 + c["a0"] * tp + c["a1"] * tds + c["frac"] * (c["b0"] * tp + c["b1"] * tds)
-
-
 @dataclass
 class Problem:
     """One optimisation problem, built once per kind of walk and kept: the NLP
@@ -335,7 +198,7 @@ class Problem:
     ng: int
     objective: str = "margin"
     solvers: dict = field(default_factory=dict)
-    own: tuple = ()  # the footstep plan's own step times (``own_times``)
+    own: tuple = ()  # the footstep plan's own step times (``collocation.own_times``)
 
     @property
     def footsteps(self):
@@ -425,7 +288,7 @@ def assemble(graph: Graph, names, p0, objective: str, boxes, min_single_support:
     inside), the variables' bounds (``boxes``(step time) -> {name: (lower, upper)}), single
     support at least ``min_single_support``, the margin at least its floor, and the objective
     with its small pull towards the start (docs/optimizer.md, "Objectives"). ``own``: the
-    footstep plan's own step times (``own_times``): the timing variables' bounds and single
+    footstep plan's own step times (``collocation.own_times``): the timing variables' bounds and single
     support hold for each step time they are used with."""
     ca = optional.load("casadi")
 

@@ -18,8 +18,8 @@ from robonova.dynamics.zmp import com_and_zmp
 from robonova.errors import ParameterError
 from robonova.kinematics.backend import casadi
 from robonova.planners import casadi_model as cm
+from robonova.planners import collocation, optimize, params, plan, problem, reach, walk
 from robonova.planners import footsteps as fs
-from robonova.planners import optimize, params, plan, problem, reach, walk
 from robonova.verdict.check import Thresholds, judge
 from robonova.verdict.summary import evaluate
 
@@ -58,15 +58,15 @@ def test_the_casadi_model_is_the_numpy_planners_walk(robot_ff, instant_model, na
     p, steps = _walks()[name]
     names = optimize.SHAPE
     task, fixed_names = problem.task_function(p, names)
-    at = problem.instants(p, steps)
-    modelled = problem.segments(p, steps)
+    at = collocation.instants(p, steps)
+    modelled = collocation.segments(p, steps)
     placed = (steps.closed() if steps is not None else fs.from_params(p)).place(p)
     theta = [getattr(p, n) for n in names]
     fixed = {"step_length": p.step_length, "step_time": p.step_time, "margin": 0.0, "torque_ratio": 0.8,
              "zmp_lag": optimize.ZMP_LAG, "lag_margin": -1.0, "ankle_share": problem.ANKLE_SHARE, "torque_floor": 0.0}
     fx = [fixed[n] for n in fixed_names]
-    per = sum(problem.POINTS)
-    times = np.array([problem.instant_time(p, at, k) for k in range(at.n)])
+    per = sum(collocation.POINTS)
+    times = np.array([collocation.instant_time(p, at, k) for k in range(at.n)])
     # every modelled step is a step of the walk, the walk's steps each stand for one
     assert len(modelled) < len(placed) and at.n == per * len(modelled)
     pos = walk.evaluate(p, times, footsteps=steps)
@@ -100,14 +100,14 @@ def test_one_problem_serves_every_step_count_and_length():
     step is another walk, and so is every footstep plan."""
     p = params.load_preset("default")
     def motions(q):
-        return [m.motion for m in problem.segments(q)]
+        return [m.motion for m in collocation.segments(q)]
 
     ref = motions(p)
     assert len(ref) == 4
     for changed in (p.replace(steps=2), p.replace(steps=6), p.replace(step_length=0.02), BACK):
         assert motions(changed) == ref
     assert motions(SIDE) != ref
-    assert len(problem.segments(p.replace(steps=1))) == 3 and len(problem.segments(p.replace(steps=0))) == 2
+    assert len(collocation.segments(p.replace(steps=1))) == 3 and len(collocation.segments(p.replace(steps=0))) == 2
 
 
 def test_the_reach_bounds_hold_a_backward_and_a_side_step_as_check_reach_does(rng):
