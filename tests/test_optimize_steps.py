@@ -282,3 +282,27 @@ def test_a_margin_walk_that_no_point_makes_feasible_names_what_stops_it(tmp_path
     assert len(err.splitlines()) == 1 and "Traceback" not in err
     assert "the torque a servo has is the blocking constraint (l_hip_roll" in err and "ZMP" not in err
     assert not (tmp_path / "f.csv").exists()
+
+
+def test_the_lagged_zmp_rows_are_the_motion_zmp_lag_earlier(robot_ff):
+    """The servo-lag-aware rows (``Optimizer(lag_margin=...)``) of a side walk: with zmp_lag = 0
+    and lag_margin = the margin they are the single-support instants' own ZMP rows (1e-12), and
+    with zmp_lag = 0.05 s they differ (the motion earlier)."""
+    p = _shaped(SIDE.replace(steps=0))
+    names = optimize.SHAPE
+    graph = problem.build(robot_ff, cm.sample_model(robot_ff).F, robot_ff.servo, {s: robot_ff.sole_rectangle(s) for s in
+                          ("left", "right")}, 0.035, p, names, compile=False, lagged=True)
+    theta = [getattr(p, n) for n in names]
+
+    def rows(lag):
+        fixed = {"step_length": p.step_length, "step_time": p.step_time, "margin": 0.004, "torque_ratio": 0.8,
+                 "zmp_lag": lag, "lag_margin": 0.004, "ankle_share": problem.ANKLE_SHARE, "torque_floor": 0.0}
+        out = graph.G(theta, [fixed[n] for n in graph.fixed_names])
+        return np.asarray(out[0]).ravel(), np.asarray(out[7]).ravel()
+
+    zmp, lag = rows(0.0)
+    single = sorted(set(graph.lag_instant))
+    assert len(single) == sum(s != "double" for s in graph.instants.support) > 0
+    for k in single:
+        np.testing.assert_allclose(lag[graph.lag_instant == k], zmp[graph.zmp_instant == k], atol=1e-12)
+    assert np.abs(rows(0.05)[1] - lag).max() > 1e-3
