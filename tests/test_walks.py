@@ -1,8 +1,9 @@
 """The shipped walks stand up (the short version of bench/walks.py): every shipped preset but
-the thesis's own experiment, and `plan --optimize` of every preset under every objective at 2,
-4 and 6 steps, passes `robonova check` with its defaults (torque included), walks in MuJoCo with
-the feet flat, and walks in two drawn robustness runs (friction, cone, mass, gain, voltage,
-latency; seeded). bench/walks.py runs 100 robustness runs a walk."""
+the thesis's own experiment, and `plan --optimize` of every preset straight ahead or backward
+under every objective it takes (``OPTIMIZED``) at 2, 4 and 6 steps, passes `robonova check` with
+its defaults (torque included), walks in MuJoCo with the feet flat, and walks in two drawn
+robustness runs (friction, cone, mass, gain, voltage, latency; seeded). bench/walks.py runs 100
+robustness runs a walk."""
 
 from __future__ import annotations
 
@@ -42,15 +43,16 @@ def test_shipped_preset(robot_ff, name):
     assert robust.share_walked == 1.0, [r.reasons for r in robust.runs]
 
 
-#: the presets optimised here under every objective (speed takes only a walk straight ahead); the
-#: backward and side presets' optimised walks are checked in tests/test_optimize_steps.py
-STRAIGHT = sorted(n for n in params.presets() if params.load_preset(n).side_step == 0
-                  and params.load_preset(n).step_length >= 0)
+#: the presets optimised here: under every objective straight ahead, under margin and effort
+#: backward (speed takes only a walk straight ahead); the side presets' optimised walks pass check
+#: but roll onto a sole's edge in the simulator (docs/optimizer.md, "Walks in every direction");
+#: fast is default's speed optimum
+OPTIMIZED = [(n, o) for n in sorted(params.presets()) if params.load_preset(n).side_step == 0 and n != "fast"
+             for o in optimize.OBJECTIVES if o != "speed" or params.load_preset(n).step_length >= 0]
 
 
 @pytest.mark.parametrize("steps", (2, 4, 6))
-@pytest.mark.parametrize("objective", optimize.OBJECTIVES)
-@pytest.mark.parametrize("name", [n for n in STRAIGHT if n != "fast"])  # fast: default's speed optimum
+@pytest.mark.parametrize("name, objective", OPTIMIZED)
 def test_optimized_walk(robot_ff, optimizer, name, objective, steps):
     r = optimizer.solve(params.load_preset(name).replace(steps=steps), objective, warm=False)
     report, nominal, robust = verdicts(robot_ff, r.table)
