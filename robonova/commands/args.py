@@ -130,11 +130,12 @@ def thresholds(args):
 def add_optimize_arguments(p) -> None:
     g = p.add_argument_group("optimisation (CasADi + IPOPT; the result is verified with Pinocchio)")
     g.add_argument("--optimize", action="store_true",
-                   help="refine the gait parameters under ZMP, limit, speed, torque and bus constraints")
+                   help="refine the gait parameters under ZMP, limit, speed, torque and bus constraints (forward, "
+                        "backward, sideways or --footsteps: the steps are held)")
     g.add_argument("--objective", choices=("margin", "speed", "effort"), default="margin",
                    help="margin (default): the largest smallest ZMP margin at your step length and time; "
-                        "speed: the fastest walk meeting the margins; effort: the least torque effort, the mean "
-                        "squared torque ratio (tau / stall torque)^2 of the ten leg joints over the walk")
+                        "speed: the fastest walk meeting the margins (straight ahead only); effort: the least torque "
+                        "effort, the mean squared torque ratio (tau / stall torque)^2 of the ten leg joints over the walk")
 
     d = Thresholds()
     g.add_argument("--zmp-margin", type=number(*ZMP_MARGIN_RANGE, unit="m"), default=None, metavar="M",
