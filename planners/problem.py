@@ -10,9 +10,11 @@ stance ankles; mapped) -> each joint's worst instant as one smooth lower bound
 (``planners.codegen``); the graph between them holds no per-instant Python loops.
 
 The collocation instants sit at fixed fractions of every phase (an instant's phase, hence its
-support polygon, does not change with the parameters). Every full step is the same motion
-relative to its support foot, so the graph holds the first half step, one full step per
-support side and the last half step, whatever the number of steps (docs/optimizer.md).
+support polygon, does not change with the parameters). A step that is the same motion relative
+to its support foot as an earlier one repeats it, so the graph holds each new step once
+(``planners.collocation``: for a walk straight ahead the first half step, one full step per support side and
+the last half step, whatever the number of steps; a footstep plan's steps with their lift-off
+and landing as constants; docs/optimizer.md, "Walks in every direction").
 """
 
 from __future__ import annotations
@@ -24,14 +26,12 @@ import numpy as np
 
 from .. import optional
 from ..robot import robot_data
-from . import codegen, walk
+from . import codegen
 from .casadi_model import LEG, SymbolicParams, support_margins, task_at
 from .casadi_torque import torque_margins
+from .collocation import _LAGGED, COEFFICIENTS, Instants, instants
 from .reach import reach_margins
 
-#: collocation instants per phase: (double, single, double)
-POINTS = (3, 10, 3)
-EDGE = 1e-3  # fraction of a phase kept away from its ends (accelerations jump there)
 SPEED_SHARE = 0.95  # of the servo's top speed
 #: the knee bent at least this (rad, 17°): the leg's smallest singular value is then about
 #: 6 mm/rad, above `robonova check`'s 5 mm/rad (docs/model.md, "Singularities"), and the IK's
@@ -56,77 +56,37 @@ SHAPE = ("body_height", "hip_rise", "foot_height", "foot_separation", "body_over
          "weight_shift_time")
 _LEGS = LEG["left"] + LEG["right"]  # the order of the instant model's q outputs
 _MASKED = 1e3  # added to the slack of an instant a row does not hold (exp(-KS_RHO 1e3) is 0)
-#: (start, length) of each phase of a segment, as coefficients of (step time, double support)
-_PHASE = {0: (0, 0, 0, 0.5), 1: (0, 0.5, 1, -1), 2: (1, -0.5, 0, 0.5)}
 #: a point inside the instant model's domain (both soles 17 cm under the hips, moving slowly),
 #: where a compiled library is checked against it
 _F_PROBE = ([0.0, 0.033, -0.17, 0.0, -0.033, -0.17], [0.01] * 6, [0.02] * 6, [0.0, 0.0, 0.19], [0.0, 0.0, 0.1],
             [1.0, 1.0])
 
 
-def phase_instants() -> list[tuple[int, float]]:
-    """(phase index 0/1/2, fraction in the phase) of every collocation instant of a segment."""
-    out = []
-    for ph, n in enumerate(POINTS):
-        out += [(ph, EDGE + (1 - 2 * EDGE) * k / (n - 1)) for k in range(n)]
-    return out
-
-
-def segments(p0) -> list[tuple[int, str]]:
-    """(kind, support side) of the modelled segments. Each is modelled around its own support
-    foot at the origin: margins, limits and speeds do not change with where on the floor a
-    step is taken."""
-    first_support = "right" if p0.first_foot == "left" else "left"
-    other = "left" if first_support == "right" else "right"
-    segs = [(walk.START, first_support)]
-    if p0.steps > 0:  # a full step on each support side (the others repeat them)
-        segs += [(walk.FULL, other), (walk.FULL, first_support)]
-    segs.append((walk.END, other if p0.steps % 2 == 0 else first_support))
-    return segs
-
-
-@dataclass(frozen=True)
-class Instants:
-    """The collocation instants of a problem: coefficients (8, n) of ``walk_instant``, each
-    instant's support ("left", "right" or "double") and contact flags (2, n)."""
-
-    coefficients: np.ndarray
-    support: tuple[str, ...]
-    contact: np.ndarray
-
-    @property
-    def n(self) -> int:
-        return len(self.support)
-
-
-def instants(p0) -> Instants:
-    C, support, contact = [], [], []
-    for kind, side in segments(p0):
-        sig = 1.0 if side == "left" else -1.0
-        for ph, frac in phase_instants():
-            C.append([kind, sig, *_PHASE[ph], frac, 0.0])
-            support.append(side if ph == 1 else "double")
-            contact.append([1.0, 1.0] if ph != 1 else [float(side == "left"), float(side == "right")])
-    return Instants(np.array(C).T, tuple(support), np.array(contact).T)
-
-
 def task_function(p0, names):
     """``walk_instant``(theta, fixed, c) -> (x, xd, xdd, base, base_dd, l_sole_xy, r_sole_xy):
-    one instant of a segment, c = (kind, side sign, phase start and length coefficients,
-    fraction in the phase, 1 for the motion ``zmp_lag`` earlier). Returns the function and the
+    one instant of a step, c its ``COEFFICIENTS`` (the step's geometry and timing, the phase,
+    the fraction in it, 1 for the motion ``zmp_lag`` earlier). Returns the function and the
     fixed inputs' names."""
     ca = optional.load("casadi")
 
     theta = {n: ca.SX.sym(n) for n in names}
-    fixed = {n: ca.SX.sym(n) for n in TIMING + ("margin", "torque_ratio", "zmp_lag", "lag_margin", "ankle_share")
-             if n not in theta}
-    p = SymbolicParams(p0, **theta, **{k: v for k, v in fixed.items() if k in TIMING})
-    c = ca.SX.sym("c", 8)
-    kind, sig, a0, a1, b0, b1, frac, lagged = (c[i] for i in range(8))
-    tp, tds = p.step_time, p.double_support_time
-    # a lagged instant (c[7] = 1) is the motion zmp_lag earlier (never before its segment's start)
-    tau = ca.fmax(a0 * tp + a1 * tds + frac * (b0 * tp + b1 * tds) - lagged * fixed["zmp_lag"], 0.0)
-    (b, ls, rs), (bd, lsd, rsd), (bdd, lsdd, rsdd) = task_at(p, kind, sig, 0.0, tau)
+    fixed = {n: ca.SX.sym(n) for n in TIMING + ("margin", "torque_ratio", "zmp_lag", "lag_margin", "ankle_share",
+                                                "torque_floor") if n not in theta}
+    shared = {**theta, **{k: v for k, v in fixed.items() if k in TIMING}}
+    p = SymbolicParams(p0, **shared)
+    c = ca.SX.sym("c", len(COEFFICIENTS))
+    k = {name: c[i] for i, name in enumerate(COEFFICIENTS)}
+    # the step's own times, or the parameters' (which may be variables)
+    tp = k["step_time_per"] * p.step_time + k["step_time_own"]
+    tds = k["double_support_per"] * p.double_support_time + k["double_support_own"]
+    step = SymbolicParams(p0, **{**shared, "step_time": tp, "double_support_time": tds})
+    L = p.step_length
+    start = (k["start_x"] + k["start_x_per_length"] * L, k["start_y"])
+    land = (k["land_x"] + k["land_x_per_length"] * L, k["land_y"])
+    # a lagged instant is the motion zmp_lag earlier (never before its step's start)
+    tau = ca.fmax(k["a0"] * tp + k["a1"] * tds + k["frac"] * (k["b0"] * tp + k["b1"] * tds)
+                  - k["lagged"] * fixed["zmp_lag"], 0.0)
+    (b, ls, rs), (bd, lsd, rsd), (bdd, lsdd, rsdd) = task_at(step, k["sig"], start, land, tau)
     th_in, fx_in = ca.vertcat(*theta.values()), ca.vertcat(*fixed.values())
     f = ca.Function("walk_instant", [th_in, fx_in, c],
                     [ca.vertcat(ls - b, rs - b), ca.vertcat(lsd - bd, rsd - bd), ca.vertcat(lsdd - bdd, rsdd - bdd),
@@ -151,18 +111,21 @@ def support_functions(rect: dict) -> dict:
 
 
 def slack_function(lower, upper, limit_margin: float, speed: float, servo, period: float | None = None):
-    """``joint_slacks``(q, qd, c6, tau, contact, ratio) -> the rows of one instant, each >= 0
-    where it holds: joint limits (20), speed (20), the knee bent (2), torque under the ratio of
-    what the servo has at that speed (20, x 0.25), the stance ankles (16: torque plus a frame's
+    """``joint_slacks``(q, qd, c6, tau, contact, ratio, ankle_share, torque_floor) -> the rows of
+    one instant, each >= 0 where it holds: joint limits (20), speed (20), the knee bent (2),
+    torque under the ratio of what the servo has at that speed, less ``torque_floor`` N·m times
+    (q̇ / no-load speed)² (kept in hand where the servo has little torque left; 0 unless a re-solve
+    raises it, docs/optimizer.md, "Solving") (20, x 0.25), the stance ankles (16: torque plus a frame's
     step of the target under ``ankle_share`` (``ANKLE_SHARE`` by default) of the stall torque, for each sign; +_MASKED where
     that foot is in the air) and the instant's sum of squared torque ratios (1)."""
     ca = optional.load("casadi")
 
     q, qd, tau = ca.SX.sym("q", 10), ca.SX.sym("qd", 10), ca.SX.sym("tau", 10)
     c6, contact, ratio = ca.SX.sym("c6", 2), ca.SX.sym("contact", 2), ca.SX.sym("ratio")
-    share = ca.SX.sym("ankle_share")
+    share, floor = ca.SX.sym("ankle_share"), ca.SX.sym("torque_floor")
+    w = (qd / servo.no_load_speed()) ** 2
     rows = [q - (np.asarray(lower) + limit_margin), (np.asarray(upper) - limit_margin) - q, speed - qd, speed + qd,
-            np.cos(KNEE_MIN) - c6, torque_margins(tau, qd, servo, ratio) * 0.25]
+            np.cos(KNEE_MIN) - c6, (torque_margins(tau, qd, servo, ratio) - floor * ca.vertcat(w, w)) * 0.25]
     cap, step = share * servo.stall_torque(), servo.position_gain * (send_period() if period is None else period)
     for k, side in enumerate(("left", "right")):
         for name in ("ankle_pitch", "ankle_roll"):
@@ -171,7 +134,7 @@ def slack_function(lower, upper, limit_margin: float, speed: float, servo, perio
                 for b in (1, -1):
                     rows.append(cap - a * tau[j] - b * step * qd[j] + (1 - contact[k]) * _MASKED)
     rows.append(ca.sumsqr(tau / servo.stall_torque()))
-    return ca.Function("joint_slacks", [q, qd, c6, tau, contact, ratio, share], [ca.vertcat(*rows)])
+    return ca.Function("joint_slacks", [q, qd, c6, tau, contact, ratio, share, floor], [ca.vertcat(*rows)])
 
 
 def worst_function(n: int):
@@ -220,19 +183,6 @@ def slack_row(group: str, row: int) -> int:
     return first + row
 
 
-def instant_time(p, at: Instants, k: int) -> float:
-    """The table time (s) of instant ``k`` of ``at`` for the walk ``p``: its segment's start
-    plus its place in the segment (the modelled segments stand for the walk's first half step,
-    its first two full steps and its last half step)."""
-    per = sum(POINTS)
-    seg = k // per
-    kinds = [kind for kind, _ in segments(p)]
-    index = 0 if seg == 0 else (p.steps + 1 if kinds[seg] == walk.END else seg)
-    kind, sig, a0, a1, b0, b1, frac, _ = at.coefficients[:, k]
-    tp, tds = float(p.step_time), float(p.double_support_time)
-    return index * tp + a0 * tp + a1 * tds + frac * (b0 * tp + b1 * tds)
-
-
 @dataclass
 class Problem:
     """One optimisation problem, built once per kind of walk and kept: the NLP
@@ -248,15 +198,22 @@ class Problem:
     ng: int
     objective: str = "margin"
     solvers: dict = field(default_factory=dict)
+    own: tuple = ()  # the footstep plan's own step times (``collocation.own_times``)
+
+    @property
+    def footsteps(self):
+        """The footstep plan the problem is of (None: the parametrized walk)."""
+        return self.graph.instants.footsteps
 
 
 def build(robot, model_F, servo, rect, limit_margin: float, p0, names, compile: bool = True, notify=None,
-          lagged: bool = False) -> Graph:
-    """The constraint graph of walks like ``p0`` (``Graph``); ``lagged``: with the rows of the
+          lagged: bool = False, footsteps=None) -> Graph:
+    """The constraint graph of walks like ``p0`` (``Graph``), or of the footstep plan
+    ``footsteps`` with ``p0``'s shape and timing; ``lagged``: with the rows of the
     servo-lag-aware ZMP (else its output is empty)."""
     ca = optional.load("casadi")
 
-    at = instants(p0)
+    at = instants(p0, footsteps)
     n = at.n
     task, fixed_names = task_function(p0, names)
     lo = np.array([robot.lower[robot.joint_names.index(j)] for j in _LEGS])
@@ -304,7 +261,7 @@ def build(robot, model_F, servo, rect, limit_margin: float, p0, names, compile: 
         if not idx:
             continue
         C = at.coefficients[:, idx].copy()
-        C[7, :] = 1.0
+        C[_LAGGED, :] = 1.0
         xl, xdl, xddl, bl, bddl, _, _ = task.map(len(idx))(ca.repmat(th, 1, len(idx)), ca.repmat(fx, 1, len(idx)),
                                                            ca.DM(C))
         zl = (F.map(len(idx)) if compile else F.map(len(idx), "thread", 2))(xl, xdl, xddl, bl, bddl,
@@ -312,8 +269,9 @@ def build(robot, model_F, servo, rect, limit_margin: float, p0, names, compile: 
         sole = (ls if side == "left" else rs)[:, idx]
         lag_parts.append(ca.vec(sup[side].map(len(idx))(zl, sole, ca.repmat(lag_margin, 1, len(idx)))))
         lag_instant += [k for k in idx for _ in range(4)]
-    share = fx[fixed_names.index("ankle_share")]
-    S = slacks.map(n)(q, qd, c6, tau, ca.DM(at.contact), ca.repmat(ratio, 1, n), ca.repmat(share, 1, n))
+    share, floor = fx[fixed_names.index("ankle_share")], fx[fixed_names.index("torque_floor")]
+    S = slacks.map(n)(q, qd, c6, tau, ca.DM(at.contact), ca.repmat(ratio, 1, n), ca.repmat(share, 1, n),
+                      ca.repmat(floor, 1, n))
     ks = worst.map(rows)(S[:rows, :].T).T
     effort = ca.sum2(S[rows, :]) / (n * 10)
     g_trq = ca.vertcat(ks[42:62], ks[62:78] * 0.25)
@@ -323,12 +281,15 @@ def build(robot, model_F, servo, rect, limit_margin: float, p0, names, compile: 
     return Graph(G, fixed_names, at, zmp_instant, np.array(lag_instant))
 
 
-def assemble(graph: Graph, names, p0, objective: str, boxes, min_single_support: float, reach_buffer: float) -> Problem:
+def assemble(graph: Graph, names, p0, objective: str, boxes, min_single_support: float, reach_buffer: float,
+             own=()) -> Problem:
     """The NLP of ``objective`` over the variables ``names`` (then the smallest ZMP margin):
     every row of ``graph``, the parameters' reach bounds (``planners.reach``, ``reach_buffer``
     inside), the variables' bounds (``boxes``(step time) -> {name: (lower, upper)}), single
     support at least ``min_single_support``, the margin at least its floor, and the objective
-    with its small pull towards the start (docs/optimizer.md, "Objectives")."""
+    with its small pull towards the start (docs/optimizer.md, "Objectives"). ``own``: the
+    footstep plan's own step times (``collocation.own_times``): the timing variables' bounds and single
+    support hold for each step time they are used with."""
     ca = optional.load("casadi")
 
     fixed_names = graph.fixed_names
@@ -351,6 +312,12 @@ def assemble(graph: Graph, names, p0, objective: str, boxes, min_single_support:
         if n in var:
             rows += [var[n] - lo, hi - var[n]]
     rows.append(tp - var["double_support_time"] - min_single_support)
+    for tp_k, shared_tds in own:  # a footstep plan's steps with their own step time
+        for n, (lo, hi) in boxes(tp_k).items():
+            if n == "weight_shift_time" or (n == "double_support_time" and shared_tds):
+                rows += [var[n] - lo, hi - var[n]]
+        if shared_tds:
+            rows.append(tp_k - var["double_support_time"] - min_single_support)
     rows.append(margin - par["zmp_margin"])
     scale = {n: (0.1 if n in ("double_support_time", "weight_shift_time", "step_time") else 0.01) for n in names}
     reg = sum(((var[n] - par[f"ref_{n}"]) / scale[n]) ** 2 for n in names) * 1e-4
@@ -363,7 +330,8 @@ def assemble(graph: Graph, names, p0, objective: str, boxes, min_single_support:
     g = ca.vertcat(*rows)
     return Problem(nlp=ca.Function("robonova_nlp", [X, P], [J, g], ["x", "p"], ["f", "g"]),
                    groups=ca.Function("groups", [X, P], [g_zmp, g_lim, g_spd, g_rch, g_trq, g_lag, slacks]),
-                   graph=graph, names=names, par_names=par_names, ng=g.shape[0], objective=objective)
+                   graph=graph, names=names, par_names=par_names, ng=g.shape[0], objective=objective,
+                   own=tuple(own))
 
 
 class _Sym:

@@ -152,33 +152,40 @@ def scissor_share(tau, pre: float, d: int = 0):
     return smooth_step(tau, pre, 0.0, 1.0, derivative=d)
 
 
-def relative_step(tau, sig, p, start, land, d: int = 0, cut: float = 0.0, pre: float = 0.0):
+def relative_step(tau, sig, p, start, land, d: int = 0, ops=NUMPY, cut: float = 0.0, pre: float = 0.0):
     """``relative`` for one step of any direction: the swing sole from ``start`` to ``land``
     (relative to the support sole, (x, y) m), the torso from midway between the support sole
     and ``start`` to midway between it and ``land`` (docs/gait.md, "Footsteps: walking in every direction"); ``p`` gives
     the step's timing. With start = (-L_p, -2 l_c sig) and land = (L_p, -2 l_c sig) it is the
     thesis's full step (and the half steps with 0 for the start's or the landing's x).
+    ``ops=CASADI``: ``tau``, ``sig``, ``start``, ``land`` and ``p``'s fields may be symbols
+    (the optimiser's model, docs/optimizer.md); the result is then two column vectors.
     ``cut``: the scissor (m) the swing sole slides forward relative to the support sole over the
     first ``pre`` s (``footsteps.scissor``), the torso midway between them, before the step
-    proper starts (from start + cut, over ``p``'s step time)."""
-    tau = np.asarray(tau, dtype=float)
-    u = scissor_share(tau, pre, d) - (0.0 if d or not pre > 0 else 1.0)
-    lift, back = cut * u, cut / 2 * u  # the swing sole's and the torso's x offsets, 0 once the scissor is done
-    start = (start[0] + cut, start[1])
-    tau = tau - pre
-    body = np.stack([
-        isc(tau, p.step_time, start[0] / 2, land[0] / 2, derivative=d) + back,
-        _rise_hold_fall(tau, p, start[1] / 2, p.body_overshoot * sig, shift_time(p), d,
+    proper starts (from start + cut, over ``p``'s step time; numpy only: the optimiser refuses
+    turning steps)."""
+    if ops is NUMPY:
+        tau = np.asarray(tau, dtype=float)
+    stack = (lambda rows: np.stack(rows)) if ops is NUMPY else ops.stack  # noqa: E731
+    lift = back = 0.0
+    if cut or pre:
+        u = scissor_share(tau, pre, d) - (0.0 if d or not pre > 0 else 1.0)
+        lift, back = cut * u, cut / 2 * u  # the swing sole's and the torso's x offsets, 0 once the scissor is done
+        start = (start[0] + cut, start[1])
+        tau = tau - pre
+    tp, tds = p.step_time, p.double_support_time
+    body = stack([
+        isc(tau, tp, start[0] / 2, land[0] / 2, derivative=d, ops=ops) + back,
+        _rise_hold_fall(tau, p, start[1] / 2, p.body_overshoot * sig, shift_time(p), d, ops,
                         smooth=getattr(p, "weight_shift_time", None) is not None, end=land[1] / 2),
-        _rise_hold_fall(tau, p, p.body_height, p.body_height + p.hip_rise, p.step_time / 2, d),
+        _rise_hold_fall(tau, p, p.body_height, p.body_height + p.hip_rise, tp / 2, d, ops),
     ])
-    swing = np.stack([
-        isc(tau - p.double_support_time / 2, p.step_time - p.double_support_time, start[0], land[0], derivative=d)
-        + lift,
+    swing = stack([
+        isc(tau - tds / 2, tp - tds, start[0], land[0], derivative=d, ops=ops) + lift,
         # the thesis's inward swing to d_p at mid-swing, on top of the sideways travel over single support
-        isc(tau - p.double_support_time / 2, p.step_time - p.double_support_time, start[1], land[1], derivative=d)
-        + _up_down(tau, p, 0.0, (2 * p.hip_half_width - p.foot_separation) * sig, d),
-        _up_down(tau, p, 0.0, p.foot_height, d),
+        isc(tau - tds / 2, tp - tds, start[1], land[1], derivative=d, ops=ops)
+        + _up_down(tau, p, 0.0, (2 * p.hip_half_width - p.foot_separation) * sig, d, ops),
+        _up_down(tau, p, 0.0, p.foot_height, d, ops),
     ])
     return body, swing
 
@@ -244,7 +251,7 @@ def evaluate(p, t=None, d: int = 0, footsteps=None, world: bool = True) -> TaskS
         c, sn = np.cos(s.yaw), np.sin(s.yaw)
         mid[m, :2] = np.array(s.support_xy) + np.array([c * start[0] - sn * start[1], sn * start[0] + c * start[1]]) / 2
         for e in range(d + 1):
-            b, w = relative_step(tau[m], float(SIGN[s.support]), timed, s.start, s.land, e, s.scissor, s.pre)
+            b, w = relative_step(tau[m], float(SIGN[s.support]), timed, s.start, s.land, e, cut=s.scissor, pre=s.pre)
             body[e][m], swing[e][m] = b.T, w.T
             u = scissor_share(tau[m], s.pre, e)
             sup[e][m, 0] = (-start[0] / 2 if e == 0 else 0.0) - s.scissor / 2 * u

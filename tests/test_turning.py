@@ -16,7 +16,7 @@ from robonova.cli import main
 from robonova.dynamics.feet import clearance
 from robonova.dynamics.torque import torque_profile
 from robonova.dynamics.zmp import com_and_zmp, zmp_from_rates
-from robonova.errors import TableError
+from robonova.errors import ParameterError, TableError
 from robonova.planners import footsteps as fs
 from robonova.planners import params, plan, walk
 from robonova.sim import SimParams, simulate
@@ -197,3 +197,13 @@ def test_the_footstep_example_walks_forward_sidesteps_and_turns_in_one_table(rob
     # the forward steps move x, the side steps y, before any turn (the yaw is 0 until the first turning step)
     first_turn = int(np.argmax(table.base_yaw > 1e-9))
     assert table.base[first_turn, 0] > 0.05 and table.base[first_turn, 1] > 0.07
+
+
+def test_a_turning_steps_scissor_time_must_fit_the_samples():
+    p = params.load_preset("default").replace(scissor_time=0.33)  # not a multiple of 0.05 s: fine, it does not turn
+    with pytest.raises(ParameterError, match="scissor_time"):
+        p.replace(turn=0.1)
+    plan_ = fs.FootstepPlan((fs.Step(dtheta=0.1),), "left")
+    with pytest.raises(ParameterError, match="step 1 dtheta.*scissor_time"):
+        fs.validate(plan_, p)
+    fs.validate(plan_, p.replace(scissor_time=0.35))
