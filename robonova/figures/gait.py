@@ -14,9 +14,17 @@ from .base import check_output, pyplot, save
 
 
 def support_outlines(robot, table: GaitTable):
-    """(phase, closed outline (K, 2)) of every distinct footprint and support polygon."""
-    hulls, phases, _ = distinct_polygons(table.phase, table.l_sole[:, :2], table.r_sole[:, :2],
-                                         robot.sole_rectangle("left"), robot.sole_rectangle("right"), table.base_yaw)
+    """(phase, closed outline (K, 2)) of every distinct footprint and support polygon; not those of
+    the samples where a sole slides on the ground (a turning step's scissor: one per sample)."""
+    rest = np.ones(len(table), dtype=bool)
+    for sole in (table.l_sole, table.r_sole):
+        on = sole[:, 2] == 0
+        moves = np.r_[False, np.any(np.abs(np.diff(sole[:, :2], axis=0)) > 1e-9, axis=1)]
+        rest &= ~(on & (moves | np.r_[moves[1:], False]))
+    rest[[0, -1]] = True
+    yaw = table.base_yaw
+    hulls, phases, _ = distinct_polygons(table.phase[rest], table.l_sole[rest, :2], table.r_sole[rest, :2],
+                                         robot.sole_rectangle("left"), robot.sole_rectangle("right"), yaw[rest])
     return [(ph, np.vstack([h, h[:1]])) for h, ph in zip(hulls, phases)]
 
 
@@ -39,6 +47,11 @@ def plot_gait(table: GaitTable, path, robot, title: str | None = None) -> Path:
         if k == 0:
             ax.legend(fontsize=7, loc="upper left")
             ax.set_title("task trajectories (world)")
+    if np.any(table.base_yaw != 0):  # a walk that turns: its yaw beside the heights
+        twin = ax.twinx()
+        twin.plot(t, np.degrees(table.base_yaw), color="tab:purple", lw=1, label="yaw (torso and soles)")
+        twin.set_ylabel("yaw [°]", color="tab:purple")
+        twin.legend(fontsize=7, loc="center right")
     ax.set_xlabel("t [s]")
     for k, (side, p) in enumerate((("left", "l"), ("right", "r"))):
         ax = fig.add_subplot(gs[k, 1:])

@@ -187,7 +187,10 @@ def judge_run(trace: Trace, table, rectangles: dict, mass: float, criteria: Crit
     planned_side = float(table.base[-1, 1] - base0[1])
     distance = float(q[-1, 0] - q[i0, 0])
     side_travel = float(q[-1, 1] - q[i0, 1])
-    yaw = float(np.arctan2(R[-1, 1, 0], R[-1, 0, 0]))
+    # the turn from the table's first row (the run is placed turned by the table's first yaw),
+    # unwrapped over the run: a turn past 180° counts as such
+    heading = np.unwrap(np.arctan2(R[:, 1, 0], R[:, 0, 0]))
+    yaw = float(heading[-1] - heading[i0])
     drift = side_travel - planned_side
     length = float(np.hypot(planned, planned_side))
     # 20 % of the planned displacement's length; a plan that moves less than min_planned_distance

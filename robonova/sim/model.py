@@ -276,16 +276,16 @@ def sole_corners(sm: SimModel, data, side: str) -> np.ndarray:
     return data.geom_xpos[g] + (signs * half) @ R.T
 
 
-def place(sm: SimModel, data, joints, base_xy=(0.0, 0.0), base_z: float | None = None) -> float:
-    """Set qpos: the upright torso at ``base_xy``, the joints, the free joint's height such
-    that the lowest sole-plate corner just touches z = 0. Returns that height (m)."""
+def place(sm: SimModel, data, joints, base_xy=(0.0, 0.0), base_z: float | None = None, yaw: float = 0.0) -> float:
+    """Set qpos: the upright torso at ``base_xy`` turned by ``yaw`` (rad), the joints, the free
+    joint's height such that the lowest sole-plate corner just touches z = 0. Returns that height (m)."""
     mujoco = optional.load("mujoco")
 
     q = data.qpos
     q[:] = 0.0
     q[0:2] = base_xy
     q[2] = 0.0 if base_z is None else base_z
-    q[3:7] = (1.0, 0.0, 0.0, 0.0)
+    q[3:7] = (np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2))  # (w, x, y, z)
     q[sm.qpos_adr] = joints
     data.qvel[:] = 0.0
     mujoco.mj_kinematics(sm.model, data)

@@ -143,7 +143,7 @@ def run(table, calib=None, params: SimParams | None = None, targets=None, ideal:
     else:
         sch = schedule(table, calib or calibration.load(), targets, latency, rate, sm.robot_data)
         ctrl = sch.targets_at(t)
-    z0 = place(sm, d, table.joints[0], table.base[0, :2])
+    z0 = place(sm, d, table.joints[0], table.base[0, :2], yaw=float(getattr(table, "base_yaw", [0.0])[0]))
     K = len(t)
     qpos = np.empty((K, m.nq))
     force = np.zeros((K, 2))
