@@ -86,7 +86,13 @@ class GaitTable:
     @property
     def yaws(self) -> np.ndarray:
         """(N, 3) rad: the torso's, the left and the right sole's yaw (zeros for a table without)."""
-        return np.zeros((len(self.t), 3)) if self.yaw is None else np.asarray(self.yaw, dtype=float)
+        if self.yaw is None:
+            return np.zeros((len(self.t), 3))
+        yaw = np.asarray(self.yaw, dtype=float)
+        if yaw.shape != (len(self.t), 3):
+            raise InvalidInput(f"table.yaw must have shape ({len(self.t)}, 3) (the table's samples × the torso's and the "
+                               f"soles' yaw), not {yaw.shape}: a table resampled or cut keeps its yaw in step, or sets it None")
+        return yaw
 
     @property
     def base_yaw(self) -> np.ndarray:

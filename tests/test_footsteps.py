@@ -209,7 +209,7 @@ def _still_with_planned_travel(table, dx, dy):
     base = rows(table.base[0]) + s * np.array([dx, dy, 0.0])
     return replace(table, t=np.arange(n) * 0.05, phase=np.array(["double"] * n), base=base,
                    l_sole=rows(table.l_sole[0]), r_sole=rows(table.r_sole[0]), com=rows(table.com[0]),
-                   zmp=rows(table.zmp[0]), joints=rows(table.joints[0]), meta={}, targets=None)
+                   zmp=rows(table.zmp[0]), joints=rows(table.joints[0]), meta={}, targets=None, yaw=None)
 
 
 def test_simulate_judges_each_walk_against_its_own_plan():

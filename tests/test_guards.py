@@ -65,7 +65,7 @@ def held(table, seconds=1.0):
     rows = lambda a: np.tile(a[0], (n, 1))  # noqa: E731
     return replace(table, t=np.arange(n) * table.sample_period, phase=np.array(["double"] * n), base=rows(table.base),
                    l_sole=rows(table.l_sole), r_sole=rows(table.r_sole), com=rows(table.com), zmp=rows(table.zmp),
-                   joints=rows(table.joints), targets=rows(table.commanded), summary=None)
+                   joints=rows(table.joints), targets=rows(table.commanded), summary=None, yaw=rows(table.yaws))
 
 
 def test_send_ramps_at_the_ramps_rate_not_the_walks(walk, tmp_path, capsys):
@@ -125,7 +125,7 @@ def stand():
     rows = lambda a: np.tile(a, (n, 1))  # noqa: E731
     table = replace(walk_, t=np.arange(n) * 0.05, phase=np.array(["double"] * n), base=rows(walk_.base[0]),
                     l_sole=rows(walk_.l_sole[0]), r_sole=rows(walk_.r_sole[0]), com=rows(walk_.com[0]),
-                    zmp=rows(walk_.zmp[0]), joints=rows(walk_.joints[0]), meta={}, targets=None)
+                    zmp=rows(walk_.zmp[0]), joints=rows(walk_.joints[0]), meta={}, targets=None, yaw=None)
     params_ = SimParams(settle_time=0.5, hold_time=0.5)
     result, trace = simulate(table, params_, return_trace=True)
     from robonova.sim import metrics

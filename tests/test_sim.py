@@ -44,7 +44,7 @@ def still(table, seconds=1.0, joints=None, base=None):
     b = table.base[0] if base is None else base
     return replace(table, t=np.arange(n) * 0.05, phase=np.array(["double"] * n), base=rows(b),
                    l_sole=rows(table.l_sole[0]), r_sole=rows(table.r_sole[0]), com=rows(table.com[0]),
-                   zmp=rows(table.zmp[0]), joints=rows(j), meta={}, targets=None)
+                   zmp=rows(table.zmp[0]), joints=rows(j), meta={}, targets=None, yaw=None)
 
 
 def write_table(table, path):
