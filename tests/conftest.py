@@ -28,3 +28,20 @@ def gate_walk():
 @pytest.fixture
 def rng():
     return np.random.default_rng(20161)
+
+
+def as_old_version(path, version: int) -> None:
+    """Rewrite the gait-table pair at ``path`` as a table of format ``version`` (2 or 3) wrote:
+    the CSV without the yaw columns, its sidecar's version, columns and sha256 to match."""
+    import json
+
+    from robonova import table as gait_table
+
+    rows = path.read_text().splitlines()
+    keep = [i for i, c in enumerate(rows[0].split(",")) if c not in gait_table.YAW_COLUMNS]
+    text = "\n".join(",".join(r.split(",")[i] for i in keep) for r in rows) + "\n"
+    path.write_text(text)
+    side = gait_table.sidecar(path)
+    meta = json.loads(side.read_text())
+    meta.update(version=version, csv_sha256=gait_table._sha256(text), columns=list(gait_table.COLUMNS_V3))
+    side.write_text(json.dumps(meta))

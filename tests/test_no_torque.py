@@ -6,6 +6,7 @@ import json
 
 import numpy as np
 import pytest
+from conftest import as_old_version
 
 from robonova.cli import main
 from robonova.planners import params, plan
@@ -109,9 +110,9 @@ def test_a_version_2_sidecar_still_reads(tmp_path):
     t = plan.plan(params.load_preset("default").replace(steps=0))
     path = tmp_path / "walk.csv"
     gait_table.write(t, path)
+    as_old_version(path, 2)  # a version-2 pair: no yaw columns
     side = path.with_suffix(".json")
     meta = json.loads(side.read_text())
-    meta["version"] = 2
     s = meta["summary"]
     for k in ("failures", "joints", "limbs"):
         del s[k]

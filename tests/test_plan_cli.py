@@ -18,7 +18,7 @@ def in_tmp(tmp_path, monkeypatch):
 def test_plan_default_writes_table_and_metadata(in_tmp, capsys, robot):
     assert main(["plan"]) == 0
     meta = json.loads((in_tmp / "walk.json").read_text())
-    assert meta["format"] == "robonova-gait-table" and meta["version"] == 3
+    assert meta["format"] == "robonova-gait-table" and meta["version"] == 4
     assert meta["urdf_sha256"] == robot.hash
     assert meta["sample_period"] == pytest.approx(0.05)
     assert meta["parameters"]["steps"] == 4 and meta["preset"] == "default"

@@ -10,6 +10,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from conftest import as_old_version
 
 from robonova import table as gait_table
 from robonova.cli import main
@@ -138,13 +139,7 @@ def test_table_version_4_carries_the_yaw_and_versions_3_still_read(turning, tmp_
     # a version-3 pair (no yaw columns) reads as a walk that does not turn
     straight = plan.plan(params.load_preset("default").replace(steps=0))
     path3, side3 = gait_table.write(straight, tmp_path / "v3.csv")
-    rows = path3.read_text().splitlines()
-    keep = [i for i, c in enumerate(rows[0].split(",")) if c not in gait_table.YAW_COLUMNS]
-    text = "\n".join(",".join(r.split(",")[i] for i in keep) for r in rows) + "\n"
-    path3.write_text(text)
-    meta = json.loads(side3.read_text())
-    meta.update(version=3, csv_sha256=gait_table._sha256(text), columns=list(gait_table.COLUMNS_V3))
-    side3.write_text(json.dumps(meta))
+    as_old_version(path3, 3)
     old = gait_table.read(path3)
     assert old.yaw is None and not old.base_yaw.any()
     np.testing.assert_allclose(old.joints, straight.joints, atol=1e-11)
