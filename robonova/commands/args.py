@@ -96,7 +96,7 @@ def add_gait_arguments(p) -> None:
                            help=f"{i.meaning}, in degrees (docs/gait.md, \"Turning\"). Default preset: "
                                 f"{math.degrees(defaults[name]):g}; range {math.degrees(i.lo):g} to {math.degrees(i.hi):g}")
         else:
-            g.add_argument(_flag(name), type=float, dest=name, metavar=INFO[name].unit.upper(),
+            g.add_argument(_flag(name), type=float, dest=name, metavar=INFO[name].unit.upper() or "SHARE",
                            help=h)
 
 
