@@ -8,7 +8,7 @@
 - **walked**: did not fall; the torso's x and y travel from the table's first row to the end
   of the run are each within 1 - ``min_distance_ratio`` (20 %) of the length of the table's
   planned base displacement from the planned x and y travel (a table that moves the base less
-  than ``min_planned_distance``, 1 cm: within ``max_drift``, 3 cm; a walk forward, backward,
+  than ``min_planned_distance``, 2 cm: within ``max_drift``, 3 cm; a walk forward, backward,
   sideways or in place is judged against its own plan); at the end the torso's yaw is within
   ``max_yaw`` (10°) of the table's planned turn, or within 1 - ``min_distance_ratio`` (20 %) of
   it if that is larger (a turn of 50° or more), and its lateral position within ``max_drift``
@@ -55,7 +55,8 @@ class Criteria:
     max_tilt: float = np.radians(30.0)  # rad
     min_height_ratio: float = 0.7
     min_distance_ratio: float = 0.8
-    min_planned_distance: float = 0.01  # m: below it x, as y, is held to max_drift (not 20 % of the length)
+    min_planned_distance: float = 0.02  # m: below it x, as y, is held to max_drift (not 20 % of the length): stepping
+    # or turning in place (a turn of 90° in 7 steps plans 1.3 cm: its scissors slide the feet's midpoint)
     max_yaw: float = np.radians(10.0)  # rad
     max_drift: float = 0.03  # m
     flat_margin: float = 0.002  # m
