@@ -156,14 +156,13 @@ def test_table_version_4_carries_the_yaw_and_versions_3_still_read(turning, tmp_
 
 
 def test_the_simulator_judges_the_turn_against_the_plan(turning):
-    """The nominal run of turn-left turns by its 45.5° within the simulator's tolerance (10°, or
-    20 % of a larger turn); the same motion judged against a plan that does not turn fails on its yaw."""
+    """The nominal run of turn-left turns by its 45.5° within 20 %; the same motion judged against a
+    plan that does not turn fails on its yaw (a scissor of the wrong sign, or none, fails the first)."""
     table, _ = turning
     r = simulate(table, SimParams())
     assert abs(r.planned_yaw - 7 * TURN.turn) < 1e-9
     assert not r.fell and r.walked, r.reasons
-    assert abs(r.yaw - r.planned_yaw) <= max(math.radians(10.0), 0.2 * r.planned_yaw), math.degrees(r.yaw)
-    assert r.yaw > 0.5 * r.planned_yaw
+    assert abs(r.yaw - r.planned_yaw) <= 0.2 * r.planned_yaw, math.degrees(r.yaw)  # 45.6° in the nominal run
     flat = replace(table, yaw=None)
     r0 = simulate(flat, SimParams())
     assert not r0.walked and any("yaw" in x for x in r0.reasons)
