@@ -1,7 +1,8 @@
 """The shipped walks stand up (the short version of bench/walks.py): every shipped preset but
 the thesis's own experiment, and `plan --optimize` of every preset straight ahead or backward
 under every objective it takes (``OPTIMIZED``) at 2, 4 and 6 steps, passes `robonova check` with
-its defaults (torque included), walks in MuJoCo with the feet flat, and walks in two drawn
+its defaults (torque included), walks in MuJoCo with the feet flat (a turn: turns within 20 % of
+its plan, docs/gait.md "Turning"), and walks in two drawn
 robustness runs (friction, cone, mass, gain, voltage, latency; seeded). bench/walks.py runs 100
 robustness runs a walk."""
 
@@ -39,15 +40,19 @@ def test_shipped_preset(robot_ff, name):
         assert not report.ok and "zmp" in report.failed_checks()
         return
     assert report.ok, report.failed_checks()
-    assert nominal.walked and nominal.feet_flat, nominal.reasons
+    if table.base_yaw[-1] != 0:  # a turn: its scissors roll a sole onto an edge while it slides (docs/gait.md, "Turning")
+        assert nominal.walked and abs(nominal.yaw - nominal.planned_yaw) <= 0.2 * abs(nominal.planned_yaw), nominal.reasons
+    else:
+        assert nominal.walked and nominal.feet_flat, nominal.reasons
     assert robust.share_walked == 1.0, [r.reasons for r in robust.runs]
 
 
 #: the presets optimised here: under every objective straight ahead, under margin and effort
 #: backward (speed takes only a walk straight ahead); the side presets' optimised walks pass check
 #: but roll onto a sole's edge in the simulator (docs/optimizer.md, "Walks in every direction");
-#: fast is default's speed optimum
+#: fast is default's speed optimum; the turning presets' optimised walks have their own tests
 OPTIMIZED = [(n, o) for n in sorted(params.presets()) if params.load_preset(n).side_step == 0 and n != "fast"
+             and params.load_preset(n).turn == 0
              for o in optimize.OBJECTIVES if o != "speed" or params.load_preset(n).step_length >= 0]
 
 
