@@ -77,7 +77,8 @@ def torque_function(robot):
 def casadi_along(F, p, t):
     pos, vel, acc = walk.evaluate(p, t), walk.evaluate(p, t, 1), walk.acceleration(p, t)
     X, Xd, Xdd = (np.c_[k.l_sole - k.base, k.r_sole - k.base] for k in (pos, vel, acc))
-    tau, qd, _ = F(X.T, Xd.T, Xdd.T, pos.base.T, acc.base.T, casadi_torque.contact_of(pos.phase).T)
+    tau, qd, _ = F(X.T, Xd.T, Xdd.T, pos.base.T, acc.base.T, casadi_torque.contact_of(pos.phase).T,
+                np.zeros((2, len(t))))
     return np.array(tau).T, np.array(qd).T
 
 

@@ -48,14 +48,19 @@ def point_masses(robot_ff):
 
 @dataclass
 class SampleModel:
-    """CasADi Function of one instant: F(x, xd, xdd, base, base_dd, contact) ->
+    """CasADi Function of one instant: F(x, xd, xdd, base, base_dd, contact, yaw) ->
     (zmp (2), com (3), q_legs (10), qd_legs (10), knee cosines (2), tau_legs (10)); head and
     arms held at the ``rest`` pose given to ``sample_model``.
 
-    x = [l_sole - base, r_sole - base] (6, m, world axes = torso axes: the torso is upright),
-    xd, xdd their time derivatives; base, base_dd the torso origin and its acceleration;
-    contact (2,) 1 where that foot is on the ground. tau: the leg joints' torques
-    (``planners.casadi_torque.leg_torques``, N·m), the rotors' armature included.
+    Everything in the instant's yaw frame (the world turned by the torso's yaw, whose axes are
+    the torso's: the torso is upright): x = [l_sole - base, r_sole - base] (6, m), xd, xdd their
+    time derivatives (in the turning frame); base the torso origin, base_dd its classical
+    acceleration (the world's, in the yaw frame); contact (2,) 1 where that foot is on the
+    ground; yaw (2,) the yaw rate and acceleration (ψ̇, ψ̈; 0, 0 for a walk that does not turn).
+    Each point mass's classical acceleration is then base_dd + p̈ + 2ψ̇ J ṗ + ψ̈ J p − ψ̇² p (p its
+    CoM from the torso origin, planar parts; docs/optimizer.md, "Walks in every direction").
+    tau: the leg joints' torques (``planners.casadi_torque.leg_torques``, N·m), the rotors'
+    armature included.
     """
 
     F: Any  # casadi.Function
@@ -70,6 +75,7 @@ def sample_model(robot_ff, rest=None, servo=None) -> SampleModel:
     rest = np.zeros(18) if rest is None else np.asarray(rest, dtype=float)
     x, xd, xdd = ca.SX.sym("x", 6), ca.SX.sym("xd", 6), ca.SX.sym("xdd", 6)
     base, base_dd, contact = ca.SX.sym("base", 3), ca.SX.sym("base_dd", 3), ca.SX.sym("contact", 2)
+    yaw = ca.SX.sym("yaw", 2)
     q_rest = {j: float(v) for j, v in zip(JOINT_NAMES, rest)}
     q = dict(q_rest)
     c6 = []
@@ -103,10 +109,19 @@ def sample_model(robot_ff, rest=None, servo=None) -> SampleModel:
     Pd = ca.jtimes(Pv, x, xd)
     Pdd = ca.jtimes(Pd, x, xd) + ca.jtimes(Pv, x, xdd)
     Pdd = ca.reshape(Pdd, 3, -1)
+    Pd = ca.reshape(Pd, 3, -1)
     m = ca.DM(masses)
     M = float(sum(masses))
     world = P + ca.repmat(base, 1, P.shape[1])
-    acc = Pdd + ca.repmat(base_dd, 1, P.shape[1])
+    n = P.shape[1]
+    w, dw = yaw[0], yaw[1]
+    zero = ca.DM.zeros(1, n)
+
+    def J(a):  # the planar part of each column turned by 90°
+        return ca.vertcat(-a[1, :], a[0, :], zero)
+
+    planar = ca.vertcat(P[0, :], P[1, :], zero)
+    acc = Pdd + ca.repmat(base_dd, 1, n) + 2 * w * J(Pd) + dw * J(P) - w ** 2 * planar
     fz = acc[2, :] + GRAVITY
     den = ca.mtimes(fz, m)
     zx = ca.mtimes(world[0, :] * fz - world[2, :] * acc[0, :], m) / den
@@ -118,9 +133,9 @@ def sample_model(robot_ff, rest=None, servo=None) -> SampleModel:
     centres = {s: (r.min(axis=0) + r.max(axis=0)) / 2 for s, r in rects.items()}
     tau = leg_torques(frames, masses, P, acc, leg_frames, x, contact, qdd_legs, servo.armature, centres,
                       servo.stall_torque())
-    F = ca.Function("robonova_instant", [x, xd, xdd, base, base_dd, contact],
+    F = ca.Function("robonova_instant", [x, xd, xdd, base, base_dd, contact, yaw],
                     [ca.vertcat(zx, zy), com, q_legs, qd_legs, ca.vertcat(*c6), tau],
-                    ["x", "xd", "xdd", "base", "base_dd", "contact"], ["zmp", "com", "q", "qd", "c6", "tau"])
+                    ["x", "xd", "xdd", "base", "base_dd", "contact", "yaw"], ["zmp", "com", "q", "qd", "c6", "tau"])
     return SampleModel(F, M)
 
 
@@ -135,24 +150,47 @@ class SymbolicParams:
         self.__dict__.update(symbols)
 
 
-def task_at(p, sig, start, land, tau, ops=None):
-    """World task of one instant of a step: [(base, l_sole, r_sole) for d = 0, 1, 2], the
-    support sole at the origin (``walk.relative_step``, the planner's own formulas).
+def _J(v):
+    """The planar part of ``v`` (3) turned by 90° counter-clockwise (z x v)."""
+    ca = optional.load("casadi")
+
+    return ca.vertcat(-v[1], v[0], 0.0)
+
+
+def task_at(p, sig, start, land, tau, ops=None, turn=0.0, cut=0.0, pre=0.0):
+    """The task of one instant of a step in that instant's yaw frame: [(base, l_sole, r_sole) for
+    d = 0, 1, 2], the positions from the support sole at the step's start (the rates those
+    positions' own: the soles relative to the torso are the IK's), then the torso's classical
+    acceleration there and the yaw rate and acceleration (ψ̇, ψ̈) (``walk.relative_step``, the
+    planner's own formulas; docs/optimizer.md, "Walks in every direction").
 
     ``sig`` (+1: left support), ``start`` and ``land`` (the swing sole's (x, y) at lift-off and
-    touch-down relative to the support sole) and ``tau`` may be symbols: one graph then serves
-    every instant of every step; ``p`` gives the step's timing.
+    touch-down relative to the support sole), ``tau`` (time into the step, its scissor first),
+    ``turn`` (rad), ``cut`` (m, ``footsteps.scissor``) and ``pre`` (s, the scissor's time; 0: no
+    scissor) may be symbols: one graph then serves every instant of every step; ``p`` gives the
+    step proper's timing. With v the torso's un-turned offset from the feet's midpoint at the
+    step's start (which stays while the robot turns by ψ = ψ0 + turn u(τ), ``walk.evaluate``),
+    the classical acceleration in the yaw frame is v̈ + 2ψ̇ J v̇ + ψ̈ J v − ψ̇² v (planar parts).
     """
     ca = optional.load("casadi")
 
     ops = ops or casadi()
-    out = []
+    out, v = [], []
     for d in (0, 1, 2):
-        body, swing = walk.relative_step(tau, sig, p, start, land, d, ops)
-        sup = ca.DM.zeros(3)
+        body, swing = walk.relative_step(tau, sig, p, start, land, d, ops, cut=cut, pre=pre)
+        u = walk.scissor_share(tau, pre, d, ops)
+        # the support sole from where it was at the step's start: it slides back by half the cut
+        sup = ca.vertcat(-cut / 2 * u, 0.0, 0.0)
         left = sig > 0
-        out.append((body, ops.where(left, sup, swing), ops.where(left, swing, sup)))
-    return out
+        out.append((sup + body, ops.where(left, sup, sup + swing), ops.where(left, sup + swing, sup)))
+        # the support sole at the step's start is -start/2 from the feet's midpoint
+        v.append(sup + body - (ca.vertcat(start[0] / 2, start[1] / 2, 0.0) if d == 0 else 0.0))
+        if d:
+            v.append(turn * u)
+    (v0, v1, w, v2, dw) = v
+    planar = ca.vertcat(v0[0], v0[1], 0.0)
+    classical = v2 + 2 * w * _J(v1) + dw * _J(v0) - w ** 2 * planar
+    return out, classical, ca.vertcat(w, dw)
 
 
 def support_margins(zmp, double: bool, support: str, feet: dict, rect: dict, margin) -> list:

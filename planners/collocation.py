@@ -5,7 +5,8 @@ A step that is the same motion relative to its support foot as an earlier one (i
 lift-off, landing and own times) repeats it, so each new step is modelled once (``segments``),
 around its own support foot at the origin; its collocation instants sit at fixed fractions of
 every phase (an instant's phase, hence its support polygon, does not change with the
-parameters). The parametrized walk's x offsets are kept as multiples of step_length, which stays
+parameters), a turning step's scissor (its double support before the step proper, ``pre`` s) one
+more phase of ``SCISSOR_POINTS`` instants. The parametrized walk's x offsets are kept as multiples of step_length, which stays
 an input of the graph; a footstep plan's are its own numbers.
 """
 
@@ -20,14 +21,20 @@ from . import footsteps as fs
 
 #: collocation instants per phase: (double, single, double)
 POINTS = (3, 10, 3)
+#: collocation instants in a turning step's scissor (a double support where the yaw rate peaks)
+SCISSOR_POINTS = 5
+SCISSOR = -1  # the scissor's phase index
 EDGE = 1e-3  # fraction of a phase kept away from its ends (accelerations jump there)
-#: (start, length) of each phase of a segment, as coefficients of (step time, double support)
-_PHASE = {0: (0, 0, 0, 0.5), 1: (0, 0.5, 1, -1), 2: (1, -0.5, 0, 0.5)}
+#: (start, length) of each phase of a segment, as coefficients of (scissor time, step time, double
+#: support): (start's, start's, start's, length's, length's, length's); the step proper after the scissor
+_PHASE = {SCISSOR: (0, 0, 0, 1, 0, 0), 0: (1, 0, 0, 0, 0, 0.5), 1: (1, 0, 0.5, 0, 1, -1), 2: (1, 1, -0.5, 0, 0, 0.5)}
 
-def phase_instants() -> list[tuple[int, float]]:
-    """(phase index 0/1/2, fraction in the phase) of every collocation instant of a segment."""
+
+def phase_instants(scissor: bool = False) -> list[tuple[int, float]]:
+    """(phase index, fraction in the phase) of every collocation instant of a segment: the
+    scissor's (``SCISSOR``, a turning step's), then the step proper's phases 0/1/2."""
     out = []
-    for ph, n in enumerate(POINTS):
+    for ph, n in ([(SCISSOR, SCISSOR_POINTS)] if scissor else []) + list(enumerate(POINTS)):
         out += [(ph, EDGE + (1 - 2 * EDGE) * k / (n - 1)) for k in range(n)]
     return out
 
@@ -51,7 +58,9 @@ class Modelled:
     relative to its support foot. ``index``: the first step of the walk it stands for;
     ``start``, ``land``: the swing sole's (x, x per step_length, y) at lift-off and touch-down
     relative to the support sole (m, m/m, m); its own step and double-support times (s; None:
-    the parameters', variables of the solver)."""
+    the parameters', variables of the solver), the step proper's (without the scissor); its turn
+    (rad), its scissor per hip_half_width (``footsteps.scissor`` / l_c: held, with l_c free) and
+    the scissor's time (s; 0: the step does not turn)."""
 
     support: str
     index: int
@@ -59,11 +68,15 @@ class Modelled:
     land: tuple[float, float, float]
     step_time: float | None = None
     double_support_time: float | None = None
+    turn: float = 0.0
+    cut_per_width: float = 0.0
+    pre: float = 0.0
 
     @property
     def motion(self) -> tuple:
         """What the graph holds of it: all but ``index`` (where in the walk it first comes)."""
-        return (self.support, self.start, self.land, self.step_time, self.double_support_time)
+        return (self.support, self.start, self.land, self.step_time, self.double_support_time, self.turn,
+                self.cut_per_width, self.pre)
 
 
 def _m(v: float) -> float:
@@ -90,7 +103,9 @@ def segments(p0, footsteps=None) -> list[Modelled]:
         def offset(xy):
             return (0.0, _m(xy[0]), _m(xy[1])) if per_length else (_m(xy[0]), 0.0, _m(xy[1]))
 
-        m = Modelled(s.support, i, offset(s.start), offset(s.land), step.step_time, step.double_support_time)
+        cut = _m(fs.scissor(step.dtheta, s.swing, p0) / p0.hip_half_width)
+        m = Modelled(s.support, i, offset(s.start), offset(s.land), step.step_time, step.double_support_time,
+                     float(step.dtheta), cut, float(s.pre))
         if m.motion not in seen:
             seen.add(m.motion)
             out.append(m)
@@ -108,11 +123,12 @@ def own_times(footsteps) -> tuple[tuple[float, bool], ...]:
 
 #: the rows of an instant's coefficients (``walk_instant``'s c): the support side's sign; the
 #: swing sole's lift-off and landing (x, x per step_length, y); the step's times as
-#: (per parameter, own) pairs; the phase's start and length (coefficients of the step and
-#: double-support times); the fraction in the phase; 1 for the motion ``zmp_lag`` earlier
+#: (per parameter, own) pairs; the turn (rad), the scissor per hip_half_width and its time (s);
+#: the phase's start and length (coefficients of the scissor, step and double-support times);
+#: the fraction in the phase; 1 for the motion ``zmp_lag`` earlier
 COEFFICIENTS = ("sig", "start_x", "start_x_per_length", "start_y", "land_x", "land_x_per_length", "land_y",
                 "step_time_per", "step_time_own", "double_support_per", "double_support_own",
-                "a0", "a1", "b0", "b1", "frac", "lagged")
+                "turn", "cut_per_width", "pre", "a_pre", "a0", "a1", "b_pre", "b0", "b1", "frac", "lagged")
 _LAGGED = COEFFICIENTS.index("lagged")
 
 
@@ -138,8 +154,8 @@ def instants(p0, footsteps=None) -> Instants:
         sig = 1.0 if m.support == "left" else -1.0
         tp = (1.0, 0.0) if m.step_time is None else (0.0, m.step_time)
         tds = (1.0, 0.0) if m.double_support_time is None else (0.0, m.double_support_time)
-        for ph, frac in phase_instants():
-            C.append([sig, *m.start, *m.land, *tp, *tds, *_PHASE[ph], frac, 0.0])
+        for ph, frac in phase_instants(m.pre > 0):
+            C.append([sig, *m.start, *m.land, *tp, *tds, m.turn, m.cut_per_width, m.pre, *_PHASE[ph], frac, 0.0])
             support.append(m.support if ph == 1 else "double")
             contact.append([1.0, 1.0] if ph != 1 else [float(m.support == "left"), float(m.support == "right")])
     return Instants(np.array(C).T, tuple(support), np.array(contact).T, footsteps)
@@ -147,10 +163,16 @@ def instants(p0, footsteps=None) -> Instants:
 
 def instant_time(p, at: Instants, k: int) -> float:
     """The table time (s) of instant ``k`` of ``at`` for the walk ``p``: the start of the first
-    step its modelled step stands for, plus its place in that step."""
-    per = sum(POINTS)
-    m = segments(p, at.footsteps)[k // per]
+    step its modelled step stands for, plus its place in that step (a turning step's scissor first)."""
+    first = 0
+    for m in segments(p, at.footsteps):
+        per = sum(POINTS) + (SCISSOR_POINTS if m.pre > 0 else 0)
+        if k < first + per:
+            break
+        first += per
     placed = (at.footsteps.closed() if at.footsteps is not None else fs.from_params(p)).place(p)[m.index]
     c = dict(zip(COEFFICIENTS, at.coefficients[:, k]))
-    tp, tds = placed.step_time, placed.double_support_time
-    return placed.t0 + c["a0"] * tp + c["a1"] * tds + c["frac"] * (c["b0"] * tp + c["b1"] * tds)
+    pre, tds = placed.pre, placed.double_support_time
+    tp = placed.step_time - pre
+    return placed.t0 + c["a_pre"] * pre + c["a0"] * tp + c["a1"] * tds + c["frac"] * (c["b_pre"] * pre + c["b0"] * tp
+                                                                                        + c["b1"] * tds)

@@ -201,9 +201,10 @@ class Optimizer:
 
         The walk is the parametrized walk of ``p0`` (forward, backward or sideways), or the
         footstep plan ``footsteps`` (a ``footsteps.FootstepPlan``) with ``p0``'s shape and
-        timing. Its steps (their dx, dy and their own times) are held; ``margin`` and ``effort``
-        free the shape (``SHAPE``), ``speed`` the step length and time too, so it takes only a
-        walk straight ahead (docs/optimizer.md, "Walks in every direction").
+        timing. Its steps (their dx, dy, dθ and their own times; a turning step's scissor, with
+        ``scissor_time`` and ``slip_ratio``) are held; ``margin`` and ``effort`` free the shape
+        (``SHAPE``), ``speed`` the step length and time too, so it takes only a walk straight
+        ahead (docs/optimizer.md, "Walks in every direction").
 
         Cold (``warm=False``, or no earlier solve), the problem is solved from two starts,
         ``REFERENCE_SHAPE`` and the given parameters (the solver is local: with the torque rows,
@@ -230,10 +231,6 @@ class Optimizer:
             if not isinstance(footsteps, fs.FootstepPlan):
                 raise InvalidInput(f"footsteps must be a footsteps.FootstepPlan, not {type(footsteps).__name__}")
             fs.validate(footsteps, p0)
-            turning = [i for i, s in enumerate(footsteps.steps, 1) if s.dtheta != 0]
-            if turning:  # the model's soles keep the torso's heading (docs/optimizer.md)
-                raise ParameterError(f"step {turning[0]} dtheta", footsteps.steps[turning[0] - 1].dtheta,
-                                     "0 for --optimize: the optimiser's model has no yaw")
         prob = self._build(p0, objective, footsteps)
         guess = self._last.get(id(prob)) if warm else None
         start = {n: getattr(p0, n) for n in prob.names}
@@ -338,7 +335,7 @@ class Optimizer:
         evaluated; ``Infeasible`` (one line, which bound) when it lies outside the planner's own bounds."""
         footsteps, own = (prob.footsteps, prob.own) if prob is not None else (None, ())
         try:
-            params = p0.replace(**values, sample_period=self._period(p0, values, own))
+            params = p0.replace(**values, sample_period=self._period(p0, values, own, _turns(p0, footsteps)))
             return (params, *planner.plan_evaluated(params, self.robot, preset=None, footsteps=footsteps))
         except ParameterError as e:
             value = e.value if isinstance(e.value, (int, float)) else float("nan")
@@ -412,13 +409,13 @@ class Optimizer:
             out["step_time"] = tp
         return out
 
-    def _period(self, p0, found, own=()) -> float:
+    def _period(self, p0, found, own=(), turns: bool = False) -> float:
         """The user's sample period if the bus carries it within send's share, else the shortest
         whole fraction of the step that it does (10 leg servos a sample), and of every step time
-        of a footstep plan (``own``): send then streams the table at its own rate, without
-        resampling it."""
+        of a footstep plan (``own``) and of the scissor's time if the walk ``turns``: send then
+        streams the table at its own rate, without resampling it."""
         tp = found.get("step_time", p0.step_time)
-        times = [tp] + [t for t, _ in own]
+        times = [tp] + [t for t, _ in own] + ([p0.scissor_time] if turns else [])
         shortest = send_period(self.robot.bus)  # the ten leg servos move every sample, at send's share of the bus
 
         def whole(period: float) -> bool:
@@ -541,14 +538,20 @@ def _asked(p0: GaitParams, objective: str, footsteps=None) -> str:
 
 def _refuse_speed(p0: GaitParams, objective: str, footsteps) -> None:
     """The speed objective frees the step length (within its forward bounds): a walk backward,
-    sideways or of a footstep plan, whose steps are held, is refused in one line."""
+    sideways, turning or of a footstep plan, whose steps are held, is refused in one line."""
     if objective != "speed":
         return
     walk = ("a footstep plan" if footsteps is not None else "a walk backward" if p0.step_length < 0
-            else "side steps" if p0.side_step != 0 else None)
+            else "side steps" if p0.side_step != 0 else "a walk that turns" if p0.turn != 0 else None)
     if walk is not None:
         raise ParameterError("objective", "speed", f"margin or effort for {walk}: speed frees step_length and "
-                             "step_time (a walk straight ahead only), the others hold each step's dx and dy")
+                             "step_time (a walk straight ahead only), the others hold each step's dx, dy and dtheta")
+
+
+def _turns(p0: GaitParams, footsteps) -> bool:
+    """Whether the walk (the footstep plan's, else the parametrized walk of ``p0``) turns."""
+    steps = footsteps.steps if footsteps is not None else (fs.Step(dtheta=p0.turn),)
+    return any(s.dtheta != 0 for s in steps)
 
 
 def _zmp(v) -> float:

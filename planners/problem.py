@@ -59,14 +59,14 @@ _MASKED = 1e3  # added to the slack of an instant a row does not hold (exp(-KS_R
 #: a point inside the instant model's domain (both soles 17 cm under the hips, moving slowly),
 #: where a compiled library is checked against it
 _F_PROBE = ([0.0, 0.033, -0.17, 0.0, -0.033, -0.17], [0.01] * 6, [0.02] * 6, [0.0, 0.0, 0.19], [0.0, 0.0, 0.1],
-            [1.0, 1.0])
+            [1.0, 1.0], [0.1, 0.2])
 
 
 def task_function(p0, names):
-    """``walk_instant``(theta, fixed, c) -> (x, xd, xdd, base, base_dd, l_sole_xy, r_sole_xy):
-    one instant of a step, c its ``COEFFICIENTS`` (the step's geometry and timing, the phase,
-    the fraction in it, 1 for the motion ``zmp_lag`` earlier). Returns the function and the
-    fixed inputs' names."""
+    """``walk_instant``(theta, fixed, c) -> (x, xd, xdd, base, base_dd, l_sole_xy, r_sole_xy, yaw):
+    one instant of a step in its yaw frame (``casadi_model.task_at``; yaw: ψ̇, ψ̈), c its
+    ``COEFFICIENTS`` (the step's geometry, turn and timing, the phase, the fraction in it, 1 for
+    the motion ``zmp_lag`` earlier). Returns the function and the fixed inputs' names."""
     ca = optional.load("casadi")
 
     theta = {n: ca.SX.sym(n) for n in names}
@@ -84,13 +84,17 @@ def task_function(p0, names):
     start = (k["start_x"] + k["start_x_per_length"] * L, k["start_y"])
     land = (k["land_x"] + k["land_x_per_length"] * L, k["land_y"])
     # a lagged instant is the motion zmp_lag earlier (never before its step's start)
-    tau = ca.fmax(k["a0"] * tp + k["a1"] * tds + k["frac"] * (k["b0"] * tp + k["b1"] * tds)
-                  - k["lagged"] * fixed["zmp_lag"], 0.0)
-    (b, ls, rs), (bd, lsd, rsd), (bdd, lsdd, rsdd) = task_at(step, k["sig"], start, land, tau)
+    pre = k["pre"]  # a turning step's scissor first (docs/gait.md, "Turning"), its cut held per l_c
+    tau = ca.fmax(k["a_pre"] * pre + k["a0"] * tp + k["a1"] * tds
+                  + k["frac"] * (k["b_pre"] * pre + k["b0"] * tp + k["b1"] * tds) - k["lagged"] * fixed["zmp_lag"], 0.0)
+    tasks, bdd, yaw = task_at(step, k["sig"], start, land, tau, turn=k["turn"], cut=k["cut_per_width"] * p.hip_half_width,
+                              pre=pre)
+    (b, ls, rs), (bd, lsd, rsd), (_, lsdd, rsdd) = tasks
+    bdd_rel = tasks[2][0]
     th_in, fx_in = ca.vertcat(*theta.values()), ca.vertcat(*fixed.values())
     f = ca.Function("walk_instant", [th_in, fx_in, c],
-                    [ca.vertcat(ls - b, rs - b), ca.vertcat(lsd - bd, rsd - bd), ca.vertcat(lsdd - bdd, rsdd - bdd),
-                     b, bdd, ls[:2], rs[:2]])
+                    [ca.vertcat(ls - b, rs - b), ca.vertcat(lsd - bd, rsd - bd),
+                     ca.vertcat(lsdd - bdd_rel, rsdd - bdd_rel), b, bdd, ls[:2], rs[:2], yaw])
     return f, list(fixed)
 
 
@@ -231,9 +235,9 @@ def build(robot, model_F, servo, rect, limit_margin: float, p0, names, compile: 
     sup = {"left": sup_l, "right": sup_r, "double": sup_d}
 
     th, fx = ca.MX.sym("theta", len(names)), ca.MX.sym("fixed", len(fixed_names))
-    x, xd, xdd, b, bdd, ls, rs = task.map(n)(ca.repmat(th, 1, n), ca.repmat(fx, 1, n), ca.DM(at.coefficients))
+    x, xd, xdd, b, bdd, ls, rs, yaw = task.map(n)(ca.repmat(th, 1, n), ca.repmat(fx, 1, n), ca.DM(at.coefficients))
     model = F.map(n) if compile else F.map(n, "thread", 2)
-    zmp, _, q, qd, c6, tau = model(x, xd, xdd, b, bdd, ca.DM(at.contact))
+    zmp, _, q, qd, c6, tau = model(x, xd, xdd, b, bdd, ca.DM(at.contact), yaw)
     margin, ratio = fx[fixed_names.index("margin")], fx[fixed_names.index("torque_ratio")]
     lag_margin = fx[fixed_names.index("lag_margin")]
     # the support rows, each kind of support mapped over its instants, then put back in
@@ -262,10 +266,10 @@ def build(robot, model_F, servo, rect, limit_margin: float, p0, names, compile: 
             continue
         C = at.coefficients[:, idx].copy()
         C[_LAGGED, :] = 1.0
-        xl, xdl, xddl, bl, bddl, _, _ = task.map(len(idx))(ca.repmat(th, 1, len(idx)), ca.repmat(fx, 1, len(idx)),
-                                                           ca.DM(C))
+        xl, xdl, xddl, bl, bddl, _, _, yl = task.map(len(idx))(ca.repmat(th, 1, len(idx)),
+                                                               ca.repmat(fx, 1, len(idx)), ca.DM(C))
         zl = (F.map(len(idx)) if compile else F.map(len(idx), "thread", 2))(xl, xdl, xddl, bl, bddl,
-                                                                             ca.DM(at.contact[:, idx]))[0]
+                                                                             ca.DM(at.contact[:, idx]), yl)[0]
         sole = (ls if side == "left" else rs)[:, idx]
         lag_parts.append(ca.vec(sup[side].map(len(idx))(zl, sole, ca.repmat(lag_margin, 1, len(idx)))))
         lag_instant += [k for k in idx for _ in range(4)]

@@ -143,9 +143,19 @@ class _Timed:
         return getattr(self._p, name)
 
 
-def scissor_share(tau, pre: float, d: int = 0):
+#: s: a scissor time below this is no scissor (a CasADi step's ``pre`` is a number of the graph,
+#: 0 for a step that does not turn: its share is then 1, done, and its rates 0)
+PRE_MIN = 1e-9
+
+
+def scissor_share(tau, pre, d: int = 0, ops=NUMPY):
     """How much of a step's scissor is done at ``tau`` (0 to 1, or its d-th derivative): a smooth
-    step over the ``pre`` s before the step proper (1 from then on; 0 without a scissor)."""
+    step over the ``pre`` s before the step proper (1 from then on; 0 without a scissor).
+    ``ops=CASADI``: ``tau`` and ``pre`` may be symbols; without a scissor (``pre`` = 0) the share
+    is then 1 (done) from ``tau`` = ``PRE_MIN`` on, and its rates 0 (docs/optimizer.md, "Walks in
+    every direction")."""
+    if ops is not NUMPY:
+        return smooth_step(tau, ops.clip(pre, PRE_MIN, float("inf")), 0.0, 1.0, derivative=d, ops=ops)
     tau = np.asarray(tau, dtype=float)
     if not pre > 0:
         return 0.0 * tau
@@ -162,14 +172,16 @@ def relative_step(tau, sig, p, start, land, d: int = 0, ops=NUMPY, cut: float = 
     (the optimiser's model, docs/optimizer.md); the result is then two column vectors.
     ``cut``: the scissor (m) the swing sole slides forward relative to the support sole over the
     first ``pre`` s (``footsteps.scissor``), the torso midway between them, before the step
-    proper starts (from start + cut, over ``p``'s step time; numpy only: the optimiser refuses
-    turning steps)."""
+    proper starts (from start + cut, over ``p``'s step time). With ``ops=CASADI`` ``cut`` and
+    ``pre`` may be symbols too (0 for a step that does not turn; the optimiser's turning steps,
+    docs/optimizer.md, "Walks in every direction")."""
     if ops is NUMPY:
         tau = np.asarray(tau, dtype=float)
     stack = (lambda rows: np.stack(rows)) if ops is NUMPY else ops.stack  # noqa: E731
     lift = back = 0.0
-    if cut or pre:
-        u = scissor_share(tau, pre, d) - (0.0 if d or not pre > 0 else 1.0)
+    if ops is not NUMPY or cut or pre:
+        done = 1.0 if d == 0 and (ops is not NUMPY or pre > 0) else 0.0  # the share once the scissor is over
+        u = scissor_share(tau, pre, d, ops) - done
         lift, back = cut * u, cut / 2 * u  # the swing sole's and the torso's x offsets, 0 once the scissor is done
         start = (start[0] + cut, start[1])
         tau = tau - pre

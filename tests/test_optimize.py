@@ -31,7 +31,7 @@ def test_instant_model_equals_numpy_ik_and_pinocchio_com(robot_ff, rng):
         xl = np.array([0.0, 0.03, -0.17]) + rng.uniform(-0.02, 0.02, 3)
         xr = np.array([0.0, -0.03, -0.17]) + rng.uniform(-0.02, 0.02, 3)
         base = rng.uniform(-0.1, 0.1, 3) + [0, 0, 0.17]
-        zmp, com, q, qd, c6, _ = F(np.r_[xl, xr], np.zeros(6), np.zeros(6), base, np.zeros(3), [1, 1])
+        zmp, com, q, qd, c6, _ = F(np.r_[xl, xr], np.zeros(6), np.zeros(6), base, np.zeros(3), [1, 1], [0, 0])
         q_np = np.r_[ik.leg_ik("left", xl), ik.leg_ik("right", xr)]
         np.testing.assert_allclose(np.array(q).ravel(), q_np, atol=1e-12)
         full = np.zeros(18)
@@ -59,7 +59,7 @@ def test_instant_model_rates_and_zmp_against_pinocchio(robot_ff):
         x = np.r_[task.l_sole[i] - task.base[i], task.r_sole[i] - task.base[i]]
         xd = np.r_[vel.l_sole[i] - vel.base[i], vel.r_sole[i] - vel.base[i]]
         xdd = np.r_[acc.l_sole[i] - acc.base[i], acc.r_sole[i] - acc.base[i]]
-        zmp, com, qq, qd, _, _ = F(x, xd, xdd, task.base[i], acc.base[i], [1, 1])
+        zmp, com, qq, qd, _, _ = F(x, xd, xdd, task.base[i], acc.base[i], [1, 1], [0, 0])
         np.testing.assert_allclose(np.array(qq).ravel(), q[i, 8:], atol=1e-12)
         np.testing.assert_allclose(np.array(qd).ravel(), dq[i, 8:], atol=1e-5)
         np.testing.assert_allclose(np.array(com).ravel(), com_pin[i], atol=1e-12)

@@ -76,7 +76,7 @@ def test_the_casadi_model_is_the_numpy_planners_walk(robot_ff, instant_model, na
     com_pin, zmp_pin = com_and_zmp(robot_ff, motion)
     worst_zmp = 0.0
     for k in range(at.n):
-        x, xd, xdd, b, bdd, ls, rs = (np.asarray(v).ravel() for v in task(theta, fx, at.coefficients[:, k]))
+        x, xd, xdd, b, bdd, ls, rs, yaw = (np.asarray(v).ravel() for v in task(theta, fx, at.coefficients[:, k]))
         support = np.array([*placed[modelled[k // per].index].support_xy, 0.0])
         assert at.support[k] in ("double", pos.support[k])
         rel = [np.r_[t.l_sole[k] - t.base[k], t.r_sole[k] - t.base[k]] for t in (pos, vel, acc)]
@@ -87,7 +87,8 @@ def test_the_casadi_model_is_the_numpy_planners_walk(robot_ff, instant_model, na
         np.testing.assert_allclose(ls, (pos.l_sole[k] - support)[:2], atol=1e-9)
         np.testing.assert_allclose(rs, (pos.r_sole[k] - support)[:2], atol=1e-9)
         contact = at.contact[:, k]
-        zmp, com, q, _, _, _ = instant_model(x, xd, xdd, b, bdd, contact)
+        np.testing.assert_allclose(yaw, 0.0, atol=0)  # no turn: no yaw rate
+        zmp, com, q, _, _, _ = instant_model(x, xd, xdd, b, bdd, contact, yaw)
         np.testing.assert_allclose(np.asarray(q).ravel(), motion.q[k, LEGS], atol=1e-9)
         np.testing.assert_allclose(np.asarray(com).ravel() + support, com_pin[k], atol=1e-9)
         worst_zmp = max(worst_zmp, float(np.abs(np.asarray(zmp).ravel() + support[:2] - zmp_pin[k]).max()))
@@ -240,15 +241,6 @@ def test_plan_optimize_of_the_footstep_example(tmp_path, capsys, monkeypatch):
     assert meta["planner"] == "optimized" and len(meta["footsteps"]["steps"]) == 11
     assert meta["optimizer"]["verified"]["zmp_margin"] >= optimize.ZMP_MARGIN
     assert main(["check", "f.csv"]) == 0
-
-
-def test_a_turning_step_is_refused_by_the_optimiser(optimizer):
-    """The model's soles keep the torso's heading: a step with dtheta is refused in one line
-    (``footsteps.validate`` refuses it today; the optimiser does too, whatever the planner takes)."""
-    steps = fs.FootstepPlan((fs.Step(0.02, dtheta=0.1),), "left")
-    with pytest.raises(ParameterError) as e:
-        optimizer.solve(SIDE, footsteps=steps)
-    assert "dtheta" in str(e.value) and "\n" not in str(e.value)
 
 
 def test_the_casadi_step_equals_the_numpy_step():
