@@ -188,9 +188,17 @@ def task_at(p, sig, start, land, tau, ops=None, turn=0.0, cut=0.0, pre=0.0):
         if d:
             v.append(turn * u)
     (v0, v1, w, v2, dw) = v
-    planar = ca.vertcat(v0[0], v0[1], 0.0)
-    classical = v2 + 2 * w * _J(v1) + dw * _J(v0) - w ** 2 * planar
-    return out, classical, ca.vertcat(w, dw)
+    return out, classical_acceleration(v0, v1, v2, w, dw), ca.vertcat(w, dw)
+
+
+def classical_acceleration(v, dv, ddv, w, dw):
+    """The classical acceleration, in the yaw frame, of the point m + R(ψ) v (m fixed): v̈ + 2ψ̇ J v̇
+    + ψ̈ J v − ψ̇² v (planar parts; ``v``, ``dv``, ``ddv`` (3) the offset and its rates, ``w``, ``dw``
+    ψ̇ and ψ̈). In a planned scissor the torso stays over the turning centre m (v's planar part is 0),
+    so the turning terms vanish for the torso; they are the point masses' in ``sample_model``."""
+    ca = optional.load("casadi")
+
+    return ddv + 2 * w * _J(dv) + dw * _J(v) - w ** 2 * ca.vertcat(v[0], v[1], 0.0)
 
 
 def support_margins(zmp, double: bool, support: str, feet: dict, rect: dict, margin) -> list:

@@ -190,3 +190,31 @@ def test_the_speed_objective_refuses_a_turning_walk_in_one_line(tmp_path, capsys
     assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
     assert "margin or effort for a walk that turns" in err and "speed frees step_length" in err
     assert not (tmp_path / "w.csv").exists() and not (tmp_path / "w.json").exists()
+
+
+def test_an_optimised_turns_sample_period_is_a_whole_fraction_of_its_scissor_too(optimizer):
+    """The bus's sample period (the shortest whole fraction of the step of at least
+    ``problem.send_period``: 1/21 s of a 1 s step) must divide the scissor's time as well, or the
+    table could not be planned: with a 0.55 s scissor it is 1/20 s (exactly), and the solve
+    of such a turn gives a verified table at that period."""
+    p = TURN.replace(sample_period=0.025, scissor_time=0.55)
+    assert optimizer._period(p, {}, (), turns=False) == pytest.approx(1 / 21, abs=1e-15)
+    assert optimizer._period(p, {}, (), turns=True) == pytest.approx(0.05, abs=1e-15)
+    r = optimizer.solve(p, warm=False)
+    assert r.success and r.params.sample_period == pytest.approx(0.05, abs=1e-15)
+    assert r.table.yaws[-1, 0] == pytest.approx(7 * TURN.turn, abs=1e-12)
+
+
+def test_the_classical_acceleration_in_the_yaw_frame_is_the_turned_one(rng):
+    """``casadi_model.classical_acceleration`` (the torso's acceleration the model takes) is the world
+    acceleration of m + R(ψ) v turned back by ψ (``walk._turned``, the planner's product rule), to
+    1e-12, for random offsets, rates and yaw rates (in a planned scissor the torso's offset is 0, so
+    only this test holds its turning terms)."""
+    for _ in range(20):
+        v = [rng.normal(size=(1, 3)) * s for s in (0.05, 0.1, 0.5)]
+        psi = [rng.uniform(-3, 3, 1), rng.normal(size=1), rng.normal(size=1)]
+        world = walk._turned(v, psi, 2)[0]
+        c, s = np.cos(psi[0][0]), np.sin(psi[0][0])
+        want = np.array([c * world[0] + s * world[1], -s * world[0] + c * world[1], world[2]])
+        got = cm.classical_acceleration(*(ca.DM(x[0]) for x in v), psi[1][0], psi[2][0])
+        np.testing.assert_allclose(np.asarray(got).ravel(), want, atol=1e-12)
