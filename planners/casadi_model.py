@@ -7,6 +7,11 @@ CoMs read from the robot's URDF (Pinocchio) -> CoM -> its exact time derivatives
 mode: the task splines' analytic rates pushed through the kinematics with ``jtimes``) ->
 the multibody ZMP of the links as point masses.
 
+Everything at an instant is in that instant's yaw frame (the world turned back by the torso's
+yaw): a turning step's scissor turns the whole robot, so the instant model takes the yaw rate
+and acceleration and gives each point mass its classical acceleration there (docs/optimizer.md,
+"Turning walks").
+
 Approximation inside the solver: the links' own rotational inertia (I ω̇ + ω x I ω) is
 left out of the rate of angular momentum; the point masses' part, which dominates for this
 robot, is in. Every result is re-verified with Pinocchio's full centroidal dynamics.

@@ -21,8 +21,9 @@ line, the stance ankles short of saturation; swing clearance,
 feet apart at mid-swing and a whole fraction of the step per sample within the bus
 budget, as bounds. The support foot is fixed by construction of the splines.
 
-The walk may go forward, backward or sideways, or be a footstep plan: its steps (dx, dy, their
-own times) are held, each step that is a new motion relative to its support foot modelled once
+The walk may go forward, backward, sideways or turning, or be a footstep plan: its steps (dx, dy,
+dtheta, their own times; a turning step's scissor) are held, each step that is a new motion
+relative to its support foot modelled once
 (for a walk straight ahead: the first half step, one full step per support side and the last
 half step, whatever the number of steps; docs/optimizer.md, "Walks in every direction"). The
 graph is ``planners.problem``'s, compiled to C once and cached (``planners.codegen``). The
@@ -533,6 +534,7 @@ def _asked(p0: GaitParams, objective: str, footsteps=None) -> str:
     if footsteps is not None:
         return f"the footstep plan's {len(footsteps.steps)} steps and step_time {p0.step_time:.2f} s"
     side = f", side_step {p0.side_step * 1000:.1f} mm" if p0.side_step else ""
+    side += f", turn {math.degrees(p0.turn):.1f}° a step" if p0.turn else ""
     return f"step_length {p0.step_length * 1000:.1f} mm{side} and step_time {p0.step_time:.2f} s"
 
 
