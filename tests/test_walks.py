@@ -44,11 +44,12 @@ def test_shipped_preset(robot_ff, name):
 
 
 #: the presets optimised here: under every objective straight ahead, under margin and effort
-#: backward (speed takes only a walk straight ahead); the side presets' optimised walks pass check
-#: but roll onto a sole's edge in the simulator (docs/optimizer.md, "Walks in every direction");
-#: fast is default's speed optimum
+#: backward and turning (speed takes only a walk straight ahead); the side presets' optimised walks
+#: pass check but roll onto a sole's edge in the simulator (docs/optimizer.md, "Walks in every
+#: direction"); fast is default's speed optimum
 OPTIMIZED = [(n, o) for n in sorted(params.presets()) if params.load_preset(n).side_step == 0 and n != "fast"
-             for o in optimize.OBJECTIVES if o != "speed" or params.load_preset(n).step_length >= 0]
+             for o in optimize.OBJECTIVES
+             if o != "speed" or (params.load_preset(n).step_length >= 0 and params.load_preset(n).turn == 0)]
 
 
 @pytest.mark.parametrize("steps", (2, 4, 6))
