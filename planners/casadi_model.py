@@ -63,7 +63,7 @@ class SampleModel:
     acceleration (the world's, in the yaw frame); contact (2,) 1 where that foot is on the
     ground; yaw (2,) the yaw rate and acceleration (ψ̇, ψ̈; 0, 0 for a walk that does not turn).
     Each point mass's classical acceleration is then base_dd + p̈ + 2ψ̇ J ṗ + ψ̈ J p − ψ̇² p (p its
-    CoM from the torso origin, planar parts; docs/optimizer.md, "Walks in every direction").
+    CoM from the torso origin, planar parts; docs/optimizer.md, "Turning walks").
     tau: the leg joints' torques (``planners.casadi_torque.leg_torques``, N·m), the rotors'
     armature included.
     """
@@ -167,7 +167,7 @@ def task_at(p, sig, start, land, tau, ops=None, turn=0.0, cut=0.0, pre=0.0):
     d = 0, 1, 2], the positions from the support sole at the step's start (the rates those
     positions' own: the soles relative to the torso are the IK's), then the torso's classical
     acceleration there and the yaw rate and acceleration (ψ̇, ψ̈) (``walk.relative_step``, the
-    planner's own formulas; docs/optimizer.md, "Walks in every direction").
+    planner's own formulas; docs/optimizer.md, "Turning walks").
 
     ``sig`` (+1: left support), ``start`` and ``land`` (the swing sole's (x, y) at lift-off and
     touch-down relative to the support sole), ``tau`` (time into the step, its scissor first),

@@ -6,8 +6,9 @@ lift-off, landing and own times) repeats it, so each new step is modelled once (
 around its own support foot at the origin; its collocation instants sit at fixed fractions of
 every phase (an instant's phase, hence its support polygon, does not change with the
 parameters), a turning step's scissor (its double support before the step proper, ``pre`` s) one
-more phase of ``SCISSOR_POINTS`` instants. The parametrized walk's x offsets are kept as multiples of step_length, which stays
-an input of the graph; a footstep plan's are its own numbers.
+more phase of ``SCISSOR_POINTS`` instants (docs/optimizer.md, "Turning walks"). The parametrized
+walk's x offsets are kept as multiples of step_length, which stays an input of the graph; a
+footstep plan's are its own numbers.
 """
 
 from __future__ import annotations

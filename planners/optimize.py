@@ -200,7 +200,7 @@ class Optimizer:
               keep_best: bool = False, warm: bool = True, max_iter: int = 200, footsteps=None) -> Result:
         """The best walk for ``objective`` from ``p0``, planned and verified on its final table.
 
-        The walk is the parametrized walk of ``p0`` (forward, backward or sideways), or the
+        The walk is the parametrized walk of ``p0`` (forward, backward, sideways or turning), or the
         footstep plan ``footsteps`` (a ``footsteps.FootstepPlan``) with ``p0``'s shape and
         timing. Its steps (their dx, dy, dθ and their own times; a turning step's scissor, with
         ``scissor_time`` and ``slip_ratio``) are held; ``margin`` and ``effort`` free the shape
