@@ -63,7 +63,7 @@ def point_mass_robot(robot):
 
 def torque_function(robot):
     """The optimiser's instant model, seen for its torques: (tau, qd, zmp) of
-    (x, xd, xdd, base, base_dd, contact)."""
+    (x, xd, xdd, base, base_dd, contact, yaw)."""
     import casadi as ca
 
     from robonova.planners import casadi_model

@@ -360,7 +360,7 @@ def test_user_errors(robot, robot_ff, default_walk):
 @pytest.fixture(scope="module")
 def casadi_torques(robot_ff):
     """The optimiser's instant model, seen for its torques: (tau, qd, zmp) of
-    (x, xd, xdd, base, base_dd, contact)."""
+    (x, xd, xdd, base, base_dd, contact, yaw)."""
     import casadi as ca
 
     from robonova.planners import casadi_model, casadi_torque
