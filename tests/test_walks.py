@@ -50,7 +50,8 @@ def test_shipped_preset(robot_ff, name):
 #: the presets optimised here: under every objective straight ahead, under margin and effort
 #: backward (speed takes only a walk straight ahead); the side presets' optimised walks pass check
 #: but roll onto a sole's edge in the simulator (docs/optimizer.md, "Walks in every direction");
-#: fast is default's speed optimum; the turning presets' optimised walks have their own tests
+#: fast is default's speed optimum; the turning presets' optimised walks roll a sole onto an edge in
+#: their scissors, as the plain ones do (tests/test_optimize_turn.py, docs/gait.md "Turning")
 OPTIMIZED = [(n, o) for n in sorted(params.presets()) if params.load_preset(n).side_step == 0 and n != "fast"
              and params.load_preset(n).turn == 0
              for o in optimize.OBJECTIVES if o != "speed" or params.load_preset(n).step_length >= 0]
