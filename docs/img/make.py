@@ -30,10 +30,11 @@ PICTURES = {
     "tune.png": "robonova tune: sliders, the 3-D walk, check's figures, the buttons",
     "record.png": "robonova plot of a send --record to the emulator: desired vs measured",
     "directions.png": "robonova preview --html --view top of the presets backward, side-left, side-right, turn-left "
-                      "and turn-right, each at its end: the footprints",
+                      "and turn-right and of examples/footsteps-turn.toml, each at its end: the footprints",
 }
-#: the walks of directions.png, in its order
-DIRECTIONS = ("backward", "side-left", "side-right", "turn-left", "turn-right")
+#: the walks of directions.png, in its order: each a name and its `robonova plan` arguments
+DIRECTIONS = {name: ["--preset", name] for name in ("backward", "side-left", "side-right", "turn-left", "turn-right")}
+DIRECTIONS["footsteps-turn"] = ["--preset", "turn-left", "--footsteps", str(HERE.parents[1] / "examples" / "footsteps-turn.toml")]
 
 
 def small(src: Path, dst: Path) -> Path:
@@ -108,8 +109,8 @@ def make(out: Path) -> list[Path]:
         steps = [["plan", "-o", str(walk)], ["plot", str(walk), "-o", str(work / "first.png")],
                  ["preview", str(walk), "--html", str(work / "first-preview.html"), "--view", "side"],
                  ["simulate", str(walk), "--html", str(work / "first-sim.html")]]
-        for name in DIRECTIONS:
-            steps += [["plan", "--preset", name, "-o", str(work / f"{name}.csv")],
+        for name, how in DIRECTIONS.items():
+            steps += [["plan", *how, "-o", str(work / f"{name}.csv")],
                       ["preview", str(work / f"{name}.csv"), "--html", str(work / f"{name}.html"), "--view", "top"]]
         for argv in steps:
             if main(argv) not in (0, 1):  # simulate exits 1 for a walk that falls: still a picture
