@@ -53,7 +53,7 @@ class TaskSamples:
     r_sole: np.ndarray
     phase: np.ndarray  # "double", "left" or "right"
     support: np.ndarray  # the segment's support foot: "left" or "right"
-    yaw: np.ndarray | None = None  # (N,) rad: the torso's and the soles' yaw (or its d-th derivative)
+    yaw: np.ndarray  # (N,) rad: the torso's and the soles' yaw (or its d-th derivative)
 
 
 def segments(p, footsteps=None) -> list[Segment]:

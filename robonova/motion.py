@@ -50,9 +50,11 @@ class Motion:
     phase: np.ndarray  # (N,) "double", "left" or "right" (the foot that alone carries the robot)
     l_sole: np.ndarray  # (N, 3) m: the soles' points in the world
     r_sole: np.ndarray  # (N, 3) m
-    yaw: np.ndarray | None = None  # (N,) rad: the torso's and the soles' yaw (None: 0)
-    dyaw: np.ndarray | None = None  # (N,) rad/s
-    ddyaw: np.ndarray | None = None  # (N,) rad/s²
+    # (N,) rad, rad/s, rad/s²: the torso's and the soles' yaw and its rates; None (the default) is
+    # 0, made an array of zeros when the motion is made
+    yaw: np.ndarray = None  # type: ignore[assignment]
+    dyaw: np.ndarray = None  # type: ignore[assignment]
+    ddyaw: np.ndarray = None  # type: ignore[assignment]
 
     def __post_init__(self):
         t = np.asarray(self.t, dtype=float).ravel()

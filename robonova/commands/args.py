@@ -94,7 +94,7 @@ def add_gait_arguments(p) -> None:
             i = INFO[name]
             g.add_argument(_flag(name), type=float, dest=name, metavar="DEG",
                            help=f"{i.meaning}, in degrees (docs/gait.md, \"Turning\"). Default preset: "
-                                f"{math.degrees(defaults[name]):g}; range {math.degrees(i.lo):g} to {math.degrees(i.hi):g}")
+                                f"{math.degrees(defaults[name]):g}; range {math.degrees(i.lo or 0.0):g} to {math.degrees(i.hi or 0.0):g}")
         else:
             g.add_argument(_flag(name), type=float, dest=name, metavar=INFO[name].unit.upper() or "SHARE",
                            help=h)
