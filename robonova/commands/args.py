@@ -92,9 +92,10 @@ def add_gait_arguments(p) -> None:
             g.add_argument(_flag(name), choices=("left", "right"), dest=name, help=h)
         elif name == "turn":  # the one flag in degrees: the users' unit for a turn (SI inside)
             i = INFO[name]
+            lo, hi = (math.degrees(x or 0.0) for x in (i.lo, i.hi))
             g.add_argument(_flag(name), type=float, dest=name, metavar="DEG",
                            help=f"{i.meaning}, in degrees (docs/gait.md, \"Turning\"). Default preset: "
-                                f"{math.degrees(defaults[name]):g}; range {math.degrees(i.lo or 0.0):g} to {math.degrees(i.hi or 0.0):g}")
+                                f"{math.degrees(defaults[name]):g}; range {lo:g} to {hi:g}")
         else:
             g.add_argument(_flag(name), type=float, dest=name, metavar=INFO[name].unit.upper() or "SHARE",
                            help=h)
