@@ -38,6 +38,7 @@ import numpy as np
 
 from .. import datafile
 from ..errors import ConfigError, ParameterError
+from ..motion import turned
 
 SIGN = {"left": 1, "right": -1}
 STEP_KEYS = ("dx", "dy", "dtheta", "step_time", "double_support_time")
@@ -148,9 +149,7 @@ class FootstepPlan:
 
 def rotate(v, yaw: float) -> np.ndarray:
     """The planar vector ``v`` turned by ``yaw`` (rad, counter-clockwise)."""
-    c, s = math.cos(yaw), math.sin(yaw)
-    v = np.asarray(v, dtype=float)
-    return np.array([c * v[0] - s * v[1], s * v[0] + c * v[1]])
+    return turned(np.asarray(v, dtype=float)[None, :2], yaw)[0]
 
 
 def scissor(dtheta: float, swing: str, p) -> float:

@@ -108,9 +108,18 @@ class Motion:
 
 def _turn(x: np.ndarray, c: np.ndarray, s: np.ndarray) -> np.ndarray:
     """Each row's (x, y) turned by the angle of cosine ``c`` and sine ``s`` (z kept)."""
-    out = np.array(x, dtype=float, copy=True)
+    x = np.asarray(x, dtype=float)
+    out = x.copy()
     out[:, 0], out[:, 1] = c * x[:, 0] - s * x[:, 1], s * x[:, 0] + c * x[:, 1]
     return out
+
+
+def turned(x, yaw) -> np.ndarray:
+    """(N, 2) or (N, 3) vectors, each row's (x, y) turned counter-clockwise about the vertical by
+    its ``yaw`` ((N,) rad, or one for all; z kept): the torso's frame to the world's for a
+    vector measured in the torso's (``-yaw``: back)."""
+    yaw = np.asarray(yaw, dtype=float)
+    return _turn(x, np.cos(yaw), np.sin(yaw))
 
 
 @dataclass(frozen=True, eq=False)

@@ -21,6 +21,7 @@ from robonova.errors import ParameterError, TableError
 from robonova.planners import footsteps as fs
 from robonova.planners import params, plan, walk
 from robonova.sim import SimParams, simulate
+from robonova.verdict.summary import sole_fk_error
 
 TURN = params.load_preset("turn-left")
 
@@ -47,8 +48,8 @@ def test_the_plan_turns_by_the_steps_dtheta_with_the_feet_parallel_and_apart(tur
     rects = robot_ff.sole_rectangle("left"), robot_ff.sole_rectangle("right")
     assert clearance(table.l_sole, table.r_sole, *rects, yaw=table.base_yaw).min() > 0.0015  # check: 1 mm
     assert table.summary.ok, table.summary
-    # the sole columns are the joints' FK turned by the yaw (the verdict's FK test)
-    assert ev.fk_error < 1e-9
+    # the sole columns are the joints' FK turned by the yaw (the verdict's FK test, and the table's own)
+    assert ev.fk_error < 1e-9 and sole_fk_error(table) < 1e-9
 
 
 def test_a_scissor_slides_the_soles_in_double_support_only(turning):

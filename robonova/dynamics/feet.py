@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..motion import turned
+
 
 def clearance(l_sole: np.ndarray, r_sole: np.ndarray, l_rect: np.ndarray, r_rect: np.ndarray, yaw=None) -> np.ndarray:
     """(N,) signed gap (m) between the left and right sole rectangles at positions (N, >= 2).
@@ -22,9 +24,7 @@ def clearance(l_sole: np.ndarray, r_sole: np.ndarray, l_rect: np.ndarray, r_rect
     lo_r, hi_r = np.min(r_rect, axis=0), np.max(r_rect, axis=0)
     lp, rp = np.asarray(l_sole, dtype=float)[:, :2], np.asarray(r_sole, dtype=float)[:, :2]
     if yaw is not None:  # both in the frame of their yaw: the left sole's offset from the right's
-        c, s = np.cos(yaw), np.sin(yaw)
-        d = lp - rp
-        lp, rp = np.column_stack([c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1]]), np.zeros_like(rp)
+        lp, rp = turned(lp - rp, -np.asarray(yaw, dtype=float)), np.zeros_like(rp)
     # gap along y with the left sole expected on the left: its lowest edge above the right's highest
     gy = (lp[:, 1] + lo_l[1]) - (rp[:, 1] + hi_r[1])
     # gap along x, either order

@@ -34,7 +34,7 @@ from ..dynamics.torque import TorqueProfile, commanded_targets, torque_profile
 from ..dynamics.zmp import com_and_zmp
 from ..errors import InvalidInput, PlanningError
 from ..interp import ClampedCubic
-from ..motion import Motion
+from ..motion import Motion, turned
 from ..robot import Robot, kk
 
 #: a sole within this height of the floor (m) is on it (a planned swing foot is 0.2 mm up or more)
@@ -90,12 +90,10 @@ def _soles(base, q, yaw):
     """The soles' world points (the joints' FK from the base, turned by the torso's yaw) and
     whether each is flat relative to the torso (the torso is upright)."""
     qd = {name: q[:, j] for j, name in enumerate(J.NAMES)}
-    c, s = np.cos(yaw), np.sin(yaw)
     soles, flat = {}, {}
     for side in J.SIDES:
         T = kk.fk(f"{side[0]}_sole", qd)
-        p = T[:, :3, 3]
-        soles[side] = base + np.column_stack([c * p[:, 0] - s * p[:, 1], s * p[:, 0] + c * p[:, 1], p[:, 2]])
+        soles[side] = base + turned(T[:, :3, 3], yaw)
         flat[side] = np.abs(T[:, :3, :3] - np.eye(3)).max(axis=(1, 2)) <= FLAT
     return soles, flat
 
@@ -119,10 +117,7 @@ def _dynamics(robot, t, base, db, ddb, q, servo, yaw, rates=None):
     try:
         com, zmp = com_and_zmp(robot, motion)
     except PlanningError:  # a sample the ground cannot hold: no ZMP there
-        com = robot.com(q, base)
-        c, s = np.cos(yaw[0]), np.sin(yaw[0])
-        com = base + np.column_stack([c * (com - base)[:, 0] - s * (com - base)[:, 1],
-                                      s * (com - base)[:, 0] + c * (com - base)[:, 1], (com - base)[:, 2]])
+        com = base + turned(robot.com(q, base) - base, yaw[0])
         zmp = np.full((len(t), 2), np.nan)
     tau = torque_profile(robot, motion, servo, strict=False)
     return dq, ddq, soles, phase, com, zmp, tau

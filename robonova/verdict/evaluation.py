@@ -18,6 +18,7 @@ from ..dynamics.feet import clearance as feet_clearance
 from ..dynamics.support import zmp_margin
 from ..dynamics.torque import TorqueProfile
 from ..kinematics import margins as _margins
+from ..motion import turned
 from ..robot import Robot, kk, robot_data
 from .commanded import TARGET_TOLERANCE, CommandedMotion, derive, speed_limit
 from .report import BusFit, TorquePeak
@@ -106,9 +107,7 @@ def sole_fk_error(table: GaitTable) -> float:
     q = {j: table.joints[:, i] for i, j in enumerate(joints.NAMES)}
     for side, frame in (("left", "l_sole"), ("right", "r_sole")):
         T = kk.fk(frame, q)
-        d = table.sole(side) - table.base  # in the world: turned back by the torso's yaw
-        c, s = np.cos(table.base_yaw), np.sin(table.base_yaw)
-        rel = np.column_stack([c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1], d[:, 2]])
+        rel = turned(table.sole(side) - table.base, -table.base_yaw)  # the world's, turned back into the torso's
         err = max(err, float(np.abs(T[:, :3, 3] - rel).max()))
     return err
 
