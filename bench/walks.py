@@ -3,6 +3,7 @@ simulator's (`robonova simulate`, nominal and under drawn conditions), for every
 and `plan --optimize` of every preset under every objective at 2, 4 and 6 steps.
 
 Run by hand:  python bench/walks.py [--runs 100] [--jobs 2] [--seed 1] [--markdown] [--only presets|optimized]
+                                   [--objective speed ...] [--preset default ...]
 Each line: check (the defaults, torque included), the nominal simulation (walked, feet flat,
 distance), the share of --runs robustness runs that walked (and with feet flat), and the walk's
 speed and peak torque ratio. Then the fastest optimised walk that walked in >= 95 % of the runs.
@@ -40,13 +41,15 @@ def judge_walk(robot, table, runs: int, seed: int, jobs: int) -> dict:
             "step_time": float(table.meta["parameters"]["step_time"])}
 
 
-def walks(robot, presets: bool = True, optimized: bool = True):
-    """(label, table or error) of every walk of the matrix, as `robonova plan` makes them."""
+def walks(robot, presets: bool = True, optimized: bool = True, objectives=OBJECTIVES, names=None):
+    """(label, table or error) of every walk of the matrix, as `robonova plan` makes them: every
+    shipped preset, and `plan --optimize` of each of ``names`` (default: every preset) under each
+    of ``objectives``."""
     opt = optimize.Optimizer(robot) if optimized else None
     for name in sorted(params.presets()):
         if presets:
             yield f"{name}", plan.plan(params.load_preset(name), robot, preset=name)
-        for objective in OBJECTIVES if optimized else ():
+        for objective in objectives if optimized and (names is None or name in names) else ():
             for steps in STEPS:
                 label = f"{name} --optimize {objective} {steps} steps"
                 try:
@@ -73,13 +76,18 @@ def main():
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--markdown", action="store_true")
     ap.add_argument("--only", choices=("presets", "optimized"), help="one half of the matrix")
+    ap.add_argument("--objective", action="append", choices=OBJECTIVES,
+                    help="the optimised walks of this objective only (repeat it; default: every objective)")
+    ap.add_argument("--preset", action="append", choices=sorted(params.presets()),
+                    help="optimise from this preset only (repeat it; default: every preset)")
     a = ap.parse_args()
     robot = robonova.load(free_flyer=True)
     if a.markdown:
         print("| walk | check | simulated | distance | robust | speed | peak torque |\n|---|---|---|---|---|---|---|")
     results = {}
     t0 = time.perf_counter()
-    for label, table in walks(robot, a.only != "optimized", a.only != "presets"):
+    for label, table in walks(robot, a.only != "optimized", a.only != "presets", tuple(a.objective or OBJECTIVES),
+                              a.preset):
         if isinstance(table, Exception):
             print(f"{label}: not planned ({table})", flush=True)
             continue

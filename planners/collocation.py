@@ -162,18 +162,21 @@ def instants(p0, footsteps=None) -> Instants:
     return Instants(np.array(C).T, tuple(support), np.array(contact).T, footsteps)
 
 
-def instant_time(p, at: Instants, k: int) -> float:
-    """The table time (s) of instant ``k`` of ``at`` for the walk ``p``: the start of the first
+def instant_times(p, at: Instants) -> np.ndarray:
+    """The table time (s) of every instant of ``at`` for the walk ``p``: the start of the first
     step its modelled step stands for, plus its place in that step (a turning step's scissor first)."""
-    first = 0
-    for m in segments(p, at.footsteps):
-        per = sum(POINTS) + (SCISSOR_POINTS if m.pre > 0 else 0)
-        if k < first + per:
-            break
-        first += per
-    placed = (at.footsteps.closed() if at.footsteps is not None else fs.from_params(p)).place(p)[m.index]
-    c = dict(zip(COEFFICIENTS, at.coefficients[:, k]))
-    pre, tds = placed.pre, placed.double_support_time
-    tp = placed.step_time - pre
-    return placed.t0 + c["a_pre"] * pre + c["a0"] * tp + c["a1"] * tds + c["frac"] * (c["b_pre"] * pre + c["b0"] * tp
-                                                                                        + c["b1"] * tds)
+    placed = (at.footsteps.closed() if at.footsteps is not None else fs.from_params(p)).place(p)
+    c = dict(zip(COEFFICIENTS, at.coefficients))
+    first = np.concatenate([[m.index] * (sum(POINTS) + (SCISSOR_POINTS if m.pre > 0 else 0))
+                            for m in segments(p, at.footsteps)]).astype(int)
+    t0 = np.array([placed[i].t0 for i in first])
+    pre = np.array([placed[i].pre for i in first])
+    tds = np.array([placed[i].double_support_time for i in first])
+    tp = np.array([placed[i].step_time for i in first]) - pre
+    return t0 + c["a_pre"] * pre + c["a0"] * tp + c["a1"] * tds + c["frac"] * (c["b_pre"] * pre + c["b0"] * tp
+                                                                            + c["b1"] * tds)
+
+
+def instant_time(p, at: Instants, k: int) -> float:
+    """The table time (s) of instant ``k`` of ``at`` for the walk ``p`` (``instant_times``)."""
+    return float(instant_times(p, at)[k])

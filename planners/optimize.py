@@ -459,23 +459,23 @@ class Optimizer:
         out: list[Active] = []
         if prob is not None:
             graph = prob.graph
+            times = collocation.instant_times(params, graph.instants)
             seen = set()
             for r in np.flatnonzero(value["zmp"] < tol):
                 k = int(graph.zmp_instant[r])
                 if k not in seen:
                     seen.add(k)
-                    out.append(Active("zmp", "", collocation.instant_time(params, graph.instants, k)))
+                    out.append(Active("zmp", "", float(times[k])))
             for r in np.flatnonzero(value["lag"] < tol):
                 k = int(graph.lag_instant[r])
                 if k not in seen:
                     seen.add(k)
-                    out.append(Active("lagged zmp", "", collocation.instant_time(params, graph.instants, k)))
+                    out.append(Active("lagged zmp", "", float(times[k])))
             for group in ("limits", "speed", "reach", "torque"):
                 for r in np.flatnonzero(value[group] < tol):
                     k = int(np.argmin(value["slacks"][problem.slack_row(group, int(r))]))
                     name = "ankle" if group == "torque" and r >= 20 else group
-                    out.append(Active(name, problem.row_joint(group, int(r)),
-                                      collocation.instant_time(params, graph.instants, k)))
+                    out.append(Active(name, problem.row_joint(group, int(r)), float(times[k])))
         unique: list[Active] = []
         for x in out:  # the rows of both signs of one joint at one instant: once
             if not any(u.name == x.name and u.joint == x.joint and u.t is not None and x.t is not None

@@ -174,17 +174,19 @@ def test_ctrl_c_stops_identify_at_a_frame_boundary_and_writes_nothing(tmp_path, 
 
 # --- identify against the physical emulator -------------------------------------------------
 
-@pytest.mark.parametrize("gain", [7.0, 20.0])
-def test_identify_recovers_the_hidden_gain_and_latency(tmp_path, hung, gain, capsys):
-    """With noise (1 µs) and a 2 µs read-back resolution, two joints, three repeats each (a
-    joint's figure is the median of its repeats: one repeat the loaded host stalled does not
-    move it): the gain within ±15 %, the latency within ±10 ms; the file it writes is robot data."""
+@pytest.mark.parametrize(("gain", "joints"), [(7.0, ("l_knee", "r_shoulder_pitch")), (20.0, ("l_knee",))])
+def test_identify_recovers_the_hidden_gain_and_latency(tmp_path, hung, gain, joints, capsys):
+    """With noise (1 µs) and a 2 µs read-back resolution, three repeats a joint (a joint's figure
+    is the median of its repeats: one repeat the loaded host stalled does not move it): the gain
+    within ±15 %, the latency within ±10 ms; the file it writes is robot data. Two joints at the
+    soft gain (the robot's figure from both), one at the stiff gain (a different hidden gain is
+    found, not a constant: each joint takes about 6 s of the emulator's real time)."""
     latency = 0.025
     out = tmp_path / "my-servos.toml"
     ps = physical(hung, gain=gain, latency=latency, noise=1.0, quantum=2.0, seed=int(gain))
     with BusEmulator(ids=IDS, physics=ps) as em:
         # --max-late and --timeout: a machine shared with other jobs stalls the emulator's thread at times
-        code = main(["identify", "--port", em.path, "--timeout", "1", "--joints", "l_knee,r_shoulder_pitch",
+        code = main(["identify", "--port", em.path, "--timeout", "1", "--joints", ",".join(joints),
                      "--repeats", "3", "--max-late", "5", "-o", str(out)])
     err = capsys.readouterr().err
     assert code == 0, err
@@ -192,7 +194,8 @@ def test_identify_recovers_the_hidden_gain_and_latency(tmp_path, hung, gain, cap
     assert data.servo.position_gain == pytest.approx(gain, rel=0.15)
     assert data.servo.latency == pytest.approx(latency, abs=0.010)
     assert data.servo.no_load_speed() == pytest.approx(ps.stall / ps.damping, rel=0.15)
-    for joint in ("l_knee", "r_shoulder_pitch"):
+    assert sorted(data.identified) == sorted(joints)
+    for joint in joints:
         fig = data.identified[joint]
         assert fig["position_gain"] == pytest.approx(gain, rel=0.25), joint  # one joint, three repeats
         assert fig["latency"] == pytest.approx(latency, abs=0.010), joint
