@@ -18,8 +18,13 @@ torso mass, contact): the achieved turn against the planned, per step and as a s
 plan, how many runs walked (the simulator's verdict: no fall, travel and the final yaw within
 10° or 20 % of the plan) and how many turned within 20 %, by friction.
 
+Then (``--sensitivity``) what the scissor's spread is made of: turn-left's nominal run with one
+drawn figure changed at a time, and at the two corners of the contact model's draws, for the
+preset's scissor time, 0.6 s and 1.5 s and for 90° in 7 steps (docs/gait.md, "Turning").
+
     python bench/turn.py            # arms (about a minute), then 100 drawn runs of each turn preset
     python bench/turn.py --runs 20 --no-arms
+    python bench/turn.py --runs 0 --no-arms --sensitivity     # about two minutes
 """
 
 from __future__ import annotations
@@ -96,10 +101,53 @@ def main() -> None:
     ap = argparse.ArgumentParser(description="The yaw the arms' swing and the soles' scissor achieve in MuJoCo.")
     ap.add_argument("--runs", type=int, default=100, help="drawn runs of each turn preset (default 100)")
     ap.add_argument("--no-arms", action="store_true", help="skip the arms' ratchet")
+    ap.add_argument("--sensitivity", action="store_true",
+                    help="also turn-left's turn against one drawn figure at a time, and at the contact's corners")
     args = ap.parse_args()
     if not args.no_arms:
         arms()
-    scissor(args.runs)
+    if args.runs:
+        scissor(args.runs)
+    if args.sensitivity:
+        sensitivity()
+
+
+#: one drawn figure at a time (robonova.sim.robust.Ranges), the rest nominal
+SWEEPS = {
+    "friction": [("friction", v) for v in (0.5, 0.6, 0.7, 0.8, 0.9, 1.0)],
+    "impratio": [("impratio", v) for v in (1.0, 2.0, 4.0, 7.0, 10.0)],
+    "contact time (s)": [("solref", (v, 1.0)) for v in (0.005, 0.01, 0.015, 0.02)],
+    "cone": [("cone", v) for v in ("elliptic", "pyramidal")],
+    "servo gain": [("position_gain", v) for v in (7.0, 10.0, 14.0, 20.0)],
+    "torso mass": [("torso_mass_scale", v) for v in (0.8, 1.0, 1.2)],
+    "latency (s)": [("latency", v) for v in (0.0, 0.01, 0.02)],
+}
+#: the corners of the contact model's draws: the least turn and the most
+SOFT = SimParams(cone="pyramidal", impratio=1.0, solref=(0.02, 1.0), friction=0.5)
+HARD = SimParams(cone="elliptic", impratio=10.0, solref=(0.005, 1.0), friction=1.0)
+
+
+def sensitivity() -> None:
+    table = plan.plan(params.load_preset("turn-left"))
+    print("\nturn-left's nominal run, one figure changed at a time: the share of the planned turn "
+          "(x: the run did not walk)")
+    for name, values in SWEEPS.items():
+        cells = []
+        for field, v in values:
+            r = simulate(table, SimParams().replace(**{field: v}))
+            shown = v[0] if isinstance(v, tuple) else v
+            cells.append(f"{shown}: {r.yaw / r.planned_yaw:.2f}{'' if r.walked else ' x'}")
+        print(f"  {name:17s} " + "  ".join(cells), flush=True)
+    print("the contact's corners (pyramidal, impratio 1, 20 ms, friction 0.5 / elliptic, impratio 10, 5 ms, "
+          "friction 1.0); a +-20 % band holds 1.50x")
+    preset = params.load_preset("turn-left")
+    for label, p in (("scissor 1.0 s (the preset)", preset), ("scissor 0.6 s", preset.replace(scissor_time=0.6)),
+                     ("scissor 1.5 s", preset.replace(scissor_time=1.5)),
+                     ("90 deg in 7 steps", preset.replace(turn=math.radians(90 / 7)))):
+        t = plan.plan(p)
+        lo, mid, hi = (simulate(t, s) for s in (SOFT, SimParams(), HARD))
+        a, n, b = (r.yaw / r.planned_yaw for r in (lo, mid, hi))
+        print(f"  {label:26s} {a:.2f} / nominal {n:.2f} / {b:.2f}: {b / a:.2f}x", flush=True)
 
 
 def arms() -> None:

@@ -156,3 +156,31 @@ def test_the_check_help_names_its_schema_version():
     helps = [a.help for sub in parser._subparsers._group_actions for p in sub.choices.values()  # type: ignore[union-attr]
              for a in p._actions if a.dest == "json"]
     assert helps == [f"print the reports as JSON (schema {SCHEMA} v{SCHEMA_VERSION})"]
+
+
+def test_the_parameter_table_gives_the_presets_values_and_the_ranges():
+    """docs/gait.md's parameter table: every gait parameter has a row, its `default` and
+    `thesis-2016` columns are those presets' values (the dataclass's where a preset leaves one
+    unset), and its range is the one ``params.INFO`` validates with."""
+    import math
+    import re
+
+    from robonova.planners import params
+
+    text = (DOCS / "gait.md").read_text(encoding="utf-8")
+    rows = {m.group(1): [c.strip() for c in m.group(2).split("|")]
+            for m in re.finditer(r"^\| `(\w+)` \|(.*)\|\s*$", text, re.M)}
+    presets = params.load_preset("default"), params.load_preset("thesis-2016")
+    for name in params.NAMES:
+        assert name in rows, f"docs/gait.md's parameter table has no row for {name}"
+        cells = rows[name]  # symbol, unit, meaning, default, thesis-2016, range
+        for p, cell in zip(presets, cells[3:5]):
+            v = getattr(p, name)
+            if v is None or isinstance(v, str):
+                assert cell == ("unset" if v is None else v), (name, cell, v)
+            else:
+                assert math.isclose(float(cell), float(v), rel_tol=1e-9), (name, cell, v)
+        info = params.INFO[name]
+        if info.lo is not None and name != "turn":  # turn's range is in degrees there (±20°)
+            lo, hi = (float(x.replace("−", "-")) for x in cells[5].split(" … "))
+            assert (lo, hi) == (info.lo, info.hi), (name, cells[5])
