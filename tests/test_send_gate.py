@@ -50,8 +50,8 @@ def refused(capsys, argv):
 
 
 @pytest.mark.parametrize("joint,rows,value,needle", [
-    ("head_yaw", slice(10, None), 1.0, "head_yaw steps +45.4° between the frames at t = 0.467 and 0.519 s: "
-                                       "15.27 rad/s, the servo turns at most 6.36 rad/s"),
+    ("head_yaw", slice(10, None), 1.0, "head_yaw steps +39.9° between the frames at t = 0.467 and 0.519 s: "
+                                       "13.42 rad/s, the servo turns at most 6.36 rad/s"),
     ("l_knee", slice(5, 8), -0.1, "l_knee = -0.1000 rad at t = 0.250 s is outside its limits"),
     ("head_pitch", slice(3, 4), -1.2, "head_pitch = -1.2000 rad at t = 0.150 s is outside its limits"),
 ])
@@ -101,9 +101,9 @@ def test_the_ramp_never_jumps_at_a_low_rate(walk):
 def test_unbalanced_tables_need_the_flag(tmp_path, capsys):
     thesis = plan.plan(params.load_preset("thesis-2016"))  # its ZMP leaves the support polygon
     path = write(tmp_path, thesis)
-    # sampled at 40 Hz, it is resampled to the 21 frames/s the bus carries, 1.4° from its rows
+    # sampled at 40 Hz, it is resampled to the 21 frames/s the bus carries, 1.3° from its rows
     code, out, err = refused(capsys, ["send", str(path), "--dry-run"])
-    assert code == 2 and out == "" and "departs from the table by 1.37°" in err and "--resample-tolerance" in err
+    assert code == 2 and out == "" and "departs from the table by 1.28°" in err and "--resample-tolerance" in err
     code, out, err = refused(capsys, ["send", str(path), "--dry-run", "--resample-tolerance", "2"])
     assert code == 2 and out == "" and "the ZMP is 6.1 mm outside" in err and "--unbalanced-ok" in err
     assert main(["send", str(path), "--dry-run", "--unbalanced-ok", "--resample-tolerance", "2"]) == 0

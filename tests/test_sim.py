@@ -22,6 +22,7 @@ from robonova.joints import NAMES as JOINT_NAMES
 from robonova.planners import params, plan
 from robonova.preview.simulated import pin_configuration
 from robonova.robot import calibration, robot_data
+from robonova.servo import sender
 from robonova.servo.protocol import COMMANDS_PER_S
 from robonova.servo.sender import plan_frames
 from robonova.sim import SimParams, metrics, play, robust, simulate
@@ -136,6 +137,31 @@ def test_commands_arrive_in_their_bus_slots(walk):
     j = sch.joint[i]
     before, at = sch.targets_at(np.array([sch.time[i] - 1e-6, sch.time[i]]))[:, j]
     assert at == sch.value[i] and before != at
+
+
+def test_every_command_carries_the_target_for_when_its_servo_acts(walk):
+    """A command arrives (k + 1) commands into its frame (play.schedule's bus model, which knows
+    nothing of the lead): its value is the table's curve at that arrival, to the pulse's
+    resolution, in every frame that carries all the moving servos. Without the per-slot lead
+    (sender.arrival_lead) the last leg servo would act 40 ms behind the plan."""
+    from robonova.interp import ClampedCubic
+
+    calib = calibration.load()
+    fp = plan_frames(walk, calib)
+    sch = play.schedule(walk, calib)  # no drawn latency; the shipped servo record's is 0
+    curve = ClampedCubic(walk.t, walk.commanded)
+    full = [k for k in range(1, len(fp.t)) if len(fp.commands(k)) == int(fp.moving.sum())]
+    assert len(full) > len(fp.t) // 2
+    worst = 0.0
+    for k in full:
+        for i in np.flatnonzero(np.isclose(sch.frame_time, fp.t[k] - walk.t[0], atol=1e-12)):
+            want = curve(min(walk.t[0] + sch.time[i], walk.t[-1]))[sch.joint[i]]
+            worst = max(worst, abs(sch.value[i] - want))
+    assert worst < np.radians(0.1)  # a whole µs is about 0.09°; a slot (4 ms) of a 5 rad/s knee is 1.1°
+    # the lead itself: k + 1 commands for the k-th moving servo, plus the servo's latency
+    lead = sender.arrival_lead([True, False, True, True], 250.0, latency=0.01)
+    np.testing.assert_allclose(lead, [0.014, 0.0, 0.018, 0.022], atol=1e-15)
+    assert np.all(np.diff(fp.lead[fp.moving]) > 0) and np.all(fp.lead[~fp.moving] == 0)
 
 
 def test_targets_override_the_tables_joints(walk):

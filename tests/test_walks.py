@@ -65,3 +65,18 @@ def test_optimized_walk(robot_ff, optimizer, name, objective, steps):
     assert report.ok, report.failed_checks()
     assert nominal.walked and nominal.feet_flat, nominal.reasons
     assert robust.share_walked == 1.0, [r.reasons for r in robust.runs]
+
+
+def test_side_steps_cover_their_plan_either_way(robot_ff):
+    """The nominal side steps cover their planned 12 cm to within 5 %, to the left as to the
+    right: ``send`` reads each servo's target for the moment its command takes effect
+    (sender.arrival_lead). Read at the frame's start, the right leg's servos, last in the frame,
+    acted 20 ms after the left leg's, and the robot drifted right: 10.8 cm of 12 to the left,
+    12.6 to the right."""
+    share = {}
+    for name in ("side-left", "side-right"):
+        r = simulate(plan.plan(params.load_preset(name), robot_ff, preset=name))
+        assert r.walked, name
+        share[name] = r.side_distance / r.planned_side_distance
+    assert all(abs(s - 1) < 0.05 for s in share.values()), share
+    assert abs(share["side-left"] - share["side-right"]) < 0.05, share

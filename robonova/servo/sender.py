@@ -4,8 +4,12 @@
 resampled (a clamped cubic through the table's samples) at a frame rate the 19200-baud bus can carry (a requested rate it
 cannot is refused, naming the maximum), turned into pulses by the calibration (a pulse
 out of range anywhere is refused before the first byte), and each frame carries only the
-servos whose pulse changed by at least 1 µs (the first frame carries every servo).
-``send`` paces the frames on a monotonic clock, optionally reads positions back, and stops
+servos whose pulse changed by at least 1 µs (the first frame carries every servo). The bus
+carries one command at a time, so the k-th command of a frame reaches its servo (k + 1)
+commands after the frame starts, and then the servo's own latency: each servo's column is read
+at the moment its command takes effect (``FramePlan.lead``), not at the frame's start, so the
+servos act on the table's timeline, none of them late by its place in the frame
+(docs/servo-protocol.md, "Timing"). ``send`` paces the frames on a monotonic clock, optionally reads positions back, and stops
 at a frame boundary on Ctrl-C.
 """
 
@@ -36,7 +40,7 @@ class FramePlan:
     joints: tuple[str, ...]  # the servos' joints, JOINT_NAMES order
     ids: np.ndarray  # (J,)
     pulses: np.ndarray  # (K, J) µs
-    q: np.ndarray  # (K, J) rad, as resampled
+    q: np.ndarray  # (K, J) rad, as resampled: servo j at t[k] + lead[j]
     rate: float  # frames/s
     moving: np.ndarray  # (J,) bool
     reads_per_frame: int  # servos read back in a frame that reads (--record)
@@ -45,6 +49,9 @@ class FramePlan:
     read_every: int = 1  # frames from one reading frame to the next
     commands_per_s: float = 0.0  # the line's capacity (the robot data's [bus]); 0: the shipped line's
     bus_share: float = 0.0  # the share of it a rate chosen for the user may fill; 0: the shipped one
+    #: (J,) s: how long after its frame starts each servo acts on its command (``arrival_lead``):
+    #: frame k's pulses are the table's at t[k] + lead
+    lead: np.ndarray | None = None
 
     def __post_init__(self):
         bus = robot_data.load().bus
@@ -52,6 +59,13 @@ class FramePlan:
             object.__setattr__(self, "commands_per_s", bus.commands_per_s)
         if not self.bus_share:
             object.__setattr__(self, "bus_share", bus.send_share)
+        if self.lead is None:
+            object.__setattr__(self, "lead", np.zeros(len(self.joints)))
+
+    @property
+    def acts(self) -> np.ndarray:
+        """(K, J) s: when each servo acts on frame k's command (the table time its pulse is of)."""
+        return self.t[:, None] + self.lead[None, :]
 
     def commands(self, k: int) -> list[tuple[int, int]]:
         """(id, pulse) of frame k: every servo in frame 0, then those whose pulse changed."""
@@ -86,6 +100,15 @@ def _check_arguments(table, calib, rate, reads_per_frame) -> None:
     if reads_per_frame is not None and (isinstance(reads_per_frame, bool)
                                         or not isinstance(reads_per_frame, (int, np.integer))):
         raise InvalidInput(f"reads_per_frame must be a whole number (or None), not {reads_per_frame!r}")
+
+
+def arrival_lead(moving, commands_per_s: float, latency: float = 0.0) -> np.ndarray:
+    """(J,) s: how long after its frame starts each servo acts on its command when every moving
+    servo's pulse changes: the frame writes them in JOINT_NAMES order, the k-th moving servo's
+    command arrives k + 1 commands in, and the servo acts ``latency`` after that (the robot
+    data's ``servo.latency``). A servo that does not move acts at the frame's start."""
+    moving = np.asarray(moving, dtype=bool)
+    return np.where(moving, np.cumsum(moving) / float(commands_per_s) + float(latency), 0.0)
 
 
 def plan_frames(table: GaitTable, calib: Calibration, rate: float | None = None, read: bool = False,
@@ -128,15 +151,36 @@ def plan_frames(table: GaitTable, calib: Calibration, rate: float | None = None,
     t = table.t[0] + np.arange(n + 1) / rate
     if t[-1] < table.t[-1] - 1e-9:
         t = np.append(t, table.t[-1])  # end exactly on the last row
-    # a cubic through the table's samples (at rest at both ends, as every walk is)
-    q = ClampedCubic(table.t, q_table)(t) if len(table.t) > 3 else \
-        np.column_stack([np.interp(t, table.t, q_table[:, j]) for j in range(len(joints))])
+    # a cubic through the table's samples (at rest at both ends, as every walk is), each servo's
+    # column read where that servo acts on the frame's command (held after the table's end)
+    lead = arrival_lead(moving, cps, data.servo.latency)
+    q = commanded_at(table, t, lead)
     q[np.isclose(t, table.t[-1])] = q_table[-1]
     pulses = calib.to_pulses(list(joints), q, data.servo, times=t)
-    back = np.column_stack([np.interp(table.t, t, q[:, j]) for j in range(len(joints))])
     ids = np.array([calib[j].id for j in joints])
-    return FramePlan(t, joints, ids, pulses, q, float(rate), moving, reads, max_rate,
-                     float(np.abs(back - q_table).max()), read_every, cps, share)
+    plan = FramePlan(t, joints, ids, pulses, q, float(rate), moving, reads, max_rate, 0.0, read_every, cps, share, lead)
+    object.__setattr__(plan, "resample_error", resample_error(plan, q, table))
+    return plan
+
+
+def commanded_at(table: GaitTable, t, lead) -> np.ndarray:
+    """(len(t), J) rad: servo j's target at t + lead[j] (held from the table's last row on): the
+    clamped cubic through the table's commanded samples ``send`` plays."""
+    q_table = table.commanded
+    at = np.minimum(np.asarray(t, dtype=float)[:, None] + np.asarray(lead)[None, :], table.t[-1])
+    cols = range(q_table.shape[1])
+    if len(table.t) <= 3:
+        return np.column_stack([np.interp(at[:, j], table.t, q_table[:, j]) for j in cols])
+    spline = ClampedCubic(table.t, q_table)
+    return np.column_stack([spline(at[:, j])[:, j] for j in cols])
+
+
+def resample_error(plan: FramePlan, q_sent, table: GaitTable) -> float:
+    """rad: how far the frames, joined by straight lines, depart from the table at its samples,
+    each servo on its own clock (its samples read ``lead`` later, as its frames are): 0 where
+    the frames are the table's own samples, the detail a lower frame rate loses otherwise."""
+    back = np.column_stack([np.interp(table.t, plan.t, q_sent[:, j]) for j in range(q_sent.shape[1])])
+    return float(np.abs(back - commanded_at(table, table.t, plan.lead)).max()) if len(table.t) else 0.0
 
 
 def ramp_frames(start_pulses, joints, q_target, calib: Calibration, rate: float):
