@@ -70,14 +70,14 @@ def arm_ratchet(table, sign_right: float, amplitude: float = AMPLITUDE):
     return replace(table, joints=q, targets=targets), int(len(starts))
 
 
-def scissor(runs: int) -> None:
+def scissor(runs: int, jobs: int = 2) -> None:
     for name in ("turn-left", "turn-right"):
         p = params.load_preset(name)
         table = plan.plan(p, preset=name)
         planned = float(table.base_yaw[-1])
         steps = len(fs.from_params(p).steps)
         t0 = time.perf_counter()
-        rr = run_many(table, runs, 0)
+        rr = run_many(table, runs, 0, jobs=jobs)
         share = np.array([r.yaw / planned for r in rr.runs])
         mu = np.array([r.params["friction"] for r in rr.runs])
         walked = sum(r.walked for r in rr.runs)
@@ -101,13 +101,14 @@ def main() -> None:
     ap = argparse.ArgumentParser(description="The yaw the arms' swing and the soles' scissor achieve in MuJoCo.")
     ap.add_argument("--runs", type=int, default=100, help="drawn runs of each turn preset (default 100)")
     ap.add_argument("--no-arms", action="store_true", help="skip the arms' ratchet")
+    ap.add_argument("--jobs", type=int, default=2, help="processes for the drawn runs (default 2)")
     ap.add_argument("--sensitivity", action="store_true",
                     help="also turn-left's turn against one drawn figure at a time, and at the contact's corners")
     args = ap.parse_args()
     if not args.no_arms:
         arms()
     if args.runs:
-        scissor(args.runs)
+        scissor(args.runs, args.jobs)
     if args.sensitivity:
         sensitivity()
 

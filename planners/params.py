@@ -64,7 +64,7 @@ class GaitParams:
     weight_shift_time: float | None = None
     side_step: float = 0.0
     turn: float = 0.0
-    slip_ratio: float = 0.353
+    slip_ratio: float = 0.372
     scissor_time: float = 1.0
 
     def __post_init__(self):
