@@ -62,11 +62,6 @@ class FramePlan:
         if self.lead is None:
             object.__setattr__(self, "lead", np.zeros(len(self.joints)))
 
-    @property
-    def acts(self) -> np.ndarray:
-        """(K, J) s: when each servo acts on frame k's command (the table time its pulse is of)."""
-        return self.t[:, None] + self.lead[None, :]
-
     def commands(self, k: int) -> list[tuple[int, int]]:
         """(id, pulse) of frame k: every servo in frame 0, then those whose pulse changed."""
         if k == 0:
