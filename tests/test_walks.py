@@ -60,7 +60,7 @@ OPTIMIZED = [(n, o) for n in sorted(params.presets()) if params.load_preset(n).s
 #: optimised walks whose nominal CoP comes within a hair of the 2 mm a flat foot keeps (m: the
 #: margin each keeps): since send reads each servo at its slot (docs/servo-protocol.md,
 #: "Timing") thesis-2016's margin walks at 4 and 6 steps keep 1.96 mm at t = 4.65 s (2.06 mm
-#: at 2 steps), flat before; the other walks' margins grew by 2-5 mm
+#: at 2 steps), flat before; the presets' nominal margins grew by 2-5 mm
 AT_THE_FLAT_EDGE = {("thesis-2016", "margin", 4): 0.0019, ("thesis-2016", "margin", 6): 0.0019}
 
 
