@@ -36,7 +36,7 @@ from ..table import GaitTable
 from ..verdict.check import Thresholds, judge, no_torque
 from ..verdict.commanded import TARGET_TOLERANCE, speed_limit
 from ..verdict.summary import evaluate, torque_peak
-from .sender import commanded_at, plan_frames
+from .sender import plan_frames, resample_departure
 
 #: default largest departure of the sent frames from the table (rad): 0.5°
 RESAMPLE_TOLERANCE = TARGET_TOLERANCE
@@ -76,10 +76,8 @@ def check_speed(frames, q_sent, max_speed: float) -> None:
 
 def check_resampling(frames, q_sent, table: GaitTable, tolerance: float) -> None:
     """The frames joined by straight lines stay within ``tolerance`` (rad) of the table at its
-    samples, each servo on its own clock (``sender.resample_error``)."""
-    back = np.column_stack([np.interp(table.t, frames.t, q_sent[:, j]) for j in range(q_sent.shape[1])])
-    # each servo on its own clock: its frames are the table read lead[j] later (sender.arrival_lead)
-    err = np.abs(back - commanded_at(table, table.t, frames.lead))
+    samples, each servo on its own clock (``sender.resample_departure``)."""
+    err = resample_departure(frames.t, frames.lead, q_sent, table)
     k, j = np.unravel_index(np.argmax(err), err.shape)
     if err[k, j] > tolerance:
         raise UnsafeTable("resampling", f"sent at {frames.rate:.2f} frames/s, {NAMES[j]} departs from the table by "

@@ -153,9 +153,8 @@ def plan_frames(table: GaitTable, calib: Calibration, rate: float | None = None,
     q[np.isclose(t, table.t[-1])] = q_table[-1]
     pulses = calib.to_pulses(list(joints), q, data.servo, times=t)
     ids = np.array([calib[j].id for j in joints])
-    plan = FramePlan(t, joints, ids, pulses, q, float(rate), moving, reads, max_rate, 0.0, read_every, cps, share, lead)
-    object.__setattr__(plan, "resample_error", resample_error(plan, q, table))
-    return plan
+    return FramePlan(t, joints, ids, pulses, q, float(rate), moving, reads, max_rate,
+                     float(resample_departure(t, lead, q, table).max()), read_every, cps, share, lead)
 
 
 def commanded_at(table: GaitTable, t, lead) -> np.ndarray:
@@ -170,12 +169,14 @@ def commanded_at(table: GaitTable, t, lead) -> np.ndarray:
     return np.column_stack([spline(at[:, j])[:, j] for j in cols])
 
 
-def resample_error(plan: FramePlan, q_sent, table: GaitTable) -> float:
-    """rad: how far the frames, joined by straight lines, depart from the table at its samples,
-    each servo on its own clock (its samples read ``lead`` later, as its frames are): 0 where
-    the frames are the table's own samples, the detail a lower frame rate loses otherwise."""
-    back = np.column_stack([np.interp(table.t, plan.t, q_sent[:, j]) for j in range(q_sent.shape[1])])
-    return float(np.abs(back - commanded_at(table, table.t, plan.lead)).max()) if len(table.t) else 0.0
+def resample_departure(t, lead, q_sent, table: GaitTable) -> np.ndarray:
+    """(N, J) rad: how far the frames at times ``t`` (their targets ``q_sent``), joined by straight
+    lines, depart from the table at its samples, each servo on its own clock (its samples read
+    ``lead`` later, as its frames are): 0 where the frames are the table's own samples, the
+    detail a lower frame rate loses otherwise (``FramePlan.resample_error`` is its largest; the
+    gate's resampling check judges it)."""
+    back = np.column_stack([np.interp(table.t, t, q_sent[:, j]) for j in range(q_sent.shape[1])])
+    return np.abs(back - commanded_at(table, table.t, lead))
 
 
 def ramp_frames(start_pulses, joints, q_target, calib: Calibration, rate: float):
